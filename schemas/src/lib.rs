@@ -1,0 +1,19 @@
+//! tactbench-schemas: the data every tactbench component agrees on.
+//!
+//! Pure data and validation, no I/O, no bus, no planners:
+//! - [`scene`]: what a scene is made from (dimension, sides, generator, placement, seed)
+//!   and the checks that run before anything is allocated;
+//! - [`planner_spec`]: the `name:key=value,...` syntax of a planner run;
+//! - [`record`]: the rows of the runs and scenes tables (DESIGN §9), with the exact
+//!   column names as field names.
+
+pub mod planner_spec;
+pub mod record;
+pub mod scene;
+
+pub use planner_spec::{PlannerSpec, PlannerSpecError};
+pub use record::{RunRecord, SceneRecord, Status};
+pub use scene::{Boundary, Generator, Placement, SceneSpec, SpecError};
+
+/// Version of tactbench itself, written into every row.
+pub const TACTBENCH_VERSION: &str = env!("CARGO_PKG_VERSION");

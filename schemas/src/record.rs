@@ -1,0 +1,203 @@
+//! Result rows: one [`RunRecord`] per (scene, planner run), one [`SceneRecord`] per scene.
+//!
+//! Field names are the column names of DESIGN §9, so serialising a record with serde
+//! gives exactly the keys of `tactbench plan --json` and the columns of the Parquet tables.
+
+use serde::{Deserialize, Serialize};
+
+/// How a planner run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Reached,
+    NoPath,
+    StepLimit,
+    TimeLimit,
+    Error,
+    NotApplicable,
+}
+
+impl Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Reached => "reached",
+            Status::NoPath => "no_path",
+            Status::StepLimit => "step_limit",
+            Status::TimeLimit => "time_limit",
+            Status::Error => "error",
+            Status::NotApplicable => "not_applicable",
+        }
+    }
+}
+
+/// The columns that describe a scene, shared by both tables.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct SceneColumns {
+    pub job_id: String,
+    pub point: u32,
+    pub trial: u32,
+    pub scene_seed: u64,
+    pub fingerprint: String,
+    pub sides: Vec<u32>,
+    pub cells: u64,
+    pub generator: String,
+    pub density: Option<f64>,
+    pub generator_params: String,
+    pub boundary: String,
+    pub placement: String,
+}
+
+/// Statistics of a scene, computed once per job (the oracle every run is checked against).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct SceneStats {
+    pub manhattan: u64,
+    pub shortest: Option<u64>,
+    pub reachable: bool,
+    pub blocked_cubes: u64,
+    /// Boundary cubes of the whole scene (edge-or-face definition, paper section 5).
+    pub surface: u64,
+    /// Boundary cubes by faces only.
+    pub surface_face: u64,
+    /// Boundary cubes (edge-or-face) within the start's free component.
+    pub surface_start: u64,
+}
+
+/// One row of the scenes table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneRecord {
+    pub sweep: String,
+    pub dim: u32,
+    #[serde(flatten)]
+    pub scene: SceneColumns,
+    pub start: Vec<u32>,
+    pub goal: Vec<u32>,
+    pub blocked_cubes: u64,
+    pub reachable: bool,
+    pub shortest: Option<u64>,
+    pub manhattan: u64,
+    pub surface: u64,
+    pub surface_face: u64,
+    pub surface_start: u64,
+    pub gen_ns: u64,
+}
+
+/// One row of the runs table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    pub sweep: String,
+    pub dim: u32,
+    #[serde(flatten)]
+    pub scene: SceneColumns,
+    pub planner: String,
+    pub planner_spec: String,
+    pub status: Status,
+    pub correct: Option<bool>,
+    pub error: Option<String>,
+    pub moves: u64,
+    pub line_moves: Option<u64>,
+    pub search_moves: Option<u64>,
+    pub backtrack_moves: Option<u64>,
+    pub surface_searches: Option<u64>,
+    pub sensed_cubes: u64,
+    pub memory_cubes: u64,
+    pub expanded: Option<u64>,
+    pub manhattan: u64,
+    pub shortest: Option<u64>,
+    pub surface: u64,
+    pub surface_face: u64,
+    pub surface_start: u64,
+    pub bound: u64,
+    pub within_bound: Option<bool>,
+    pub wall_ns: u64,
+    pub worker: String,
+    pub host: String,
+    pub tactbench_version: String,
+}
+
+/// The runs-table column names in order (`sweep` and `dim` first, as in `plan --json`).
+pub const RUN_COLUMNS: &[&str] = &[
+    "sweep",
+    "dim",
+    "job_id",
+    "point",
+    "trial",
+    "scene_seed",
+    "fingerprint",
+    "sides",
+    "cells",
+    "generator",
+    "density",
+    "generator_params",
+    "boundary",
+    "placement",
+    "planner",
+    "planner_spec",
+    "status",
+    "correct",
+    "error",
+    "moves",
+    "line_moves",
+    "search_moves",
+    "backtrack_moves",
+    "surface_searches",
+    "sensed_cubes",
+    "memory_cubes",
+    "expanded",
+    "manhattan",
+    "shortest",
+    "surface",
+    "surface_face",
+    "surface_start",
+    "bound",
+    "within_bound",
+    "wall_ns",
+    "worker",
+    "host",
+    "tactbench_version",
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_record_serialises_to_exactly_the_run_columns() {
+        let record = RunRecord {
+            sweep: String::new(),
+            dim: 2,
+            scene: SceneColumns::default(),
+            planner: "bfs".into(),
+            planner_spec: "bfs".into(),
+            status: Status::NoPath,
+            correct: Some(true),
+            error: None,
+            moves: 0,
+            line_moves: None,
+            search_moves: None,
+            backtrack_moves: None,
+            surface_searches: None,
+            sensed_cubes: 0,
+            memory_cubes: 0,
+            expanded: Some(3),
+            manhattan: 4,
+            shortest: None,
+            surface: 0,
+            surface_face: 0,
+            surface_start: 0,
+            bound: 4,
+            within_bound: None,
+            wall_ns: 1,
+            worker: String::new(),
+            host: String::new(),
+            tactbench_version: crate::TACTBENCH_VERSION.into(),
+        };
+        let value = serde_json::to_value(&record).unwrap();
+        let keys: Vec<&str> = value.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        let mut expected: Vec<&str> = RUN_COLUMNS.to_vec();
+        expected.sort_unstable();
+        let mut got = keys.clone();
+        got.sort_unstable();
+        assert_eq!(got, expected);
+        assert_eq!(value["status"], "no_path");
+    }
+}

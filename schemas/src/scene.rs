@@ -1,0 +1,355 @@
+//! Scene specifications: the parameters a scene is generated from, and their validation.
+//!
+//! Validation happens here, before any grid is allocated, so that a bad value is reported
+//! with its field name instead of failing deep inside a generator.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Smallest and largest supported dimension (1 is allowed for tests and toy runs).
+pub const MIN_DIM: u32 = 1;
+pub const MAX_DIM: u32 = 8;
+
+/// Largest number of cubes in the box grown by one cube on each side (the frame every
+/// planner works in). Checked before allocating anything.
+pub const MAX_FRAME_CELLS: u64 = 120_000_000;
+
+/// What lies outside the box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Boundary {
+    /// Everything outside the box is free (the paper's setting).
+    #[default]
+    Open,
+    /// Everything outside the box is blocked: a room.
+    Walled,
+}
+
+impl Boundary {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Boundary::Open => "open",
+            Boundary::Walled => "walled",
+        }
+    }
+
+    pub fn parse(text: &str) -> Result<Self, SpecError> {
+        match text {
+            "open" => Ok(Boundary::Open),
+            "walled" => Ok(Boundary::Walled),
+            other => Err(SpecError::new(
+                "boundary",
+                other,
+                "expected `open` or `walled`",
+            )),
+        }
+    }
+}
+
+/// How start and goal are chosen.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Placement {
+    /// Opposite corners of the box, inset by one cube: `(1,..,1)` and `(side-2,..)`
+    /// (clamped into the box for sides below 3).
+    Corners,
+    /// Uniformly random free cubes at least `min_distance` apart in L1.
+    Random { min_distance: u64 },
+    /// Given coordinates (0-based, inside the box).
+    Fixed { start: Vec<u32>, goal: Vec<u32> },
+}
+
+impl Placement {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Placement::Corners => "corners",
+            Placement::Random { .. } => "random",
+            Placement::Fixed { .. } => "fixed",
+        }
+    }
+}
+
+/// The obstacle generator and its parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "name")]
+pub enum Generator {
+    /// No obstacles.
+    Empty,
+    /// Each cube blocked independently with probability `density`.
+    Uniform { density: f64 },
+    /// Random axis-aligned boxes of side 1..=`max_side` until `density` is reached.
+    Boxes { density: f64, max_side: u32 },
+    /// Random n-balls of radius 1..=`max_radius` until `density` is reached.
+    Balls { density: f64, max_radius: u32 },
+    /// A perfect maze: rooms at odd coordinates, walls elsewhere, carved by a seeded DFS.
+    Maze,
+    /// A hollow box of inner radius `radius` around the goal, open on the side away from
+    /// the start (paper, figure 1). The radius shrinks to keep the start outside.
+    Trap { radius: u32 },
+    /// The goal sealed in a closed hollow box of inner radius `radius` (unreachable).
+    /// The radius shrinks so the shell fits in the box and leaves the start outside.
+    Shell { radius: u32 },
+    /// A MovingAI `.map` (2-D) or `.3dmap` (3-D) file; only blocked cells are read.
+    Map { path: String },
+}
+
+impl Generator {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Generator::Empty => "empty",
+            Generator::Uniform { .. } => "uniform",
+            Generator::Boxes { .. } => "boxes",
+            Generator::Balls { .. } => "balls",
+            Generator::Maze => "maze",
+            Generator::Trap { .. } => "trap",
+            Generator::Shell { .. } => "shell",
+            Generator::Map { .. } => "map",
+        }
+    }
+
+    /// The target density, for generators that have one.
+    pub fn density(&self) -> Option<f64> {
+        match self {
+            Generator::Uniform { density }
+            | Generator::Boxes { density, .. }
+            | Generator::Balls { density, .. } => Some(*density),
+            _ => None,
+        }
+    }
+
+    /// Parameters as a JSON object (the `generator_params` column).
+    pub fn params_json(&self) -> String {
+        let mut value = serde_json::to_value(self).unwrap_or(serde_json::Value::Null);
+        if let Some(object) = value.as_object_mut() {
+            object.remove("name");
+        }
+        value.to_string()
+    }
+
+    fn validate(&self) -> Result<(), SpecError> {
+        if let Some(density) = self.density() {
+            if !(0.0..=1.0).contains(&density) {
+                return Err(SpecError::new(
+                    "density",
+                    density,
+                    "must be within [0, 1]",
+                ));
+            }
+        }
+        match self {
+            Generator::Boxes { max_side: 0, .. } => {
+                Err(SpecError::new("max_side", 0, "must be at least 1"))
+            }
+            Generator::Balls { max_radius: 0, .. } => {
+                Err(SpecError::new("max_radius", 0, "must be at least 1"))
+            }
+            Generator::Map { path } if path.is_empty() => {
+                Err(SpecError::new("map", "", "a map file path is required"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Everything a scene is generated from. Same spec, same scene, bit for bit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneSpec {
+    pub dim: u32,
+    pub sides: Vec<u32>,
+    pub boundary: Boundary,
+    pub placement: Placement,
+    pub generator: Generator,
+    pub seed: u64,
+}
+
+impl SceneSpec {
+    /// Checks every field that can be checked without generating the scene.
+    /// For a `map` generator the sides come from the file, so they are checked on load.
+    pub fn validate(&self) -> Result<(), SpecError> {
+        self.generator.validate()?;
+        if matches!(self.generator, Generator::Map { .. }) {
+            return Ok(());
+        }
+        check_dim(self.dim)?;
+        check_sides(self.dim, &self.sides)?;
+        if let Placement::Fixed { start, goal } = &self.placement {
+            check_point("start", start, &self.sides)?;
+            check_point("goal", goal, &self.sides)?;
+        }
+        Ok(())
+    }
+}
+
+/// Rejects a dimension outside `MIN_DIM..=MAX_DIM`.
+pub fn check_dim(dim: u32) -> Result<(), SpecError> {
+    if (MIN_DIM..=MAX_DIM).contains(&dim) {
+        Ok(())
+    } else {
+        Err(SpecError::new(
+            "dim",
+            dim,
+            &format!("must be between {MIN_DIM} and {MAX_DIM}"),
+        ))
+    }
+}
+
+/// Rejects sides of the wrong count, a zero side, or a box too large to allocate.
+pub fn check_sides(dim: u32, sides: &[u32]) -> Result<(), SpecError> {
+    if sides.len() != dim as usize {
+        return Err(SpecError::new(
+            "sides",
+            format_list(sides),
+            &format!("has {} entries but dim is {dim}", sides.len()),
+        ));
+    }
+    if sides.contains(&0) {
+        return Err(SpecError::new(
+            "side",
+            format_list(sides),
+            "every side must be at least 1",
+        ));
+    }
+    let frame = sides
+        .iter()
+        .try_fold(1u64, |acc, &side| acc.checked_mul(u64::from(side) + 2));
+    match frame {
+        Some(cells) if cells <= MAX_FRAME_CELLS => Ok(()),
+        _ => Err(SpecError::new(
+            "sides",
+            format_list(sides),
+            &format!(
+                "the box grown by one cube per side has more than {MAX_FRAME_CELLS} cubes"
+            ),
+        )),
+    }
+}
+
+/// Rejects a point with the wrong number of coordinates or outside the box.
+pub fn check_point(field: &str, point: &[u32], sides: &[u32]) -> Result<(), SpecError> {
+    if point.len() != sides.len() {
+        return Err(SpecError::new(
+            field,
+            format_list(point),
+            &format!("has {} coordinates but dim is {}", point.len(), sides.len()),
+        ));
+    }
+    if point.iter().zip(sides).any(|(&c, &side)| c >= side) {
+        return Err(SpecError::new(
+            field,
+            format_list(point),
+            &format!("is outside the box {}", format_sides(sides)),
+        ));
+    }
+    Ok(())
+}
+
+/// `[1, 2, 3]` as `1,2,3`.
+pub fn format_list(values: &[u32]) -> String {
+    values
+        .iter()
+        .map(u32::to_string)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+fn format_sides(sides: &[u32]) -> String {
+    sides
+        .iter()
+        .map(u32::to_string)
+        .collect::<Vec<_>>()
+        .join("×")
+}
+
+/// A field whose value is not acceptable, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SpecError {
+    pub field: String,
+    pub value: String,
+    pub reason: String,
+}
+
+impl SpecError {
+    pub fn new(field: &str, value: impl fmt::Display, reason: &str) -> Self {
+        SpecError {
+            field: field.to_string(),
+            value: value.to_string(),
+            reason: reason.to_string(),
+        }
+    }
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {}: {}", self.field, self.value, self.reason)
+    }
+}
+
+impl std::error::Error for SpecError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(dim: u32, sides: Vec<u32>, generator: Generator) -> SceneSpec {
+        SceneSpec {
+            dim,
+            sides,
+            boundary: Boundary::Open,
+            placement: Placement::Corners,
+            generator,
+            seed: 1,
+        }
+    }
+
+    #[test]
+    fn rejects_dimension_out_of_range() {
+        for dim in [0, 9] {
+            let err = spec(dim, vec![4; dim as usize], Generator::Empty)
+                .validate()
+                .unwrap_err();
+            assert_eq!(err.field, "dim");
+            assert_eq!(err.value, dim.to_string());
+        }
+    }
+
+    #[test]
+    fn rejects_zero_side_and_huge_boxes_before_allocating() {
+        let err = spec(2, vec![5, 0], Generator::Empty).validate().unwrap_err();
+        assert_eq!(err.field, "side");
+        let err = spec(4, vec![1000; 4], Generator::Empty)
+            .validate()
+            .unwrap_err();
+        assert!(err.reason.contains("more than"), "{err}");
+    }
+
+    #[test]
+    fn rejects_density_outside_unit_interval() {
+        for density in [-0.1, 1.5, f64::NAN] {
+            let err = spec(2, vec![5, 5], Generator::Uniform { density })
+                .validate()
+                .unwrap_err();
+            assert_eq!(err.field, "density");
+        }
+    }
+
+    #[test]
+    fn rejects_points_outside_the_box() {
+        let mut s = spec(2, vec![5, 5], Generator::Empty);
+        s.placement = Placement::Fixed {
+            start: vec![0, 0],
+            goal: vec![5, 1],
+        };
+        let err = s.validate().unwrap_err();
+        assert_eq!(err.field, "goal");
+        assert_eq!(err.value, "5,1");
+    }
+
+    #[test]
+    fn generator_params_omit_the_name() {
+        let g = Generator::Boxes {
+            density: 0.25,
+            max_side: 3,
+        };
+        assert_eq!(g.params_json(), r#"{"density":0.25,"max_side":3}"#);
+    }
+}

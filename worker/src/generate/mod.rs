@@ -1,0 +1,232 @@
+//! Scene generators (DESIGN §6): deterministic scenes from a [`SceneSpec`] and its seed.
+//!
+//! Order of work, fixed so that scenes are reproducible: choose start and goal (the
+//! placement draws first from the seed's ChaCha stream), draw the obstacles, then free
+//! start and goal. `trap` and `shell` build around the goal, so they need it first.
+
+mod shapes;
+
+use crate::maps;
+use crate::rng::{self, Rng};
+use crate::scene::Scene;
+use shapes::{block_ball, block_box, carve_maze, shell_cubes, trap_cubes};
+use tactbench_schemas::scene::{check_point, format_list};
+use tactbench_schemas::{Generator, Placement, SceneSpec, SpecError};
+
+/// Builds the scene a spec describes. Errors name the field at fault.
+pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
+    spec.validate()?;
+    if let Generator::Map { path } = &spec.generator {
+        let loaded = maps::load(path, spec.boundary)?;
+        return place_on_map(loaded, spec);
+    }
+    let mut rng = rng::seeded(spec.seed);
+    let margin = u32::from(matches!(
+        spec.generator,
+        Generator::Trap { .. } | Generator::Shell { .. }
+    ));
+    let (start, goal) = choose_endpoints(&spec.placement, &spec.sides, margin, &mut rng)?;
+    let mut scene = Scene::empty(&spec.sides, spec.boundary, &start, &goal)?;
+    draw_obstacles(&mut scene, &spec.generator, &start, &goal, &mut rng)?;
+    let (s, g) = (scene.start(), scene.goal());
+    scene.set_blocked(s, false);
+    scene.set_blocked(g, false);
+    Ok(scene)
+}
+
+fn draw_obstacles(
+    scene: &mut Scene,
+    generator: &Generator,
+    start: &[u32],
+    goal: &[u32],
+    rng: &mut Rng,
+) -> Result<(), SpecError> {
+    match *generator {
+        Generator::Empty | Generator::Map { .. } => {}
+        Generator::Uniform { density } => {
+            let cubes: Vec<usize> = scene.frame().box_indices().collect();
+            for cube in cubes {
+                if rng::chance(rng, density) {
+                    scene.set_blocked(cube, true);
+                }
+            }
+        }
+        Generator::Boxes { density, max_side } => {
+            fill_to_density(scene, density, rng, |scene, rng| {
+                let (low, high) = random_box(scene.frame().sides(), max_side, rng);
+                block_box(scene, &low, &high)
+            });
+        }
+        Generator::Balls {
+            density,
+            max_radius,
+        } => {
+            fill_to_density(scene, density, rng, |scene, rng| {
+                let centre: Vec<i64> = scene
+                    .frame()
+                    .sides()
+                    .iter()
+                    .map(|&s| rng::below(rng, u64::from(s)) as i64)
+                    .collect();
+                let radius = 1 + rng::below(rng, u64::from(max_radius)) as i64;
+                block_ball(scene, &centre, radius)
+            });
+        }
+        Generator::Maze => carve_maze(scene, rng),
+        Generator::Trap { radius } => {
+            for cube in trap_cubes(scene, start, goal, radius)? {
+                scene.set_blocked(cube, true);
+            }
+        }
+        Generator::Shell { radius } => {
+            for cube in shell_cubes(scene, start, goal, radius)? {
+                scene.set_blocked(cube, true);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Adds random shapes until the blocked share of the box reaches `density` (or a bounded
+/// number of attempts has been made, so that a target the shapes cannot reach still ends).
+fn fill_to_density(
+    scene: &mut Scene,
+    density: f64,
+    rng: &mut Rng,
+    mut add_shape: impl FnMut(&mut Scene, &mut Rng) -> u64,
+) {
+    let cells = scene.frame().box_cells();
+    let target = (density * cells as f64).ceil() as u64;
+    let mut blocked = 0u64;
+    let mut attempts = 0u64;
+    let max_attempts = 64 * cells + 1024;
+    while blocked < target && attempts < max_attempts {
+        blocked += add_shape(scene, rng);
+        attempts += 1;
+    }
+}
+
+/// A random box: low corner uniform in the box, extents uniform in `1..=max_side`.
+fn random_box(sides: &[u32], max_side: u32, rng: &mut Rng) -> (Vec<i64>, Vec<i64>) {
+    let low: Vec<i64> = sides
+        .iter()
+        .map(|&s| rng::below(rng, u64::from(s)) as i64)
+        .collect();
+    let high = low
+        .iter()
+        .map(|&l| l + rng::below(rng, u64::from(max_side)) as i64)
+        .collect();
+    (low, high)
+}
+
+/// Start and goal as box points, before obstacles are drawn. `margin` keeps random
+/// points that far from the box faces (traps and shells need room around the goal).
+fn choose_endpoints(
+    placement: &Placement,
+    sides: &[u32],
+    margin: u32,
+    rng: &mut Rng,
+) -> Result<(Vec<u32>, Vec<u32>), SpecError> {
+    match placement {
+        Placement::Corners => Ok(corners(sides)),
+        Placement::Fixed { start, goal } => Ok((start.clone(), goal.clone())),
+        Placement::Random { min_distance } => {
+            random_endpoints(sides, *min_distance, margin, rng, |_| true)
+        }
+    }
+}
+
+/// Opposite corners inset by one cube, clamped into the box.
+pub fn corners(sides: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let start = sides.iter().map(|&s| 1.min(s - 1)).collect();
+    let goal = sides.iter().map(|&s| s.saturating_sub(2)).collect();
+    (start, goal)
+}
+
+/// Draws a start, then goals until one is at least `min_distance` away (L1), both
+/// accepted by `usable`. Gives up with an error after a bounded number of draws.
+fn random_endpoints(
+    sides: &[u32],
+    min_distance: u64,
+    margin: u32,
+    rng: &mut Rng,
+    usable: impl Fn(&[u32]) -> bool,
+) -> Result<(Vec<u32>, Vec<u32>), SpecError> {
+    let span: u64 = sides.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
+    if min_distance > span {
+        return Err(SpecError::new(
+            "min_distance",
+            min_distance,
+            &format!("no two cubes of this box are that far apart (at most {span})"),
+        ));
+    }
+    let draw = |rng: &mut Rng, inset: u32| -> Vec<u32> {
+        sides
+            .iter()
+            .map(|&s| {
+                let inner = s.saturating_sub(2 * inset).max(1);
+                let offset = if s > 2 * inset { inset } else { 0 };
+                offset + rng::below(rng, u64::from(inner)) as u32
+            })
+            .collect()
+    };
+    const TRIES: usize = 10_000;
+    for _ in 0..TRIES {
+        let start = draw(rng, 0);
+        if !usable(&start) {
+            continue;
+        }
+        for _ in 0..16 {
+            let goal = draw(rng, margin);
+            let distance: u64 = start
+                .iter()
+                .zip(&goal)
+                .map(|(&a, &b)| u64::from(a.abs_diff(b)))
+                .sum();
+            if distance >= min_distance && usable(&goal) {
+                return Ok((start, goal));
+            }
+        }
+    }
+    Err(SpecError::new(
+        "placement",
+        "random",
+        &format!("found no free start and goal at least {min_distance} apart"),
+    ))
+}
+
+/// Places start and goal on a loaded map: fixed points must be free, random ones are
+/// drawn among free cubes.
+fn place_on_map(mut scene: Scene, spec: &SceneSpec) -> Result<Scene, SpecError> {
+    let sides = scene.frame().sides().to_vec();
+    let (start, goal) = match &spec.placement {
+        Placement::Fixed { start, goal } => {
+            check_point("start", start, &sides)?;
+            check_point("goal", goal, &sides)?;
+            (start.clone(), goal.clone())
+        }
+        Placement::Corners => corners(&sides),
+        Placement::Random { min_distance } => {
+            let mut rng = rng::seeded(spec.seed);
+            let frame = scene.frame().clone();
+            random_endpoints(&sides, *min_distance, 0, &mut rng, |p| {
+                !scene.is_blocked(frame.index_of_box_point(p))
+            })?
+        }
+    };
+    for (field, point) in [("start", &start), ("goal", &goal)] {
+        if scene.is_blocked(scene.frame().index_of_box_point(point)) {
+            return Err(SpecError::new(
+                field,
+                format_list(point),
+                "is a blocked cube of the map",
+            ));
+        }
+    }
+    let frame = scene.frame().clone();
+    scene.set_endpoints(
+        frame.index_of_box_point(&start),
+        frame.index_of_box_point(&goal),
+    );
+    Ok(scene)
+}

@@ -1,0 +1,25 @@
+//! tactbench-worker: the planning core.
+//!
+//! - [`scene`], [`frame`], [`bitset`]: the n-dimensional world and its storage;
+//! - [`robot`]: the sensing gate, the only door sensor-based planners have to the world;
+//! - [`line`]: the digitised line both Makepath and Bug2 follow;
+//! - [`generate`], [`maps`], [`scene_file`]: scenes from specs, MovingAI maps and files;
+//! - [`stats`], [`search`]: BFS, reachability and boundary-cube counts (the oracle);
+//! - [`planners`]: bfs, makepath, bug2 behind one trait, and their registry;
+//! - [`run`]: running planners on a scene into result rows.
+//!
+//! Planners are plain synchronous code; nothing here touches the bus.
+
+pub mod bitset;
+pub mod frame;
+pub mod generate;
+pub mod line;
+pub mod maps;
+pub mod planners;
+pub mod rng;
+pub mod robot;
+pub mod run;
+pub mod scene;
+pub mod scene_file;
+pub mod search;
+pub mod stats;

@@ -1,0 +1,112 @@
+//! The digitised straight line `l` from start to goal (DESIGN §4).
+//!
+//! A face-connected monotone lattice path of exactly `|goal − start|₁` steps. At each step
+//! it advances the axis whose next grid crossing comes first along the segment between the
+//! cube centres: with `a_i = |goal_i − start_i|` and `s_i` steps taken on axis `i`, the axis
+//! minimising `(2 s_i + 1) / a_i` among axes with `s_i < a_i`, compared by integer
+//! cross-multiplication, ties to the lowest axis. Exact and identical on every machine.
+
+/// The points of the line from `start` to `goal`, both included, in order.
+pub fn digitised_line(start: &[i64], goal: &[i64]) -> Vec<Vec<i64>> {
+    let dim = start.len();
+    let spans: Vec<u64> = start.iter().zip(goal).map(|(s, g)| s.abs_diff(*g)).collect();
+    let signs: Vec<i64> = start.iter().zip(goal).map(|(s, g)| (g - s).signum()).collect();
+    let length: u64 = spans.iter().sum();
+    let mut taken = vec![0u64; dim];
+    let mut point = start.to_vec();
+    let mut out = Vec::with_capacity(length as usize + 1);
+    out.push(point.clone());
+    for _ in 0..length {
+        let axis = next_axis(&spans, &taken);
+        taken[axis] += 1;
+        point[axis] += signs[axis];
+        out.push(point.clone());
+    }
+    out
+}
+
+/// The axis whose next crossing comes first: minimal `(2 s_i + 1) / a_i`, lowest on ties.
+fn next_axis(spans: &[u64], taken: &[u64]) -> usize {
+    let mut best: Option<usize> = None;
+    for axis in 0..spans.len() {
+        if taken[axis] >= spans[axis] {
+            continue;
+        }
+        best = match best {
+            None => Some(axis),
+            Some(b) => {
+                // (2 s_axis + 1) / a_axis < (2 s_b + 1) / a_b, cross-multiplied in u128.
+                let lhs = u128::from(2 * taken[axis] + 1) * u128::from(spans[b]);
+                let rhs = u128::from(2 * taken[b] + 1) * u128::from(spans[axis]);
+                if lhs < rhs {
+                    Some(axis)
+                } else {
+                    Some(b)
+                }
+            }
+        };
+    }
+    best.expect("next_axis is only called while steps remain")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn diagonal_alternates_starting_with_the_lowest_axis() {
+        let line = digitised_line(&[0, 0], &[2, 2]);
+        assert_eq!(
+            line,
+            vec![vec![0, 0], vec![1, 0], vec![1, 1], vec![2, 1], vec![2, 2]]
+        );
+    }
+
+    #[test]
+    fn shallow_line_spreads_its_rise_evenly() {
+        // a = (6, 2): crossings on axis 1 at 1/4 and 3/4 of the way.
+        let line = digitised_line(&[0, 0], &[6, 2]);
+        let ys: Vec<i64> = line.iter().map(|p| p[1]).collect();
+        assert_eq!(ys, vec![0, 0, 1, 1, 1, 1, 1, 2, 2]);
+    }
+
+    proptest! {
+        #[test]
+        fn line_is_a_monotone_face_path_of_length_d(
+            dim in 1usize..=6,
+            coords in proptest::collection::vec((-8i64..8, -8i64..8), 6),
+        ) {
+            let start: Vec<i64> = coords[..dim].iter().map(|c| c.0).collect();
+            let goal: Vec<i64> = coords[..dim].iter().map(|c| c.1).collect();
+            let line = digitised_line(&start, &goal);
+            let d: u64 = start.iter().zip(&goal).map(|(a, b)| a.abs_diff(*b)).sum();
+            prop_assert_eq!(line.len() as u64, d + 1);
+            prop_assert_eq!(&line[0], &start);
+            prop_assert_eq!(line.last().unwrap(), &goal);
+            for pair in line.windows(2) {
+                let diff: Vec<i64> = pair[0].iter().zip(&pair[1]).map(|(a, b)| b - a).collect();
+                prop_assert_eq!(diff.iter().map(|x| x.abs()).sum::<i64>(), 1);
+                for (axis, step) in diff.iter().enumerate() {
+                    // monotone: every step on an axis goes towards the goal
+                    prop_assert!(*step == 0 || *step == (goal[axis] - start[axis]).signum());
+                }
+            }
+            prop_assert_eq!(digitised_line(&start, &goal), line);
+        }
+
+        #[test]
+        fn line_stays_close_to_the_segment(
+            a in 1i64..40, b in 0i64..40,
+        ) {
+            // In 2-D every point lies within one cube of the continuous segment:
+            // its distance to the segment is at most sqrt(2)/2 < 1 in cross-product units.
+            let line = digitised_line(&[0, 0], &[a, b]);
+            let norm = ((a * a + b * b) as f64).sqrt();
+            for p in &line {
+                let cross = (p[0] * b - p[1] * a).abs() as f64 / norm;
+                prop_assert!(cross < 1.0, "point {:?} is {} away", p, cross);
+            }
+        }
+    }
+}

@@ -1,0 +1,179 @@
+//! MovingAI benchmark maps: 2-D `.map` and 3-D `.3dmap` files (Sturtevant 2012; Brewer &
+//! Sturtevant 2018), read as scenes, and 2-D scenes written back as `.map`.
+//!
+//! Only which cells are blocked is read; the files' own 8- or 26-connected semantics are
+//! not ours. In `.map` files `@`, `O` and `T` are blocked; `.`, `G`, `S` (swamp) and `W`
+//! (water) are passable. Trailing text after the grid is ignored.
+
+use crate::scene::Scene;
+use std::fmt::Write as _;
+use tactbench_schemas::scene::check_sides;
+use tactbench_schemas::{Boundary, SpecError};
+
+/// Loads a `.map` or `.3dmap` file (recognised by its first line). Start and goal are set
+/// to the first box cube; the caller places them.
+pub fn load(path: &str, boundary: Boundary) -> Result<Scene, SpecError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| SpecError::new("map", path, &format!("cannot be read: {e}")))?;
+    parse(&text, boundary).map_err(|e| SpecError::new("map", path, &e))
+}
+
+/// Parses map text. Errors say which line is wrong and why.
+pub fn parse(text: &str, boundary: Boundary) -> Result<Scene, String> {
+    let first = text.lines().next().unwrap_or("").trim();
+    if first.starts_with("voxel") {
+        parse_voxels(text, boundary)
+    } else if first.starts_with("type") {
+        parse_grid(text, boundary)
+    } else {
+        Err(format!(
+            "line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap), found `{first}`"
+        ))
+    }
+}
+
+fn header_value(line: Option<(usize, &str)>, key: &str) -> Result<u32, String> {
+    let Some((number, line)) = line else {
+        return Err(format!("the file ends before its `{key}` line"));
+    };
+    let mut words = line.split_whitespace();
+    match (words.next(), words.next().map(str::parse::<u32>), words.next()) {
+        (Some(k), Some(Ok(v)), None) if k == key => Ok(v),
+        _ => Err(format!("line {}: expected `{key} N`, found `{}`", number + 1, line.trim())),
+    }
+}
+
+fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, String> {
+    let mut lines = text.lines().enumerate().skip(1);
+    let height = header_value(lines.next(), "height")?;
+    let width = header_value(lines.next(), "width")?;
+    match lines.next() {
+        Some((_, l)) if l.trim() == "map" => {}
+        Some((n, l)) => return Err(format!("line {}: expected `map`, found `{}`", n + 1, l.trim())),
+        None => return Err("the file ends before its `map` line".into()),
+    }
+    let sides = [width, height];
+    check_sides(2, &sides).map_err(|e| e.to_string())?;
+    let mut scene = Scene::empty(&sides, boundary, &[0, 0], &[0, 0]).map_err(|e| e.to_string())?;
+    for y in 0..height {
+        let Some((number, row)) = lines.next() else {
+            return Err(format!("the grid has {y} rows, the header says {height}"));
+        };
+        let row = row.trim_end_matches('\r');
+        if row.chars().count() != width as usize {
+            return Err(format!(
+                "line {}: row {y} has {} cells, the header says {width}",
+                number + 1,
+                row.chars().count()
+            ));
+        }
+        for (x, cell) in row.chars().enumerate() {
+            let blocked = match cell {
+                '.' | 'G' | 'S' | 'W' => false,
+                '@' | 'O' | 'T' => true,
+                other => {
+                    return Err(format!(
+                        "line {}, column {}: unknown map cell `{other}`",
+                        number + 1,
+                        x + 1
+                    ))
+                }
+            };
+            if blocked {
+                let index = scene.frame().index_of_box_point(&[x as u32, y]);
+                scene.set_blocked(index, true);
+            }
+        }
+    }
+    Ok(scene)
+}
+
+fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, String> {
+    let mut lines = text.lines().enumerate();
+    let (_, header) = lines.next().ok_or("empty file")?;
+    let sides = parse_triple(header.trim().strip_prefix("voxel").unwrap_or(""))
+        .ok_or_else(|| format!("line 1: expected `voxel X Y Z`, found `{}`", header.trim()))?;
+    check_sides(3, &sides).map_err(|e| e.to_string())?;
+    let mut scene = Scene::empty(&sides, boundary, &[0, 0, 0], &[0, 0, 0]).map_err(|e| e.to_string())?;
+    for (number, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let voxel = parse_triple(line)
+            .ok_or_else(|| format!("line {}: expected `x y z`, found `{}`", number + 1, line.trim()))?;
+        if voxel.iter().zip(&sides).any(|(c, s)| c >= s) {
+            return Err(format!(
+                "line {}: voxel {} {} {} is outside the map {}×{}×{}",
+                number + 1,
+                voxel[0],
+                voxel[1],
+                voxel[2],
+                sides[0],
+                sides[1],
+                sides[2]
+            ));
+        }
+        let index = scene.frame().index_of_box_point(&voxel);
+        scene.set_blocked(index, true);
+    }
+    Ok(scene)
+}
+
+fn parse_triple(text: &str) -> Option<[u32; 3]> {
+    let mut words = text.split_whitespace().map(str::parse::<u32>);
+    let triple = [words.next()?.ok()?, words.next()?.ok()?, words.next()?.ok()?];
+    words.next().is_none().then_some(triple)
+}
+
+/// A 2-D scene as a MovingAI `.map` (`@` blocked, `.` free). Start and goal are not part
+/// of the format.
+pub fn to_map_text(scene: &Scene) -> Result<String, String> {
+    if scene.dim() != 2 {
+        return Err(format!("a .map file holds 2-D scenes; this one has dim {}", scene.dim()));
+    }
+    let sides = scene.frame().sides();
+    let (width, height) = (sides[0], sides[1]);
+    let mut out = format!("type octile\nheight {height}\nwidth {width}\nmap\n");
+    for y in 0..height {
+        for x in 0..width {
+            let blocked = scene.is_blocked(scene.frame().index_of_box_point(&[x, y]));
+            out.push(if blocked { '@' } else { '.' });
+        }
+        let _ = writeln!(out);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_grid_maps_and_names_bad_lines() {
+        let scene = parse("type octile\nheight 2\nwidth 3\nmap\n.@T\nGSW\nextra", Boundary::Open).unwrap();
+        assert_eq!(scene.blocked_cubes(), 2);
+        let err = parse("type octile\nheight 2\nwidth 3\nmap\n.@T\n", Boundary::Open).unwrap_err();
+        assert!(err.contains("1 rows"), "{err}");
+        let err = parse("type octile\nheight 1\nwidth 3\nmap\n.x.\n", Boundary::Open).unwrap_err();
+        assert!(err.contains("line 5, column 2"), "{err}");
+        let err = parse("type octile\nheight two\n", Boundary::Open).unwrap_err();
+        assert!(err.contains("line 2"), "{err}");
+    }
+
+    #[test]
+    fn reads_voxel_maps_and_names_bad_lines() {
+        let scene = parse("voxel 2 2 2\n0 0 0\n1 1 1\n", Boundary::Open).unwrap();
+        assert_eq!(scene.blocked_cubes(), 2);
+        let err = parse("voxel 2 2 2\n0 0 2\n", Boundary::Open).unwrap_err();
+        assert!(err.contains("line 2") && err.contains("outside"), "{err}");
+        let err = parse("voxel 2 2 2\n0 0\n", Boundary::Open).unwrap_err();
+        assert!(err.contains("line 2"), "{err}");
+    }
+
+    #[test]
+    fn map_text_round_trips() {
+        let text = "type octile\nheight 2\nwidth 3\nmap\n.@.\n@..\n";
+        let scene = parse(text, Boundary::Open).unwrap();
+        assert_eq!(to_map_text(&scene).unwrap(), text);
+    }
+}

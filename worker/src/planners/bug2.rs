@@ -1,0 +1,204 @@
+//! `bug2` (Lumelsky & Stepanov 1986) on a 2-D grid with face moves.
+//!
+//! Walk along `l` until its next cube is blocked (the hit point, index `h`). Turn so the
+//! blocked cube is on the chosen hand and follow the obstacle: at each cube take the first
+//! free direction among hand side, ahead, other side, back. Leave at the first cube of `l`
+//! with index > `h`: if the next cube of `l` is free, walk on; if it is blocked, that cube
+//! is a new hit point (with a larger index, so the run always progresses). If the robot
+//! returns to the first state of the lap (cube and heading after the first move) without
+//! leaving, the goal is unreachable.
+//!
+//! Why leave even when the next line cube is blocked: when another obstacle sits one cube
+//! beyond the last cube of `l` inside the followed one, the only line cube past `h` on the
+//! followed contour has a blocked successor; staying on the contour would loop and report
+//! `no_path` for a reachable goal.
+//!
+//! Why the first state must recur: states after a move satisfy "the cube behind is free",
+//! and on such states the hand rule is injective, so the lap is a pure cycle.
+//!
+//! Cubes beyond the frame (the box grown by one) are never entered; no path needs them.
+
+use super::registry::{canonical, param_or_default};
+use super::{Finish, Knowledge, Planner, RunContext};
+use crate::frame::Frame;
+use crate::line::digitised_line;
+use crate::robot::{Halt, Phase, Robot};
+use std::collections::HashMap;
+use tactbench_schemas::PlannerSpec;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hand {
+    Left,
+    Right,
+}
+
+pub struct Bug2 {
+    hand: Hand,
+}
+
+impl Bug2 {
+    pub fn from_spec(spec: &PlannerSpec) -> Self {
+        let hand = match param_or_default(spec, "bug2", "hand") {
+            "right" => Hand::Right,
+            _ => Hand::Left,
+        };
+        Bug2 { hand }
+    }
+}
+
+/// Headings counter-clockwise from +x: 0 = +x, 1 = +y, 2 = −x, 3 = −y.
+type Heading = usize;
+
+fn turn_left(h: Heading) -> Heading {
+    (h + 1) % 4
+}
+
+fn turn_right(h: Heading) -> Heading {
+    (h + 3) % 4
+}
+
+fn reverse(h: Heading) -> Heading {
+    (h + 2) % 4
+}
+
+/// The face neighbour in a heading, or `None` beyond the frame.
+fn neighbour(frame: &Frame, cube: usize, h: Heading) -> Option<usize> {
+    let axis = h % 2;
+    frame.step(cube, axis, h < 2)
+}
+
+/// The heading that leads from `from` to its face neighbour `to`.
+fn heading_between(frame: &Frame, from: usize, to: usize) -> Option<Heading> {
+    (0..4).find(|&h| neighbour(frame, from, h) == Some(to))
+}
+
+impl Planner for Bug2 {
+    fn name(&self) -> &'static str {
+        "bug2"
+    }
+
+    fn spec(&self) -> String {
+        let hand = match self.hand {
+            Hand::Left => "left",
+            Hand::Right => "right",
+        };
+        canonical("bug2", &[("hand", hand)])
+    }
+
+    fn knowledge(&self) -> Knowledge {
+        Knowledge::Tactile
+    }
+
+    fn splits_moves(&self) -> bool {
+        true
+    }
+
+    fn applicable(&self, dim: usize) -> Result<(), String> {
+        if dim == 2 {
+            Ok(())
+        } else {
+            Err(format!(
+                "bug2 is defined for dim 2 only (no clockwise in {dim}-D, paper section 4)"
+            ))
+        }
+    }
+
+    fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
+        let mut hits = 0;
+        let result = self.follow_line_and_walls(run.robot, &mut hits);
+        run.report.surface_searches = Some(hits);
+        run.report.memory_cubes = if hits > 0 { 2 } else { 0 };
+        result
+    }
+}
+
+impl Bug2 {
+    fn follow_line_and_walls(&self, robot: &mut Robot<'_>, hits: &mut u64) -> Result<Finish, Halt> {
+        let frame = robot.frame();
+        let line: Vec<usize> = digitised_line(&frame.coords(robot.start()), &frame.coords(robot.goal()))
+            .iter()
+            .map(|p| frame.index(p).expect("the line stays in the box"))
+            .collect();
+        let index_of: HashMap<usize, usize> = line.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+        let last = line.len() - 1;
+        let mut at = 0;
+        loop {
+            while at < last {
+                let next = line[at + 1];
+                if is_blocked(robot, next) {
+                    break;
+                }
+                robot.step_to(next, Phase::Line)?;
+                at += 1;
+            }
+            if at == last {
+                return Ok(Finish::Reached);
+            }
+            *hits += 1;
+            let towards = heading_between(frame, line[at], line[at + 1])
+                .ok_or_else(|| Halt::Bug("consecutive line cubes are not face neighbours".into()))?;
+            match self.follow_wall(robot, towards, at, &index_of)? {
+                Some(leave) => at = leave,
+                None => return Ok(Finish::NoPath),
+            }
+            if robot.position() == robot.goal() {
+                return Ok(Finish::Reached);
+            }
+        }
+    }
+
+    /// Follows the obstacle hit in heading `towards` from line index `hit`. Returns the
+    /// line index where the robot leaves, or `None` after a full lap.
+    fn follow_wall(
+        &self,
+        robot: &mut Robot<'_>,
+        towards: Heading,
+        hit: usize,
+        index_of: &HashMap<usize, usize>,
+    ) -> Result<Option<usize>, Halt> {
+        let frame = robot.frame();
+        let (hand_side, other_side): (fn(Heading) -> Heading, fn(Heading) -> Heading) = match self.hand {
+            Hand::Left => (turn_left, turn_right),
+            Hand::Right => (turn_right, turn_left),
+        };
+        // Turn so that the blocked cube is on the hand side.
+        let mut heading = other_side(towards);
+        let mut first_state: Option<(usize, Heading)> = None;
+        loop {
+            let here = robot.position();
+            let order = [hand_side(heading), heading, other_side(heading), reverse(heading)];
+            let Some((next, dir)) = order.iter().find_map(|&h| {
+                let cube = neighbour(frame, here, h)?;
+                (!is_blocked(robot, cube)).then_some((cube, h))
+            }) else {
+                return Ok(None); // walled in on all four sides
+            };
+            robot.step_to(next, Phase::Surface)?;
+            heading = dir;
+            let state = (next, heading);
+            match first_state {
+                None => first_state = Some(state),
+                Some(first) if first == state => return Ok(None),
+                Some(_) => {}
+            }
+            if next == robot.goal() {
+                return Ok(Some(index_of[&next]));
+            }
+            if let Some(&index) = index_of.get(&next) {
+                if index > hit {
+                    return Ok(Some(index));
+                }
+            }
+        }
+    }
+}
+
+/// Senses around the robot and tells whether a neighbouring cube is blocked.
+fn is_blocked(robot: &mut Robot<'_>, cube: usize) -> bool {
+    robot
+        .sense()
+        .iter()
+        .find(|s| s.index == cube)
+        .map(|s| s.blocked)
+        .unwrap_or(robot.outside_is_blocked())
+}

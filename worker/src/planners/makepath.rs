@@ -1,0 +1,389 @@
+//! `makepath` (Hicks & Pettey 1998): walk the line `l`; on hitting an obstacle, search the
+//! surface of boundary cubes depth-first until an exit (a free cube of `l` beyond the entry)
+//! is found; repeat. The record of sensed and visited cubes persists across searches.
+//!
+//! # Which neighbours count as boundary cubes
+//! From a cube `p` the robot senses only the cubes within one step of `p`, so for a free
+//! face neighbour `q = p ± e_i` it cannot always tell whether `q` is a boundary cube: the
+//! blocked cube that would make it one may lie at `q ± e_i (± e_j)`, two steps from `p`.
+//! The rule here: a neighbour is a *candidate* when the record shows a blocked cube sharing
+//! an edge or a face with it (known boundary), or when it shows none but some of those
+//! cubes are still unknown (possible boundary). Known candidates are preferred. Entering a
+//! possible one senses all its witnesses; if it turns out not to be a boundary cube it is a
+//! dead end and the search backtracks from it without expanding it. Every boundary cube
+//! that a face path of boundary cubes joins to a visited one is therefore entered
+//! eventually, which keeps the search complete; the probes are the price, counted in
+//! `search_moves` (and visible in `within_bound`).
+//!
+//! # Completeness
+//! Let `O` be the obstacle (vertex-connected) holding the blocked line cube after the
+//! entry, and `k` the last index of `l` inside `O`. If the goal is reachable, `l[k+1]` lies
+//! in the same component of the complement of `O` as the entry, and the free cubes sharing
+//! an edge or face with `O` on that side form one face-connected set (paper, section 7),
+//! so the search meets `l[k+1]` or an earlier exit. Exits only move forward along `l`, so
+//! the run ends. When no candidate is left next to any visited boundary cube, the goal is
+//! unreachable (`no_path`).
+
+use super::memory::{IndexMap, Known, Record};
+use super::registry::{canonical, param_or_default};
+use super::{Finish, Knowledge, Planner, RunContext};
+use crate::bitset::BitSet;
+use crate::frame::{Frame, Offset};
+use crate::line::digitised_line;
+use crate::rng::{self, Rng};
+use crate::robot::{Halt, Phase, Robot};
+use std::collections::VecDeque;
+use tactbench_schemas::PlannerSpec;
+
+/// How the robot reaches the next unvisited boundary cube when none is adjacent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backtrack {
+    /// Internal BFS over visited cubes to the nearest one with a candidate (the paper).
+    Nearest,
+    /// Back along the DFS stack; when it is empty, as `Nearest`.
+    Tree,
+}
+
+/// How the robot picks among several candidates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Choice {
+    /// The one closest to the goal (Euclidean), ties by the run's seeded RNG (paper §8).
+    Gradient,
+    /// The first in axis order: axis 0 down, axis 0 up, axis 1 down, ...
+    Ordered,
+    /// Uniformly at random.
+    Random,
+}
+
+pub struct Makepath {
+    backtrack: Backtrack,
+    choice: Choice,
+}
+
+impl Makepath {
+    /// Builds from a spec already checked by the registry.
+    pub fn from_spec(spec: &PlannerSpec) -> Self {
+        let backtrack = match param_or_default(spec, "makepath", "backtrack") {
+            "tree" => Backtrack::Tree,
+            _ => Backtrack::Nearest,
+        };
+        let choice = match param_or_default(spec, "makepath", "choice") {
+            "ordered" => Choice::Ordered,
+            "random" => Choice::Random,
+            _ => Choice::Gradient,
+        };
+        Makepath { backtrack, choice }
+    }
+}
+
+impl Planner for Makepath {
+    fn name(&self) -> &'static str {
+        "makepath"
+    }
+
+    fn spec(&self) -> String {
+        let backtrack = match self.backtrack {
+            Backtrack::Nearest => "nearest",
+            Backtrack::Tree => "tree",
+        };
+        let choice = match self.choice {
+            Choice::Gradient => "gradient",
+            Choice::Ordered => "ordered",
+            Choice::Random => "random",
+        };
+        canonical("makepath", &[("backtrack", backtrack), ("choice", choice)])
+    }
+
+    fn knowledge(&self) -> Knowledge {
+        Knowledge::Tactile
+    }
+
+    fn splits_moves(&self) -> bool {
+        true
+    }
+
+    fn applicable(&self, _dim: usize) -> Result<(), String> {
+        Ok(())
+    }
+
+    fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
+        let mut search = Search::new(self, run.robot, &mut run.rng);
+        let result = search.run();
+        run.report.memory_cubes = search.record.size();
+        run.report.surface_searches = Some(search.surface_searches);
+        result
+    }
+}
+
+/// Whether a cube is a boundary cube, as far as the record tells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Boundaryness {
+    Yes,
+    Maybe,
+    No,
+}
+
+/// The state of one makepath run.
+struct Search<'p, 'r, 's> {
+    planner: &'p Makepath,
+    robot: &'r mut Robot<'s>,
+    rng: &'p mut Rng,
+    frame: &'s Frame,
+    record: Record,
+    visited: BitSet,
+    line: Vec<usize>,
+    line_index: IndexMap<usize>,
+    near: Vec<Offset>,
+    goal: Vec<i64>,
+    coords: Vec<i64>,
+    surface_searches: u64,
+}
+
+impl<'p, 'r, 's> Search<'p, 'r, 's> {
+    fn new(planner: &'p Makepath, robot: &'r mut Robot<'s>, rng: &'p mut Rng) -> Self {
+        let frame = robot.frame();
+        let goal = frame.coords(robot.goal());
+        let line: Vec<usize> = digitised_line(&frame.coords(robot.start()), &goal)
+            .iter()
+            .map(|p| frame.index(p).expect("the line stays in the box"))
+            .collect();
+        let line_index = line.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+        Search {
+            planner,
+            record: Record::new(frame, robot.outside_is_blocked()),
+            visited: BitSet::new(frame.len()),
+            near: frame.around().iter().filter(|o| o.nonzero <= 2).cloned().collect(),
+            coords: vec![0; frame.dim()],
+            robot,
+            rng,
+            frame,
+            line,
+            line_index,
+            goal,
+            surface_searches: 0,
+        }
+    }
+
+    fn run(&mut self) -> Result<Finish, Halt> {
+        let start = self.robot.position();
+        self.visited.set(start, true);
+        let sensed = self.robot.sense();
+        self.record.absorb(sensed);
+        let last = self.line.len() - 1;
+        let mut at = 0;
+        loop {
+            at = self.walk_line(at)?;
+            if at == last {
+                return Ok(Finish::Reached);
+            }
+            self.surface_searches += 1;
+            match self.surface_search(at)? {
+                Some(exit) => at = exit,
+                None => return Ok(Finish::NoPath),
+            }
+        }
+    }
+
+    /// Step II: follows `l` from index `at` until its next cube is blocked or the goal is
+    /// reached; returns the index reached.
+    fn walk_line(&mut self, mut at: usize) -> Result<usize, Halt> {
+        while at + 1 < self.line.len() {
+            let next = self.line[at + 1];
+            match self.record.get(next) {
+                Known::Blocked => break,
+                Known::Free => self.enter(next, Phase::Line)?,
+                Known::Unknown => {
+                    return Err(Halt::Bug("the next cube of the line was not sensed".into()))
+                }
+            }
+            at += 1;
+        }
+        Ok(at)
+    }
+
+    /// Step III: the online DFS over boundary cubes from the entry (line index
+    /// `entry_at`). Returns the line index of the exit, or `None` when every boundary cube
+    /// reachable through the record has been visited.
+    fn surface_search(&mut self, entry_at: usize) -> Result<Option<usize>, Halt> {
+        let mut stack = vec![self.robot.position()];
+        loop {
+            let here = self.robot.position();
+            if let Some(&index) = self.line_index.get(&here) {
+                if index > entry_at {
+                    return Ok(Some(index));
+                }
+            }
+            let candidates = self.candidates(here);
+            if !candidates.is_empty() {
+                let next = self.choose(&candidates);
+                self.enter(next, Phase::Surface)?;
+                if self.planner.backtrack == Backtrack::Tree
+                    && self.boundaryness(next) == Boundaryness::Yes
+                {
+                    stack.push(next);
+                }
+                continue;
+            }
+            if self.planner.backtrack == Backtrack::Tree && !stack.is_empty() {
+                if stack.last() == Some(&here) {
+                    stack.pop();
+                }
+                if let Some(&back) = stack.last() {
+                    self.enter(back, Phase::Surface)?;
+                }
+                continue;
+            }
+            let Some(path) = self.path_to_nearest_frontier()? else {
+                return Ok(None);
+            };
+            for &cube in &path {
+                self.enter(cube, Phase::Surface)?;
+            }
+            stack = vec![self.robot.position()];
+        }
+    }
+
+    /// Moves into a neighbour; a never-entered cube is sensed and added to the record.
+    fn enter(&mut self, cube: usize, phase: Phase) -> Result<(), Halt> {
+        self.robot.step_to(cube, phase)?;
+        if self.visited.insert(cube) {
+            let sensed = self.robot.sense();
+            self.record.absorb(sensed);
+        }
+        Ok(())
+    }
+
+    /// Whether the record shows `cube` sharing an edge or face with a blocked cube.
+    fn boundaryness(&self, cube: usize) -> Boundaryness {
+        let rim = self.frame.on_rim(cube);
+        let mut unknown = false;
+        for offset in &self.near {
+            let witness = if rim {
+                self.frame.offset(cube, offset)
+            } else {
+                Some(cube.wrapping_add_signed(offset.step))
+            };
+            match self.record.get_or_outside(witness) {
+                Known::Blocked => return Boundaryness::Yes,
+                Known::Unknown => unknown = true,
+                Known::Free => {}
+            }
+        }
+        if unknown {
+            Boundaryness::Maybe
+        } else {
+            Boundaryness::No
+        }
+    }
+
+    /// Unvisited free face neighbours of a visited boundary cube that are, or may be,
+    /// boundary cubes: the known ones if there are any, else the possible ones.
+    fn candidates(&self, here: usize) -> Vec<usize> {
+        if self.boundaryness(here) != Boundaryness::Yes {
+            return Vec::new();
+        }
+        let mut known = Vec::new();
+        let mut possible = Vec::new();
+        for axis in 0..self.frame.dim() {
+            for forward in [false, true] {
+                let Some(next) = self.frame.step(here, axis, forward) else {
+                    continue;
+                };
+                if self.visited.get(next) || self.record.get(next) != Known::Free {
+                    continue;
+                }
+                match self.boundaryness(next) {
+                    Boundaryness::Yes => known.push(next),
+                    Boundaryness::Maybe => possible.push(next),
+                    Boundaryness::No => {}
+                }
+            }
+        }
+        if known.is_empty() {
+            possible
+        } else {
+            known
+        }
+    }
+
+    fn choose(&mut self, candidates: &[usize]) -> usize {
+        match self.planner.choice {
+            Choice::Ordered => candidates[0],
+            Choice::Random => candidates[rng::below(self.rng, candidates.len() as u64) as usize],
+            Choice::Gradient => {
+                let distances: Vec<i64> = candidates
+                    .iter()
+                    .map(|&c| self.squared_distance_to_goal(c))
+                    .collect();
+                let best = *distances.iter().min().expect("candidates are not empty");
+                let tied: Vec<usize> = candidates
+                    .iter()
+                    .zip(&distances)
+                    .filter(|(_, &d)| d == best)
+                    .map(|(&c, _)| c)
+                    .collect();
+                if tied.len() == 1 {
+                    tied[0]
+                } else {
+                    tied[rng::below(self.rng, tied.len() as u64) as usize]
+                }
+            }
+        }
+    }
+
+    fn squared_distance_to_goal(&mut self, cube: usize) -> i64 {
+        self.frame.write_coords(cube, &mut self.coords);
+        self.coords
+            .iter()
+            .zip(&self.goal)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum()
+    }
+
+    /// Internal BFS over visited cubes from the robot's cube to the nearest visited
+    /// boundary cube that still has a candidate. Returns the path (without the current
+    /// cube), or `None` when there is none.
+    fn path_to_nearest_frontier(&self) -> Result<Option<Vec<usize>>, Halt> {
+        let here = self.robot.position();
+        let mut parent: IndexMap<usize> = IndexMap::default();
+        parent.insert(here, here);
+        let mut queue = VecDeque::from([here]);
+        let mut popped = 0u64;
+        while let Some(cube) = queue.pop_front() {
+            popped += 1;
+            if popped % 1024 == 0 {
+                self.robot.check_clock()?;
+            }
+            if !self.candidates(cube).is_empty() {
+                return Ok(Some(unwind(&parent, here, cube)));
+            }
+            for axis in 0..self.frame.dim() {
+                for forward in [false, true] {
+                    let Some(next) = self.frame.step(cube, axis, forward) else {
+                        continue;
+                    };
+                    if self.visited.get(next) && !parent.contains_key(&next) {
+                        parent.insert(next, cube);
+                        queue.push_back(next);
+                    }
+                }
+            }
+        }
+        Ok(None)
+    }
+}
+
+/// The path from `from` (excluded) to `to` (included) in a BFS parent map.
+fn unwind(parent: &IndexMap<usize>, from: usize, to: usize) -> Vec<usize> {
+    let mut path = vec![to];
+    let mut at = to;
+    while parent[&at] != from {
+        at = parent[&at];
+        path.push(at);
+    }
+    if to == from {
+        path.clear();
+    }
+    path.reverse();
+    path
+}

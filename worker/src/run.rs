@@ -1,0 +1,215 @@
+//! Running planners on one scene: one [`RunRecord`] per planner, checked against the
+//! scene's BFS statistics.
+//!
+//! Each planner gets a fresh [`Robot`] on the same scene and its own RNG seeded from the
+//! scene seed and its spec, so runs do not depend on each other, on their order or on the
+//! thread that runs them. A planner that panics ends in `error` with its message; the
+//! next planner still runs.
+
+use crate::generate::generate;
+use crate::planners::{Finish, Knowledge, Planner, RunContext};
+use crate::rng::{self, derive, hash_str};
+use crate::robot::{Halt, Limits, Robot};
+use crate::scene::Scene;
+use crate::scene_file::fingerprint;
+use crate::stats::scene_stats;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::Instant;
+use tactbench_schemas::record::{SceneColumns, SceneStats};
+use tactbench_schemas::{RunRecord, SceneRecord, SceneSpec, SpecError, Status, TACTBENCH_VERSION};
+
+/// One planner run: its row, and the cubes the robot occupied when asked for.
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    pub record: RunRecord,
+    /// Every cube occupied, start first, as box coordinates (−1 and `side` are the
+    /// padding layer of open scenes).
+    pub path: Option<Vec<Vec<i64>>>,
+}
+
+/// A scene with its row and the rows of its planner runs.
+#[derive(Clone, Debug)]
+pub struct SceneRun {
+    pub scene: SceneRecord,
+    pub runs: Vec<RunOutput>,
+}
+
+/// Which job a scene belongs to (left empty by local commands).
+#[derive(Clone, Debug, Default)]
+pub struct JobKey {
+    pub sweep: String,
+    pub job_id: String,
+    pub point: u32,
+    pub trial: u32,
+}
+
+/// Generates the scene of `spec` and runs every planner on it.
+pub fn run_spec(
+    spec: &SceneSpec,
+    planners: &[Box<dyn Planner>],
+    limits: Limits,
+    record_paths: bool,
+    key: &JobKey,
+) -> Result<SceneRun, SpecError> {
+    let started = Instant::now();
+    let scene = generate(spec)?;
+    let gen_ns = started.elapsed().as_nanos() as u64;
+    let columns = scene_columns(spec, &scene, key);
+    Ok(run_scene(&scene, columns, gen_ns, planners, limits, record_paths, key))
+}
+
+/// The scene columns of a generated scene.
+pub fn scene_columns(spec: &SceneSpec, scene: &Scene, key: &JobKey) -> SceneColumns {
+    SceneColumns {
+        job_id: key.job_id.clone(),
+        point: key.point,
+        trial: key.trial,
+        scene_seed: spec.seed,
+        fingerprint: fingerprint(scene),
+        sides: scene.frame().sides().to_vec(),
+        cells: scene.frame().box_cells(),
+        generator: spec.generator.name().to_string(),
+        density: spec.generator.density(),
+        generator_params: spec.generator.params_json(),
+        boundary: scene.boundary().as_str().to_string(),
+        placement: spec.placement.name().to_string(),
+    }
+}
+
+/// Runs every planner on a built scene.
+pub fn run_scene(
+    scene: &Scene,
+    columns: SceneColumns,
+    gen_ns: u64,
+    planners: &[Box<dyn Planner>],
+    limits: Limits,
+    record_paths: bool,
+    key: &JobKey,
+) -> SceneRun {
+    let stats = scene_stats(scene);
+    let dim = scene.dim() as u32;
+    let runs = planners
+        .iter()
+        .map(|planner| {
+            let mut output = run_planner(scene, &stats, planner.as_ref(), limits, record_paths, columns.scene_seed);
+            output.record.sweep = key.sweep.clone();
+            output.record.scene = columns.clone();
+            output
+        })
+        .collect();
+    let record = SceneRecord {
+        sweep: key.sweep.clone(),
+        dim,
+        start: scene.box_point(scene.start()),
+        goal: scene.box_point(scene.goal()),
+        blocked_cubes: stats.blocked_cubes,
+        reachable: stats.reachable,
+        shortest: stats.shortest,
+        manhattan: stats.manhattan,
+        surface: stats.surface,
+        surface_face: stats.surface_face,
+        surface_start: stats.surface_start,
+        gen_ns,
+        scene: columns,
+    };
+    SceneRun { scene: record, runs }
+}
+
+/// Runs one planner with a fresh robot and turns the outcome into a row.
+pub fn run_planner(
+    scene: &Scene,
+    stats: &SceneStats,
+    planner: &dyn Planner,
+    limits: Limits,
+    record_path: bool,
+    scene_seed: u64,
+) -> RunOutput {
+    let spec = planner.spec();
+    let mut robot = Robot::new(scene, limits, record_path);
+    let started = Instant::now();
+    let (status, error, report) = match planner.applicable(scene.dim()) {
+        Err(reason) => (Status::NotApplicable, Some(reason), Default::default()),
+        Ok(()) => {
+            let rng = rng::seeded(derive(scene_seed, hash_str(&spec)));
+            let mut run = RunContext::new(&mut robot, rng, planner.knowledge(), scene);
+            let outcome = catch_unwind(AssertUnwindSafe(|| planner.plan(&mut run)));
+            let report = run.report.clone();
+            let (status, error) = classify(outcome, robot.position() == scene.goal());
+            (status, error, report)
+        }
+    };
+    let wall_ns = started.elapsed().as_nanos() as u64;
+    let odometer = robot.odometer().clone();
+    let finished = matches!(status, Status::Reached | Status::NoPath);
+    let correct = match status {
+        Status::Reached | Status::NoPath => Some((status == Status::Reached) == stats.reachable),
+        Status::Error => Some(false),
+        _ => None,
+    };
+    let bound = 2 * stats.surface + stats.manhattan;
+    let tactile = planner.knowledge() == Knowledge::Tactile;
+    let split = |value: u64| planner.splits_moves().then_some(value);
+    let record = RunRecord {
+        sweep: String::new(),
+        dim: scene.dim() as u32,
+        scene: SceneColumns::default(),
+        planner: planner.name().to_string(),
+        planner_spec: spec,
+        status,
+        correct,
+        error,
+        moves: odometer.moves,
+        line_moves: split(odometer.line_moves),
+        search_moves: split(odometer.search_moves),
+        backtrack_moves: split(odometer.backtrack_moves),
+        surface_searches: report.surface_searches,
+        sensed_cubes: odometer.sensed_cubes,
+        memory_cubes: report.memory_cubes,
+        expanded: report.expanded,
+        manhattan: stats.manhattan,
+        shortest: stats.shortest,
+        surface: stats.surface,
+        surface_face: stats.surface_face,
+        surface_start: stats.surface_start,
+        bound,
+        within_bound: (tactile && finished).then_some(odometer.moves < bound),
+        wall_ns,
+        worker: String::new(),
+        host: String::new(),
+        tactbench_version: TACTBENCH_VERSION.to_string(),
+    };
+    let frame = scene.frame();
+    let path = robot
+        .take_path()
+        .map(|cubes| cubes.into_iter().map(|c| frame.coords(c)).collect());
+    RunOutput { record, path }
+}
+
+/// Maps a planner's outcome (or panic) to a status and error message.
+fn classify(
+    outcome: std::thread::Result<Result<Finish, Halt>>,
+    at_goal: bool,
+) -> (Status, Option<String>) {
+    match outcome {
+        Ok(Ok(Finish::Reached)) if at_goal => (Status::Reached, None),
+        Ok(Ok(Finish::Reached)) => (
+            Status::Error,
+            Some("planner reported reached but the robot is not at the goal".into()),
+        ),
+        Ok(Ok(Finish::NoPath)) => (Status::NoPath, None),
+        Ok(Err(Halt::StepLimit)) => (Status::StepLimit, None),
+        Ok(Err(Halt::TimeLimit)) => (Status::TimeLimit, None),
+        Ok(Err(Halt::Bug(message))) => (Status::Error, Some(message)),
+        Err(panic) => (Status::Error, Some(panic_message(panic.as_ref()))),
+    }
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(text) = payload.downcast_ref::<&str>() {
+        format!("panic: {text}")
+    } else if let Some(text) = payload.downcast_ref::<String>() {
+        format!("panic: {text}")
+    } else {
+        "panic with a non-text payload".into()
+    }
+}

@@ -1,0 +1,152 @@
+//! Scene statistics: reachability, shortest path, and boundary-cube counts (`S`).
+//!
+//! A boundary cube (paper, section 5) is a free cube that shares an edge or a face with a
+//! blocked cube: some blocked cube differs from it by ±1 in one or two coordinates. In
+//! open mode the free cubes just outside the box count; in walled mode the room's walls
+//! are blocked cubes like any other.
+
+use crate::bitset::BitSet;
+use crate::scene::Scene;
+use crate::search::{breadth_first, BfsTree};
+use std::convert::Infallible;
+use tactbench_schemas::record::SceneStats;
+
+/// Boundary cubes of a scene, by both definitions.
+pub struct Surface {
+    /// Free cubes sharing an edge or a face with a blocked cube.
+    pub edge_or_face: BitSet,
+    /// Free cubes sharing a face with a blocked cube.
+    pub face: BitSet,
+}
+
+/// Marks every boundary cube of the scene.
+pub fn boundary_cubes(scene: &Scene) -> Surface {
+    let frame = scene.frame();
+    let mut edge_or_face = BitSet::new(frame.len());
+    let mut face = BitSet::new(frame.len());
+    let near: Vec<_> = frame.around().iter().filter(|o| o.nonzero <= 2).collect();
+    for cube in frame.box_indices() {
+        if !scene.is_blocked(cube) {
+            continue;
+        }
+        // Box cubes are never on the frame's rim, so every offset stays inside it.
+        for offset in &near {
+            let neighbour = cube.wrapping_add_signed(offset.step);
+            if !scene.is_blocked(neighbour) {
+                edge_or_face.set(neighbour, true);
+                if offset.nonzero == 1 {
+                    face.set(neighbour, true);
+                }
+            }
+        }
+    }
+    if scene.outside_is_blocked() {
+        mark_cubes_against_walls(scene, &mut edge_or_face, &mut face);
+    }
+    Surface { edge_or_face, face }
+}
+
+/// In a room, a free box cube touches a wall cube by an edge or a face exactly when one of
+/// its coordinates is on the box's extreme layer, and then it touches one by a face.
+fn mark_cubes_against_walls(scene: &Scene, edge_or_face: &mut BitSet, face: &mut BitSet) {
+    let frame = scene.frame();
+    let mut coords = vec![0i64; frame.dim()];
+    for cube in frame.box_indices() {
+        if scene.is_blocked(cube) {
+            continue;
+        }
+        frame.write_coords(cube, &mut coords);
+        let on_wall = coords
+            .iter()
+            .zip(frame.sides())
+            .any(|(&c, &side)| c == 0 || c == i64::from(side) - 1);
+        if on_wall {
+            edge_or_face.set(cube, true);
+            face.set(cube, true);
+        }
+    }
+}
+
+/// The start's component (full BFS, not stopped at the goal).
+pub fn start_component(scene: &Scene) -> BfsTree {
+    match breadth_first::<Infallible>(scene, false, || Ok(())) {
+        Ok(tree) => tree,
+        Err(never) => match never {},
+    }
+}
+
+/// Everything the scenes table records about a scene's geometry.
+pub fn scene_stats(scene: &Scene) -> SceneStats {
+    let component = start_component(scene);
+    let surface = boundary_cubes(scene);
+    let shortest = component
+        .path_to(scene.goal())
+        .map(|path| path.len() as u64 - 1);
+    let surface_start = surface
+        .edge_or_face
+        .ones()
+        .filter(|&cube| component.reached(cube))
+        .count() as u64;
+    SceneStats {
+        manhattan: scene.manhattan(),
+        shortest,
+        reachable: shortest.is_some(),
+        blocked_cubes: scene.blocked_cubes(),
+        surface: surface.edge_or_face.count_ones(),
+        surface_face: surface.face.count_ones(),
+        surface_start,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tactbench_schemas::Boundary;
+
+    fn single_blocked_cube(dim: usize) -> Scene {
+        let sides = vec![5u32; dim];
+        let mut scene =
+            Scene::empty(&sides, Boundary::Open, &vec![0; dim], &vec![4; dim]).unwrap();
+        let centre = scene.frame().index_of_box_point(&vec![2; dim]);
+        scene.set_blocked(centre, true);
+        scene
+    }
+
+    #[test]
+    fn a_single_blocked_cube_has_2n_squared_boundary_cubes_and_2n_faces() {
+        for dim in 1..=6 {
+            let stats = scene_stats(&single_blocked_cube(dim));
+            let n = dim as u64;
+            assert_eq!(stats.surface, 2 * n * n, "dim {dim}");
+            assert_eq!(stats.surface_face, 2 * n, "dim {dim}");
+            assert_eq!(stats.surface_start, 2 * n * n, "dim {dim}");
+            assert_eq!(stats.blocked_cubes, 1);
+        }
+    }
+
+    #[test]
+    fn walls_of_a_room_make_its_outer_layer_boundary() {
+        let scene = Scene::empty(&[4, 3], Boundary::Walled, &[0, 0], &[3, 2]).unwrap();
+        let stats = scene_stats(&scene);
+        // every cube of a 4×3 room touches a wall except the 2×1 core
+        assert_eq!(stats.surface, 10);
+        assert_eq!(stats.surface_face, 10);
+        assert_eq!(stats.shortest, Some(5));
+    }
+
+    #[test]
+    fn open_scenes_can_be_walked_around_outside_the_box() {
+        let mut scene = Scene::empty(&[3, 3], Boundary::Open, &[0, 1], &[2, 1]).unwrap();
+        for y in 0..3 {
+            let cube = scene.frame().index_of_box_point(&[1, y]);
+            scene.set_blocked(cube, true);
+        }
+        assert_eq!(scene_stats(&scene).shortest, Some(6));
+        let mut room = Scene::empty(&[3, 3], Boundary::Walled, &[0, 1], &[2, 1]).unwrap();
+        for y in 0..3 {
+            let cube = room.frame().index_of_box_point(&[1, y]);
+            room.set_blocked(cube, true);
+        }
+        assert_eq!(scene_stats(&room).shortest, None);
+    }
+}
