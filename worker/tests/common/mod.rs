@@ -1,0 +1,103 @@
+//! Checks shared by the worker's integration tests: every run against the BFS oracle and
+//! every path cube by cube.
+
+#![allow(dead_code)]
+
+use tactbench_schemas::{Status, SceneSpec};
+use tactbench_worker::planners::{planner_from_spec, Planner};
+use tactbench_worker::robot::Limits;
+use tactbench_worker::run::{run_spec, JobKey, RunOutput, SceneRun};
+use tactbench_worker::scene::Scene;
+
+/// Every planner variant the oracle tests run.
+pub const ALL_SPECS: &[&str] = &[
+    "bfs",
+    "makepath",
+    "makepath:choice=ordered",
+    "makepath:choice=random",
+    "makepath:backtrack=tree",
+    "makepath:backtrack=tree,choice=ordered",
+    "makepath:backtrack=tree,choice=random",
+    "bug2",
+    "bug2:hand=right",
+];
+
+pub fn all_planners() -> Vec<Box<dyn Planner>> {
+    ALL_SPECS.iter().map(|s| planner_from_spec(s).unwrap()).collect()
+}
+
+/// Runs every planner on the spec's scene with paths recorded and default limits.
+pub fn run_all(spec: &SceneSpec) -> SceneRun {
+    run_spec(spec, &all_planners(), Limits::default(), true, &JobKey::default())
+        .unwrap_or_else(|e| panic!("{spec:?}: {e}"))
+}
+
+/// Everything that must hold for one run; returns the problems found.
+pub fn problems(scene: &Scene, run: &RunOutput) -> Vec<String> {
+    let r = &run.record;
+    let mut out = Vec::new();
+    let reachable = r.shortest.is_some();
+    match r.status {
+        Status::Reached if reachable => {}
+        Status::NoPath if !reachable => {}
+        Status::NotApplicable if r.planner == "bug2" && r.dim != 2 => return out,
+        other => out.push(format!(
+            "status {other:?} but bfs says reachable = {reachable} (error: {:?})",
+            r.error
+        )),
+    }
+    if r.correct != Some(true) {
+        out.push(format!("correct = {:?}", r.correct));
+    }
+    if let (Some(l), Some(s), Some(b)) = (r.line_moves, r.search_moves, r.backtrack_moves) {
+        if l + s + b != r.moves {
+            out.push(format!("line {l} + search {s} + backtrack {b} != moves {}", r.moves));
+        }
+    } else if r.planner != "bfs" {
+        out.push("move split missing".into());
+    }
+    let Some(path) = &run.path else {
+        out.push("no path recorded".into());
+        return out;
+    };
+    out.extend(path_problems(scene, path, r.status == Status::Reached));
+    if path.len() as u64 != r.moves + 1 {
+        out.push(format!("path has {} cubes but moves = {}", path.len(), r.moves));
+    }
+    if let (Status::Reached, Some(shortest)) = (r.status, r.shortest) {
+        if r.moves < shortest {
+            out.push(format!("moves {} shorter than bfs shortest {shortest}", r.moves));
+        }
+        if r.planner == "bfs" && r.moves != shortest {
+            out.push(format!("bfs moves {} != shortest {shortest}", r.moves));
+        }
+    }
+    out
+}
+
+/// Checks a path cube by cube: starts at start, face steps, free cubes, ends at goal.
+pub fn path_problems(scene: &Scene, path: &[Vec<i64>], reached: bool) -> Vec<String> {
+    let frame = scene.frame();
+    let mut out = Vec::new();
+    let start = frame.coords(scene.start());
+    let goal = frame.coords(scene.goal());
+    if path.first() != Some(&start) {
+        out.push(format!("path starts at {:?}, not the start {start:?}", path.first()));
+    }
+    if reached && path.last() != Some(&goal) {
+        out.push(format!("path ends at {:?}, not the goal {goal:?}", path.last()));
+    }
+    for (i, cube) in path.iter().enumerate() {
+        match frame.index(cube) {
+            Some(index) if !scene.is_blocked(index) => {}
+            _ => out.push(format!("path cube {i} {cube:?} is blocked or outside the frame")),
+        }
+    }
+    for (i, pair) in path.windows(2).enumerate() {
+        let l1: i64 = pair[0].iter().zip(&pair[1]).map(|(a, b)| (a - b).abs()).sum();
+        if l1 != 1 {
+            out.push(format!("step {i} from {:?} to {:?} is not a face move", pair[0], pair[1]));
+        }
+    }
+    out
+}

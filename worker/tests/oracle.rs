@@ -1,0 +1,136 @@
+//! Property test: on thousands of generated scenes (n = 2..6, every generator, both
+//! boundaries, densities up to mostly-unreachable), every makepath variant and bug2 in
+//! 2-D report `reached` exactly when BFS finds a path and `no_path` exactly when it does
+//! not, within the default limits, and every path is valid cube by cube.
+//!
+//! Run with `--nocapture` to see the share of makepath runs within `moves < 2S + d`, per
+//! variant and dimension (a finding, not an assertion).
+
+mod common;
+
+use common::{problems, run_all};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
+use tactbench_worker::generate::generate;
+
+/// Side ranges per dimension: small enough for thousands of runs, large enough for
+/// non-trivial obstacles.
+fn sides_for(dim: u32, pick: u64) -> Vec<u32> {
+    let (low, high) = match dim {
+        2 => (6, 22),
+        3 => (5, 11),
+        4 => (4, 7),
+        5 => (3, 5),
+        _ => (3, 4),
+    };
+    let span = high - low + 1;
+    (0..dim)
+        .map(|axis| low + ((pick >> (4 * axis)) % span as u64) as u32)
+        .collect()
+}
+
+const DENSITIES: &[f64] = &[0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.8];
+
+fn generator_for(kind: usize, density: f64, sides: &[u32]) -> Generator {
+    let small = *sides.iter().min().unwrap();
+    match kind {
+        0 => Generator::Uniform { density },
+        1 => Generator::Boxes { density, max_side: (small / 3).max(1) },
+        2 => Generator::Balls { density, max_radius: (small / 4).max(1) },
+        3 => Generator::Maze,
+        4 => Generator::Trap { radius: small / 3 },
+        5 => Generator::Shell { radius: small / 3 },
+        _ => Generator::Empty,
+    }
+}
+
+/// The case list: a deterministic spread over dimension, generator, density, boundary
+/// and placement.
+fn cases() -> Vec<SceneSpec> {
+    let mut out = Vec::new();
+    let mut seed = 0u64;
+    for dim in 2..=6u32 {
+        let per_dim = if dim == 2 { 560 } else { 400 };
+        for i in 0..per_dim {
+            seed += 1;
+            let pick = tactbench_worker::rng::derive(seed, 77);
+            let sides = sides_for(dim, pick);
+            let kind = i % 7;
+            let density = DENSITIES[(i / 7) % DENSITIES.len()];
+            let boundary = if (i / 56) % 2 == 0 { Boundary::Open } else { Boundary::Walled };
+            let placement = if (i / 112) % 2 == 0 || kind >= 4 {
+                Placement::Corners
+            } else {
+                Placement::Random { min_distance: 2 }
+            };
+            out.push(SceneSpec {
+                dim,
+                generator: generator_for(kind, density, &sides),
+                sides,
+                boundary,
+                placement,
+                seed,
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
+    let specs: Vec<SceneSpec> = cases()
+        .into_iter()
+        .filter(|spec| generate(spec).is_ok())
+        .collect();
+    assert!(specs.len() >= 2000, "only {} usable scenes", specs.len());
+    let results: Vec<_> = specs
+        .par_iter()
+        .map(|spec| {
+            let scene = generate(spec).unwrap();
+            let run = run_all(spec);
+            let found: Vec<String> = run
+                .runs
+                .iter()
+                .flat_map(|r| {
+                    problems(&scene, r)
+                        .into_iter()
+                        .map(move |p| format!("{}: {p}", r.record.planner_spec))
+                })
+                .collect();
+            (spec.clone(), run, found)
+        })
+        .collect();
+
+    let mut failures = Vec::new();
+    let mut reachable = [0usize; 2];
+    let mut within: BTreeMap<(String, u32), (u64, u64)> = BTreeMap::new();
+    let mut by_generator: BTreeMap<(&'static str, bool), usize> = BTreeMap::new();
+    for (spec, run, found) in &results {
+        reachable[usize::from(run.scene.reachable)] += 1;
+        *by_generator.entry((spec.generator.name(), run.scene.reachable)).or_default() += 1;
+        for p in found {
+            failures.push(format!("{spec:?}\n    {p}"));
+        }
+        for r in &run.runs {
+            if let Some(ok) = r.record.within_bound {
+                let entry = within.entry((r.record.planner_spec.clone(), r.record.dim)).or_default();
+                entry.0 += u64::from(ok);
+                entry.1 += 1;
+            }
+        }
+    }
+    eprintln!("scenes: {} ({} reachable, {} unreachable)", results.len(), reachable[1], reachable[0]);
+    eprintln!("by generator (name, reachable) -> scenes: {by_generator:?}");
+    eprintln!("share of runs with moves < 2S + d:");
+    for ((spec, dim), (ok, total)) in &within {
+        eprintln!("  {spec:<40} dim {dim}: {ok:>4}/{total:<4} = {:5.1}%", 100.0 * *ok as f64 / *total as f64);
+    }
+    assert!(reachable[0] >= 200 && reachable[1] >= 200, "both outcomes must be well represented: {reachable:?}");
+    assert!(
+        failures.is_empty(),
+        "{} problems, first ones:\n{}",
+        failures.len(),
+        failures.iter().take(15).cloned().collect::<Vec<_>>().join("\n")
+    );
+}
