@@ -1,0 +1,161 @@
+//! Scene options shared by `plan` and `scene export`, and how they become a scene.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use tactbench_schemas::record::SceneColumns;
+use tactbench_schemas::scene::format_list;
+use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
+use tactbench_worker::generate::generate;
+use tactbench_worker::run::{scene_columns, JobKey};
+use tactbench_worker::scene::Scene;
+use tactbench_worker::scene_file::{self, fingerprint};
+
+#[derive(Args, Debug)]
+#[command(next_help_heading = "Scene")]
+pub struct SceneArgs {
+    /// Dimension n (1..=8).
+    #[arg(long, default_value_t = 3)]
+    pub dim: u32,
+    /// Side of the box on every axis.
+    #[arg(long, conflicts_with = "sides")]
+    pub side: Option<u32>,
+    /// Sides per axis, comma-separated (e.g. 64,32).
+    #[arg(long, value_delimiter = ',')]
+    pub sides: Option<Vec<u32>>,
+    /// Obstacle generator: empty, uniform, boxes, balls, maze, trap, shell.
+    #[arg(long, default_value = "uniform")]
+    pub generator: String,
+    /// Target share of blocked cubes (uniform, boxes, balls), in [0, 1].
+    #[arg(long, default_value_t = 0.2)]
+    pub density: f64,
+    /// Largest box side (boxes) [default: side / 4, at least 1].
+    #[arg(long)]
+    pub max_side: Option<u32>,
+    /// Largest ball radius (balls) [default: side / 6, at least 1].
+    #[arg(long)]
+    pub max_radius: Option<u32>,
+    /// Inner radius of the trap or shell around the goal (shrinks to fit) [default: side / 4].
+    #[arg(long)]
+    pub radius: Option<u32>,
+    /// What lies outside the box: open (free) or walled (blocked).
+    #[arg(long, default_value = "open")]
+    pub boundary: String,
+    /// Start and goal: corners (opposite corners inset by one) or random.
+    #[arg(long, default_value = "corners")]
+    pub placement: String,
+    /// Smallest L1 distance between random start and goal [default: half the largest].
+    #[arg(long)]
+    pub min_distance: Option<u64>,
+    /// Start cube, 0-based, comma-separated (overrides --placement).
+    #[arg(long, value_delimiter = ',', requires = "goal")]
+    pub start: Option<Vec<u32>>,
+    /// Goal cube, 0-based, comma-separated (overrides --placement).
+    #[arg(long, value_delimiter = ',', requires = "start")]
+    pub goal: Option<Vec<u32>>,
+    /// Scene seed (same seed and options, same scene on every machine).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Read the scene from an exported tactbench-scene JSON file instead.
+    #[arg(long, conflicts_with_all = ["map", "generator", "start", "goal"])]
+    pub scene: Option<String>,
+    /// Read obstacles from a MovingAI .map (2-D) or .3dmap (3-D) file.
+    #[arg(long)]
+    pub map: Option<String>,
+}
+
+/// A built scene with the columns that describe it.
+pub struct BuiltScene {
+    pub scene: Scene,
+    pub columns: SceneColumns,
+    pub gen_ns: u64,
+}
+
+impl SceneArgs {
+    /// Builds the scene the options describe, or says which option is wrong.
+    pub fn build(&self) -> Result<BuiltScene> {
+        let started = std::time::Instant::now();
+        if let Some(path) = &self.scene {
+            return self.read_scene_file(path);
+        }
+        let spec = self.spec()?;
+        let scene = generate(&spec).map_err(anyhow::Error::msg)?;
+        let gen_ns = started.elapsed().as_nanos() as u64;
+        let columns = scene_columns(&spec, &scene, &JobKey::default());
+        Ok(BuiltScene { scene, columns, gen_ns })
+    }
+
+    fn read_scene_file(&self, path: &str) -> Result<BuiltScene> {
+        let started = std::time::Instant::now();
+        let text = std::fs::read_to_string(path).with_context(|| format!("scene file {path}"))?;
+        let scene = scene_file::parse(&text)
+            .map_err(|e| anyhow::anyhow!("scene file {path}: {e}"))?;
+        let columns = SceneColumns {
+            scene_seed: self.seed,
+            fingerprint: fingerprint(&scene),
+            sides: scene.frame().sides().to_vec(),
+            cells: scene.frame().box_cells(),
+            generator: "file".into(),
+            generator_params: serde_json::json!({ "path": path }).to_string(),
+            boundary: scene.boundary().as_str().into(),
+            placement: "fixed".into(),
+            ..SceneColumns::default()
+        };
+        let gen_ns = started.elapsed().as_nanos() as u64;
+        Ok(BuiltScene { scene, columns, gen_ns })
+    }
+
+    /// The scene spec the options describe (validated when the scene is generated).
+    pub fn spec(&self) -> Result<SceneSpec> {
+        let sides = match (&self.sides, self.side) {
+            (Some(sides), _) => sides.clone(),
+            (None, side) => vec![side.unwrap_or(16); self.dim as usize],
+        };
+        if self.sides.is_some() && sides.len() != self.dim as usize && self.map.is_none() {
+            bail!(
+                "sides = {}: has {} entries but dim is {} (pass --dim too)",
+                format_list(&sides),
+                sides.len(),
+                self.dim
+            );
+        }
+        let small = sides.iter().copied().min().unwrap_or(1);
+        let generator = match &self.map {
+            Some(path) => Generator::Map { path: path.clone() },
+            None => self.generator(small)?,
+        };
+        let boundary = Boundary::parse(&self.boundary).map_err(anyhow::Error::msg)?;
+        let placement = match (&self.start, &self.goal) {
+            (Some(start), Some(goal)) => Placement::Fixed { start: start.clone(), goal: goal.clone() },
+            _ => self.placement(&sides)?,
+        };
+        Ok(SceneSpec { dim: self.dim, sides, boundary, placement, generator, seed: self.seed })
+    }
+
+    fn generator(&self, small: u32) -> Result<Generator> {
+        let density = self.density;
+        Ok(match self.generator.as_str() {
+            "empty" => Generator::Empty,
+            "uniform" => Generator::Uniform { density },
+            "boxes" => Generator::Boxes { density, max_side: self.max_side.unwrap_or((small / 4).max(1)) },
+            "balls" => Generator::Balls { density, max_radius: self.max_radius.unwrap_or((small / 6).max(1)) },
+            "maze" => Generator::Maze,
+            "trap" => Generator::Trap { radius: self.radius.unwrap_or(small / 4) },
+            "shell" => Generator::Shell { radius: self.radius.unwrap_or(small / 4) },
+            "map" => bail!("generator = map: give the file with --map FILE"),
+            other => bail!(
+                "generator = {other}: unknown (known: empty, uniform, boxes, balls, maze, trap, shell; or --map FILE)"
+            ),
+        })
+    }
+
+    fn placement(&self, sides: &[u32]) -> Result<Placement> {
+        match self.placement.as_str() {
+            "corners" => Ok(Placement::Corners),
+            "random" => {
+                let span: u64 = sides.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
+                Ok(Placement::Random { min_distance: self.min_distance.unwrap_or(span / 2) })
+            }
+            other => bail!("placement = {other}: expected `corners` or `random` (or --start and --goal)"),
+        }
+    }
+}
