@@ -7,12 +7,44 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 const RUN_COLUMNS: &[&str] = &[
-    "sweep", "dim", "job_id", "point", "trial", "scene_seed", "fingerprint", "sides", "cells",
-    "generator", "density", "generator_params", "boundary", "placement", "planner",
-    "planner_spec", "status", "correct", "error", "moves", "line_moves", "search_moves",
-    "backtrack_moves", "surface_searches", "sensed_cubes", "memory_cubes", "expanded",
-    "manhattan", "shortest", "surface", "surface_face", "surface_start", "bound",
-    "within_bound", "wall_ns", "worker", "host", "tactbench_version",
+    "sweep",
+    "dim",
+    "job_id",
+    "point",
+    "trial",
+    "scene_seed",
+    "fingerprint",
+    "sides",
+    "cells",
+    "generator",
+    "density",
+    "generator_params",
+    "boundary",
+    "placement",
+    "planner",
+    "planner_spec",
+    "status",
+    "correct",
+    "error",
+    "moves",
+    "line_moves",
+    "search_moves",
+    "backtrack_moves",
+    "surface_searches",
+    "sensed_cubes",
+    "memory_cubes",
+    "expanded",
+    "manhattan",
+    "shortest",
+    "surface",
+    "surface_face",
+    "surface_start",
+    "bound",
+    "within_bound",
+    "wall_ns",
+    "worker",
+    "host",
+    "tactbench_version",
 ];
 
 fn tactbench(args: &[&str]) -> Output {
@@ -60,7 +92,10 @@ impl Drop for TempDir {
 
 fn json_lines(output: &Output) -> Vec<Value> {
     assert!(output.status.success(), "stderr: {}", stderr(output));
-    stdout(output).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    stdout(output)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 /// The bad-input contract: exit status 1, one line on stderr starting `error:` and
@@ -69,8 +104,15 @@ fn assert_refused(args: &[&str], needle: &str) {
     let output = tactbench(args);
     let err = stderr(&output);
     assert_eq!(output.status.code(), Some(1), "{args:?}: {err}");
-    assert_eq!(err.lines().count(), 1, "{args:?}: one line expected, got {err:?}");
-    assert!(err.starts_with("error: ") && err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+    assert_eq!(
+        err.lines().count(),
+        1,
+        "{args:?}: one line expected, got {err:?}"
+    );
+    assert!(
+        err.starts_with("error: ") && err.contains(needle),
+        "{args:?}: {err:?} lacks {needle:?}"
+    );
     assert!(!err.contains("panicked"), "{args:?}: {err}");
 }
 
@@ -80,7 +122,10 @@ fn plan_prints_a_table_with_every_default_planner() {
     assert!(output.status.success(), "{}", stderr(&output));
     let text = stdout(&output);
     for name in ["bfs", "makepath", "bug2"] {
-        assert!(text.lines().any(|l| l.starts_with(name)), "{name} missing in\n{text}");
+        assert!(
+            text.lines().any(|l| l.starts_with(name)),
+            "{name} missing in\n{text}"
+        );
     }
     assert!(text.contains("surface S ="), "{text}");
 }
@@ -88,9 +133,23 @@ fn plan_prints_a_table_with_every_default_planner() {
 #[test]
 fn plan_json_has_exactly_the_run_columns_and_valid_paths() {
     let output = tactbench(&[
-        "plan", "--dim", "3", "--side", "8", "--generator", "boxes", "--density", "0.3",
-        "--json", "--with-path", "--planner", "bfs", "--planner", "makepath:backtrack=tree",
-        "--planner", "bug2",
+        "plan",
+        "--dim",
+        "3",
+        "--side",
+        "8",
+        "--generator",
+        "boxes",
+        "--density",
+        "0.3",
+        "--json",
+        "--with-path",
+        "--planner",
+        "bfs",
+        "--planner",
+        "makepath:backtrack=tree",
+        "--planner",
+        "bug2",
     ]);
     let runs = json_lines(&output);
     assert_eq!(runs.len(), 3);
@@ -98,7 +157,12 @@ fn plan_json_has_exactly_the_run_columns_and_valid_paths() {
     expected.push("path");
     expected.sort_unstable();
     for run in &runs {
-        let mut keys: Vec<&str> = run.as_object().unwrap().keys().map(String::as_str).collect();
+        let mut keys: Vec<&str> = run
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
         keys.sort_unstable();
         assert_eq!(keys, expected);
     }
@@ -111,8 +175,18 @@ fn plan_json_has_exactly_the_run_columns_and_valid_paths() {
         let path = run["path"].as_array().unwrap();
         assert_eq!(path.len() as u64, run["moves"].as_u64().unwrap() + 1);
         for pair in path.windows(2) {
-            let a: Vec<i64> = pair[0].as_array().unwrap().iter().map(|v| v.as_i64().unwrap()).collect();
-            let b: Vec<i64> = pair[1].as_array().unwrap().iter().map(|v| v.as_i64().unwrap()).collect();
+            let a: Vec<i64> = pair[0]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_i64().unwrap())
+                .collect();
+            let b: Vec<i64> = pair[1]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_i64().unwrap())
+                .collect();
             assert_eq!(a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<i64>(), 1);
         }
         if run["status"] == "reached" {
@@ -132,8 +206,22 @@ fn exported_scenes_read_back_to_the_same_scene() {
     let dir = TempDir::new("export");
     let out = dir.path("scene.json");
     let export = tactbench(&[
-        "scene", "export", "--dim", "4", "--side", "5", "--generator", "balls", "--density", "0.3",
-        "--boundary", "walled", "--seed", "9", "--out", &out,
+        "scene",
+        "export",
+        "--dim",
+        "4",
+        "--side",
+        "5",
+        "--generator",
+        "balls",
+        "--density",
+        "0.3",
+        "--boundary",
+        "walled",
+        "--seed",
+        "9",
+        "--out",
+        &out,
     ]);
     assert!(export.status.success(), "{}", stderr(&export));
     let file: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
@@ -141,8 +229,20 @@ fn exported_scenes_read_back_to_the_same_scene() {
     assert_eq!(file["version"], 1);
     assert_eq!(file["boundary"], "walled");
     let generated = json_lines(&tactbench(&[
-        "plan", "--dim", "4", "--side", "5", "--generator", "balls", "--density", "0.3",
-        "--boundary", "walled", "--seed", "9", "--json",
+        "plan",
+        "--dim",
+        "4",
+        "--side",
+        "5",
+        "--generator",
+        "balls",
+        "--density",
+        "0.3",
+        "--boundary",
+        "walled",
+        "--seed",
+        "9",
+        "--json",
     ]));
     let reread = json_lines(&tactbench(&["plan", "--scene", &out, "--json"]));
     assert_eq!(reread[0]["fingerprint"], file["fingerprint"]);
@@ -156,18 +256,39 @@ fn exported_scenes_read_back_to_the_same_scene() {
 fn a_2d_scene_exports_as_a_movingai_map_and_plans_the_same() {
     let dir = TempDir::new("map");
     let out = dir.path("scene.map");
-    let args = ["--dim", "2", "--side", "14", "--generator", "maze", "--boundary", "walled"];
+    let args = [
+        "--dim",
+        "2",
+        "--side",
+        "14",
+        "--generator",
+        "maze",
+        "--boundary",
+        "walled",
+    ];
     let mut export_args = vec!["scene", "export"];
     export_args.extend(args);
     export_args.extend(["--out", &out]);
     assert!(tactbench(&export_args).status.success());
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.starts_with("type octile\nheight 14\nwidth 14\nmap\n"), "{text}");
+    assert!(
+        text.starts_with("type octile\nheight 14\nwidth 14\nmap\n"),
+        "{text}"
+    );
     let mut plan_args = vec!["plan", "--json"];
     plan_args.extend(args);
     let generated = json_lines(&tactbench(&plan_args));
     let from_map = json_lines(&tactbench(&[
-        "plan", "--map", &out, "--start", "1,1", "--goal", "12,12", "--boundary", "walled", "--json",
+        "plan",
+        "--map",
+        &out,
+        "--start",
+        "1,1",
+        "--goal",
+        "12,12",
+        "--boundary",
+        "walled",
+        "--json",
     ]));
     assert_eq!(from_map[0]["fingerprint"], generated[0]["fingerprint"]);
     assert_eq!(from_map[1]["moves"], generated[1]["moves"]);
@@ -186,26 +307,45 @@ fn a_zero_side_is_refused() {
 
 #[test]
 fn too_many_cells_are_refused_before_allocating() {
-    assert_refused(&["plan", "--dim", "8", "--side", "100"], "more than 120000000 cubes");
+    assert_refused(
+        &["plan", "--dim", "8", "--side", "100"],
+        "more than 120000000 cubes",
+    );
 }
 
 #[test]
 fn density_outside_the_unit_interval_is_refused() {
     assert_refused(&["plan", "--density", "1.5"], "density = 1.5");
-    assert_refused(&["plan", "--density=-0.2", "--generator", "boxes"], "density = -0.2");
+    assert_refused(
+        &["plan", "--density=-0.2", "--generator", "boxes"],
+        "density = -0.2",
+    );
 }
 
 #[test]
 fn start_or_goal_outside_the_box_is_refused() {
-    assert_refused(&["plan", "--dim", "2", "--side", "5", "--start", "0,0", "--goal", "5,1"], "goal = 5,1");
-    assert_refused(&["plan", "--dim", "2", "--side", "5", "--start", "0,0,0", "--goal", "1,1"], "start = 0,0,0");
+    assert_refused(
+        &[
+            "plan", "--dim", "2", "--side", "5", "--start", "0,0", "--goal", "5,1",
+        ],
+        "goal = 5,1",
+    );
+    assert_refused(
+        &[
+            "plan", "--dim", "2", "--side", "5", "--start", "0,0,0", "--goal", "1,1",
+        ],
+        "start = 0,0,0",
+    );
 }
 
 #[test]
 fn blocked_start_or_goal_is_refused() {
     let dir = TempDir::new("blocked");
     let map = dir.file("m.map", "type octile\nheight 2\nwidth 3\nmap\n.@.\n...\n");
-    assert_refused(&["plan", "--map", &map, "--start", "1,0", "--goal", "2,1"], "start = 1,0");
+    assert_refused(
+        &["plan", "--map", &map, "--start", "1,0", "--goal", "2,1"],
+        "start = 1,0",
+    );
     let scene = dir.file(
         "s.json",
         r#"{"format":"tactbench-scene","version":1,"dim":2,"sides":[3,3],"boundary":"open","start":[0,0],"goal":[2,2],"blocked":[[2,2]],"fingerprint":"0"}"#,
@@ -216,8 +356,14 @@ fn blocked_start_or_goal_is_refused() {
 #[test]
 fn unknown_planners_and_parameters_are_refused() {
     assert_refused(&["plan", "--planner", "astar"], "unknown planner `astar`");
-    assert_refused(&["plan", "--planner", "makepath:speed=fast"], "unknown parameter `speed`");
-    assert_refused(&["plan", "--planner", "bug2:hand=middle"], "`hand` = `middle`");
+    assert_refused(
+        &["plan", "--planner", "makepath:speed=fast"],
+        "unknown parameter `speed`",
+    );
+    assert_refused(
+        &["plan", "--planner", "bug2:hand=middle"],
+        "`hand` = `middle`",
+    );
     assert_refused(&["plan", "--planner", "makepath:tree"], "not key=value");
 }
 
@@ -225,22 +371,37 @@ fn unknown_planners_and_parameters_are_refused() {
 fn malformed_or_truncated_maps_are_refused() {
     let dir = TempDir::new("maps");
     let truncated = dir.file("t.map", "type octile\nheight 3\nwidth 2\nmap\n..\n.@\n");
-    assert_refused(&["plan", "--map", &truncated], "the grid has 2 rows, the header says 3");
+    assert_refused(
+        &["plan", "--map", &truncated],
+        "the grid has 2 rows, the header says 3",
+    );
     let bad_cell = dir.file("c.map", "type octile\nheight 1\nwidth 2\nmap\n.#\n");
-    assert_refused(&["plan", "--map", &bad_cell], "line 5, column 2: unknown map cell `#`");
+    assert_refused(
+        &["plan", "--map", &bad_cell],
+        "line 5, column 2: unknown map cell `#`",
+    );
     let bad_header = dir.file("h.map", "type octile\nheight x\n");
     assert_refused(&["plan", "--map", &bad_header], "line 2");
     let voxels = dir.file("v.3dmap", "voxel 4 4 4\n1 2 3\n1 2\n");
     assert_refused(&["plan", "--map", &voxels], "line 3: expected `x y z`");
     let outside = dir.file("o.3dmap", "voxel 4 4 4\n1 2 4\n");
-    assert_refused(&["plan", "--map", &outside], "line 2: voxel 1 2 4 is outside the map");
-    assert_refused(&["plan", "--map", &dir.path("missing.map")], "cannot be read");
+    assert_refused(
+        &["plan", "--map", &outside],
+        "line 2: voxel 1 2 4 is outside the map",
+    );
+    assert_refused(
+        &["plan", "--map", &dir.path("missing.map")],
+        "cannot be read",
+    );
 }
 
 #[test]
 fn malformed_or_truncated_scene_files_are_refused() {
     let dir = TempDir::new("scenes");
-    let truncated = dir.file("t.json", r#"{"format":"tactbench-scene","version":1,"dim":2,"#);
+    let truncated = dir.file(
+        "t.json",
+        r#"{"format":"tactbench-scene","version":1,"dim":2,"#,
+    );
     assert_refused(&["plan", "--scene", &truncated], "EOF while parsing");
     let wrong_type = dir.file(
         "w.json",

@@ -45,14 +45,28 @@ pub struct ExportArgs {
 
 /// `tactbench plan`: one scene, every requested planner.
 pub fn plan(args: &PlanArgs) -> Result<()> {
-    if !(args.max_seconds >= 0.0) {
-        bail!("max_seconds = {}: must be a number of seconds ≥ 0", args.max_seconds);
+    if args.max_seconds.is_nan() || args.max_seconds < 0.0 {
+        bail!(
+            "max_seconds = {}: must be a number of seconds ≥ 0",
+            args.max_seconds
+        );
     }
     let built = args.scene.build()?;
     let dim = built.scene.dim();
     let planners = choose_planners(&args.planners, dim)?;
-    let limits = Limits { max_moves: args.max_moves, max_seconds: args.max_seconds };
-    let run = run_scene(&built.scene, built.columns, built.gen_ns, &planners, limits, args.with_path, &JobKey::default());
+    let limits = Limits {
+        max_moves: args.max_moves,
+        max_seconds: args.max_seconds,
+    };
+    let run = run_scene(
+        &built.scene,
+        built.columns,
+        built.gen_ns,
+        &planners,
+        limits,
+        args.with_path,
+        &JobKey::default(),
+    );
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if args.json {
@@ -87,7 +101,10 @@ struct JsonLine<'a> {
 }
 
 fn write_json_line(out: &mut impl Write, output: &RunOutput) -> Result<()> {
-    let line = JsonLine { record: &output.record, path: output.path.as_ref() };
+    let line = JsonLine {
+        record: &output.record,
+        path: output.path.as_ref(),
+    };
     serde_json::to_writer(&mut *out, &line)?;
     writeln!(out)?;
     Ok(())
@@ -98,9 +115,17 @@ fn write_table(out: &mut impl Write, run: &SceneRun) -> Result<()> {
     writeln!(
         out,
         "scene {} dim {} sides {:?} {} {} boundary, {} blocked of {} cubes",
-        s.scene.fingerprint, s.dim, s.scene.sides, s.scene.generator, s.scene.boundary, s.blocked_cubes, s.scene.cells
+        s.scene.fingerprint,
+        s.dim,
+        s.scene.sides,
+        s.scene.generator,
+        s.scene.boundary,
+        s.blocked_cubes,
+        s.scene.cells
     )?;
-    let shortest = s.shortest.map_or("unreachable".to_string(), |v| v.to_string());
+    let shortest = s
+        .shortest
+        .map_or("unreachable".to_string(), |v| v.to_string());
     writeln!(
         out,
         "start {:?} goal {:?}: manhattan d = {}, shortest = {shortest}, surface S = {} (faces only {}, start's component {}), bound 2S+d = {}",
@@ -116,7 +141,18 @@ fn write_table(out: &mut impl Write, run: &SceneRun) -> Result<()> {
     writeln!(
         out,
         "{:<40} {:<14} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}",
-        "planner", "status", "correct", "moves", "line", "search", "backtrk", "searches", "sensed", "memory", "in bound", "ms"
+        "planner",
+        "status",
+        "correct",
+        "moves",
+        "line",
+        "search",
+        "backtrk",
+        "searches",
+        "sensed",
+        "memory",
+        "in bound",
+        "ms"
     )?;
     let dash = |v: Option<u64>| v.map_or("-".to_string(), |v| v.to_string());
     let flag = |v: Option<bool>| v.map_or("-", |b| if b { "yes" } else { "no" });
@@ -155,10 +191,16 @@ pub fn export(args: &ExportArgs) -> Result<()> {
         text.push('\n');
         text
     } else {
-        bail!("out = {}: the file name must end in .json or .map", args.out);
+        bail!(
+            "out = {}: the file name must end in .json or .map",
+            args.out
+        );
     };
     std::fs::write(&args.out, text).with_context(|| format!("cannot write {}", args.out))?;
-    eprintln!("wrote {} (fingerprint {})", args.out, built.columns.fingerprint);
+    eprintln!(
+        "wrote {} (fingerprint {})",
+        args.out, built.columns.fingerprint
+    );
     Ok(())
 }
 
@@ -167,7 +209,12 @@ pub fn list_planners() -> Result<()> {
     for entry in CATALOGUE {
         println!("{:<10} {}", entry.name, entry.summary);
         for (key, values) in entry.params {
-            println!("{:<10}   {key}={} (default {})", "", values.join("|"), values[0]);
+            println!(
+                "{:<10}   {key}={} (default {})",
+                "",
+                values.join("|"),
+                values[0]
+            );
         }
     }
     println!("\nA spec is a name with optional parameters: makepath:backtrack=tree,choice=random");

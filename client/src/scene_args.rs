@@ -81,14 +81,18 @@ impl SceneArgs {
         let scene = generate(&spec).map_err(anyhow::Error::msg)?;
         let gen_ns = started.elapsed().as_nanos() as u64;
         let columns = scene_columns(&spec, &scene, &JobKey::default());
-        Ok(BuiltScene { scene, columns, gen_ns })
+        Ok(BuiltScene {
+            scene,
+            columns,
+            gen_ns,
+        })
     }
 
     fn read_scene_file(&self, path: &str) -> Result<BuiltScene> {
         let started = std::time::Instant::now();
         let text = std::fs::read_to_string(path).with_context(|| format!("scene file {path}"))?;
-        let scene = scene_file::parse(&text)
-            .map_err(|e| anyhow::anyhow!("scene file {path}: {e}"))?;
+        let scene =
+            scene_file::parse(&text).map_err(|e| anyhow::anyhow!("scene file {path}: {e}"))?;
         let columns = SceneColumns {
             scene_seed: self.seed,
             fingerprint: fingerprint(&scene),
@@ -101,7 +105,11 @@ impl SceneArgs {
             ..SceneColumns::default()
         };
         let gen_ns = started.elapsed().as_nanos() as u64;
-        Ok(BuiltScene { scene, columns, gen_ns })
+        Ok(BuiltScene {
+            scene,
+            columns,
+            gen_ns,
+        })
     }
 
     /// The scene spec the options describe (validated when the scene is generated).
@@ -125,10 +133,20 @@ impl SceneArgs {
         };
         let boundary = Boundary::parse(&self.boundary).map_err(anyhow::Error::msg)?;
         let placement = match (&self.start, &self.goal) {
-            (Some(start), Some(goal)) => Placement::Fixed { start: start.clone(), goal: goal.clone() },
+            (Some(start), Some(goal)) => Placement::Fixed {
+                start: start.clone(),
+                goal: goal.clone(),
+            },
             _ => self.placement(&sides)?,
         };
-        Ok(SceneSpec { dim: self.dim, sides, boundary, placement, generator, seed: self.seed })
+        Ok(SceneSpec {
+            dim: self.dim,
+            sides,
+            boundary,
+            placement,
+            generator,
+            seed: self.seed,
+        })
     }
 
     fn generator(&self, small: u32) -> Result<Generator> {
@@ -153,9 +171,13 @@ impl SceneArgs {
             "corners" => Ok(Placement::Corners),
             "random" => {
                 let span: u64 = sides.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
-                Ok(Placement::Random { min_distance: self.min_distance.unwrap_or(span / 2) })
+                Ok(Placement::Random {
+                    min_distance: self.min_distance.unwrap_or(span / 2),
+                })
             }
-            other => bail!("placement = {other}: expected `corners` or `random` (or --start and --goal)"),
+            other => {
+                bail!("placement = {other}: expected `corners` or `random` (or --start and --goal)")
+            }
         }
     }
 }

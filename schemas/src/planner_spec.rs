@@ -24,7 +24,9 @@ impl PlannerSpec {
             None => (text, None),
         };
         if !is_word(name) {
-            return Err(error("the planner name must be a non-empty word of [a-z0-9_]"));
+            return Err(error(
+                "the planner name must be a non-empty word of [a-z0-9_]",
+            ));
         }
         let mut params: Vec<(String, String)> = Vec::new();
         for pair in rest.into_iter().flat_map(|r| r.split(',')) {

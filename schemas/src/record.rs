@@ -192,7 +192,12 @@ mod tests {
             tactbench_version: crate::TACTBENCH_VERSION.into(),
         };
         let value = serde_json::to_value(&record).unwrap();
-        let keys: Vec<&str> = value.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        let keys: Vec<&str> = value
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
         let mut expected: Vec<&str> = RUN_COLUMNS.to_vec();
         expected.sort_unstable();
         let mut got = keys.clone();

@@ -129,11 +129,7 @@ impl Generator {
     fn validate(&self) -> Result<(), SpecError> {
         if let Some(density) = self.density() {
             if !(0.0..=1.0).contains(&density) {
-                return Err(SpecError::new(
-                    "density",
-                    density,
-                    "must be within [0, 1]",
-                ));
+                return Err(SpecError::new("density", density, "must be within [0, 1]"));
             }
         }
         match self {
@@ -217,9 +213,7 @@ pub fn check_sides(dim: u32, sides: &[u32]) -> Result<(), SpecError> {
         _ => Err(SpecError::new(
             "sides",
             format_list(sides),
-            &format!(
-                "the box grown by one cube per side has more than {MAX_FRAME_CELLS} cubes"
-            ),
+            &format!("the box grown by one cube per side has more than {MAX_FRAME_CELLS} cubes"),
         )),
     }
 }
@@ -314,7 +308,9 @@ mod tests {
 
     #[test]
     fn rejects_zero_side_and_huge_boxes_before_allocating() {
-        let err = spec(2, vec![5, 0], Generator::Empty).validate().unwrap_err();
+        let err = spec(2, vec![5, 0], Generator::Empty)
+            .validate()
+            .unwrap_err();
         assert_eq!(err.field, "side");
         let err = spec(4, vec![1000; 4], Generator::Empty)
             .validate()

@@ -231,10 +231,15 @@ mod tests {
         for index in 0..frame.len() {
             assert_eq!(frame.index(&frame.coords(index)), Some(index));
         }
-        assert_eq!(frame.index(&[3, 0, 0]), Some(frame.index(&[3, 0, 0]).unwrap()));
+        assert_eq!(
+            frame.index(&[3, 0, 0]),
+            Some(frame.index(&[3, 0, 0]).unwrap())
+        );
         assert_eq!(frame.index(&[4, 0, 0]), None);
         assert_eq!(frame.box_indices().count(), 24);
-        assert!(frame.box_indices().all(|i| frame.in_box(i) && !frame.on_rim(i)));
+        assert!(frame
+            .box_indices()
+            .all(|i| frame.in_box(i) && !frame.on_rim(i)));
     }
 
     #[test]

@@ -9,8 +9,16 @@
 /// The points of the line from `start` to `goal`, both included, in order.
 pub fn digitised_line(start: &[i64], goal: &[i64]) -> Vec<Vec<i64>> {
     let dim = start.len();
-    let spans: Vec<u64> = start.iter().zip(goal).map(|(s, g)| s.abs_diff(*g)).collect();
-    let signs: Vec<i64> = start.iter().zip(goal).map(|(s, g)| (g - s).signum()).collect();
+    let spans: Vec<u64> = start
+        .iter()
+        .zip(goal)
+        .map(|(s, g)| s.abs_diff(*g))
+        .collect();
+    let signs: Vec<i64> = start
+        .iter()
+        .zip(goal)
+        .map(|(s, g)| (g - s).signum())
+        .collect();
     let length: u64 = spans.iter().sum();
     let mut taken = vec![0u64; dim];
     let mut point = start.to_vec();

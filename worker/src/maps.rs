@@ -37,9 +37,17 @@ fn header_value(line: Option<(usize, &str)>, key: &str) -> Result<u32, String> {
         return Err(format!("the file ends before its `{key}` line"));
     };
     let mut words = line.split_whitespace();
-    match (words.next(), words.next().map(str::parse::<u32>), words.next()) {
+    match (
+        words.next(),
+        words.next().map(str::parse::<u32>),
+        words.next(),
+    ) {
         (Some(k), Some(Ok(v)), None) if k == key => Ok(v),
-        _ => Err(format!("line {}: expected `{key} N`, found `{}`", number + 1, line.trim())),
+        _ => Err(format!(
+            "line {}: expected `{key} N`, found `{}`",
+            number + 1,
+            line.trim()
+        )),
     }
 }
 
@@ -49,7 +57,13 @@ fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, String> {
     let width = header_value(lines.next(), "width")?;
     match lines.next() {
         Some((_, l)) if l.trim() == "map" => {}
-        Some((n, l)) => return Err(format!("line {}: expected `map`, found `{}`", n + 1, l.trim())),
+        Some((n, l)) => {
+            return Err(format!(
+                "line {}: expected `map`, found `{}`",
+                n + 1,
+                l.trim()
+            ))
+        }
         None => return Err("the file ends before its `map` line".into()),
     }
     let sides = [width, height];
@@ -94,13 +108,19 @@ fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, String> {
     let sides = parse_triple(header.trim().strip_prefix("voxel").unwrap_or(""))
         .ok_or_else(|| format!("line 1: expected `voxel X Y Z`, found `{}`", header.trim()))?;
     check_sides(3, &sides).map_err(|e| e.to_string())?;
-    let mut scene = Scene::empty(&sides, boundary, &[0, 0, 0], &[0, 0, 0]).map_err(|e| e.to_string())?;
+    let mut scene =
+        Scene::empty(&sides, boundary, &[0, 0, 0], &[0, 0, 0]).map_err(|e| e.to_string())?;
     for (number, line) in lines {
         if line.trim().is_empty() {
             continue;
         }
-        let voxel = parse_triple(line)
-            .ok_or_else(|| format!("line {}: expected `x y z`, found `{}`", number + 1, line.trim()))?;
+        let voxel = parse_triple(line).ok_or_else(|| {
+            format!(
+                "line {}: expected `x y z`, found `{}`",
+                number + 1,
+                line.trim()
+            )
+        })?;
         if voxel.iter().zip(&sides).any(|(c, s)| c >= s) {
             return Err(format!(
                 "line {}: voxel {} {} {} is outside the map {}×{}×{}",
@@ -121,7 +141,11 @@ fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, String> {
 
 fn parse_triple(text: &str) -> Option<[u32; 3]> {
     let mut words = text.split_whitespace().map(str::parse::<u32>);
-    let triple = [words.next()?.ok()?, words.next()?.ok()?, words.next()?.ok()?];
+    let triple = [
+        words.next()?.ok()?,
+        words.next()?.ok()?,
+        words.next()?.ok()?,
+    ];
     words.next().is_none().then_some(triple)
 }
 
@@ -129,7 +153,10 @@ fn parse_triple(text: &str) -> Option<[u32; 3]> {
 /// of the format.
 pub fn to_map_text(scene: &Scene) -> Result<String, String> {
     if scene.dim() != 2 {
-        return Err(format!("a .map file holds 2-D scenes; this one has dim {}", scene.dim()));
+        return Err(format!(
+            "a .map file holds 2-D scenes; this one has dim {}",
+            scene.dim()
+        ));
     }
     let sides = scene.frame().sides();
     let (width, height) = (sides[0], sides[1]);
@@ -150,7 +177,11 @@ mod tests {
 
     #[test]
     fn reads_grid_maps_and_names_bad_lines() {
-        let scene = parse("type octile\nheight 2\nwidth 3\nmap\n.@T\nGSW\nextra", Boundary::Open).unwrap();
+        let scene = parse(
+            "type octile\nheight 2\nwidth 3\nmap\n.@T\nGSW\nextra",
+            Boundary::Open,
+        )
+        .unwrap();
         assert_eq!(scene.blocked_cubes(), 2);
         let err = parse("type octile\nheight 2\nwidth 3\nmap\n.@T\n", Boundary::Open).unwrap_err();
         assert!(err.contains("1 rows"), "{err}");

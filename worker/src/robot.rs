@@ -230,17 +230,26 @@ mod tests {
         assert_eq!(robot.sense().len(), 8);
         assert!(robot.sense().iter().any(|s| s.index == wall && s.blocked));
         assert_eq!(robot.odometer().sensed_cubes, 8);
-        assert!(matches!(robot.step_to(wall, Phase::Line), Err(Halt::Bug(_))));
+        assert!(matches!(
+            robot.step_to(wall, Phase::Line),
+            Err(Halt::Bug(_))
+        ));
         let far = scene.frame().index(&[2, 2]).unwrap();
         assert!(matches!(robot.step_to(far, Phase::Line), Err(Halt::Bug(_))));
         let up = scene.frame().index(&[0, 1]).unwrap();
         robot.step_to(up, Phase::Surface).unwrap();
         robot.step_to(scene.start(), Phase::Surface).unwrap();
         let odo = robot.odometer().clone();
-        assert_eq!((odo.moves, odo.search_moves, odo.backtrack_moves), (2, 1, 1));
+        assert_eq!(
+            (odo.moves, odo.search_moves, odo.backtrack_moves),
+            (2, 1, 1)
+        );
         robot.sense();
         assert_eq!(robot.odometer().sensed_cubes, 8, "no cube is counted twice");
-        assert_eq!(robot.take_path().unwrap(), vec![scene.start(), up, scene.start()]);
+        assert_eq!(
+            robot.take_path().unwrap(),
+            vec![scene.start(), up, scene.start()]
+        );
     }
 
     #[test]

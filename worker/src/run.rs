@@ -55,7 +55,15 @@ pub fn run_spec(
     let scene = generate(spec)?;
     let gen_ns = started.elapsed().as_nanos() as u64;
     let columns = scene_columns(spec, &scene, key);
-    Ok(run_scene(&scene, columns, gen_ns, planners, limits, record_paths, key))
+    Ok(run_scene(
+        &scene,
+        columns,
+        gen_ns,
+        planners,
+        limits,
+        record_paths,
+        key,
+    ))
 }
 
 /// The scene columns of a generated scene.
@@ -91,7 +99,14 @@ pub fn run_scene(
     let runs = planners
         .iter()
         .map(|planner| {
-            let mut output = run_planner(scene, &stats, planner.as_ref(), limits, record_paths, columns.scene_seed);
+            let mut output = run_planner(
+                scene,
+                &stats,
+                planner.as_ref(),
+                limits,
+                record_paths,
+                columns.scene_seed,
+            );
             output.record.sweep = key.sweep.clone();
             output.record.scene = columns.clone();
             output
@@ -112,7 +127,10 @@ pub fn run_scene(
         gen_ns,
         scene: columns,
     };
-    SceneRun { scene: record, runs }
+    SceneRun {
+        scene: record,
+        runs,
+    }
 }
 
 /// Runs one planner with a fresh robot and turns the outcome into a row.

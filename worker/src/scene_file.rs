@@ -20,7 +20,10 @@ pub fn fingerprint(scene: &Scene) -> String {
         hash = fnv1a(hash, &side.to_le_bytes());
     }
     hash = fnv1a(hash, scene.boundary().as_str().as_bytes());
-    for point in [scene.box_point(scene.start()), scene.box_point(scene.goal())] {
+    for point in [
+        scene.box_point(scene.start()),
+        scene.box_point(scene.goal()),
+    ] {
         for c in point {
             hash = fnv1a(hash, &c.to_le_bytes());
         }
@@ -86,7 +89,10 @@ impl SceneFile {
             return Err(format!("format = {:?}: expected {FORMAT:?}", self.format));
         }
         if self.version != VERSION {
-            return Err(format!("version = {}: this tactbench reads version {VERSION}", self.version));
+            return Err(format!(
+                "version = {}: this tactbench reads version {VERSION}",
+                self.version
+            ));
         }
         check_dim(self.dim).map_err(|e| e.to_string())?;
         check_sides(self.dim, &self.sides).map_err(|e| e.to_string())?;
@@ -99,7 +105,10 @@ impl SceneFile {
         }
         for (field, point) in [("start", &self.start), ("goal", &self.goal)] {
             if scene.is_blocked(scene.frame().index_of_box_point(point)) {
-                return Err(format!("{field} = {}: is a blocked cube", format_list(point)));
+                return Err(format!(
+                    "{field} = {}: is a blocked cube",
+                    format_list(point)
+                ));
             }
         }
         let actual = fingerprint(&scene);

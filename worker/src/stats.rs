@@ -105,8 +105,7 @@ mod tests {
 
     fn single_blocked_cube(dim: usize) -> Scene {
         let sides = vec![5u32; dim];
-        let mut scene =
-            Scene::empty(&sides, Boundary::Open, &vec![0; dim], &vec![4; dim]).unwrap();
+        let mut scene = Scene::empty(&sides, Boundary::Open, &vec![0; dim], &vec![4; dim]).unwrap();
         let centre = scene.frame().index_of_box_point(&vec![2; dim]);
         scene.set_blocked(centre, true);
         scene

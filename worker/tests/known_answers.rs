@@ -24,7 +24,10 @@ fn walls_scene(sides: [u32; 2], walls: &[(u32, std::ops::RangeInclusive<u32>)], 
 }
 
 fn run_specs(scene: &Scene, specs: &[&str]) -> SceneRun {
-    let planners: Vec<_> = specs.iter().map(|s| planner_from_spec(s).unwrap()).collect();
+    let planners: Vec<_> = specs
+        .iter()
+        .map(|s| planner_from_spec(s).unwrap())
+        .collect();
     let spec = SceneSpec {
         dim: 2,
         sides: scene.frame().sides().to_vec(),
@@ -34,9 +37,22 @@ fn run_specs(scene: &Scene, specs: &[&str]) -> SceneRun {
         seed: 0,
     };
     let columns = scene_columns(&spec, scene, &JobKey::default());
-    let run = run_scene(scene, columns, 0, &planners, Limits::default(), true, &JobKey::default());
+    let run = run_scene(
+        scene,
+        columns,
+        0,
+        &planners,
+        Limits::default(),
+        true,
+        &JobKey::default(),
+    );
     for r in &run.runs {
-        assert!(problems(scene, r).is_empty(), "{}: {:?}", r.record.planner_spec, problems(scene, r));
+        assert!(
+            problems(scene, r).is_empty(),
+            "{}: {:?}",
+            r.record.planner_spec,
+            problems(scene, r)
+        );
     }
     run
 }
@@ -50,12 +66,18 @@ fn run_specs(scene: &Scene, specs: &[&str]) -> SceneRun {
 fn bug2_move_counts_match_the_hand_count_on_a_single_wall() {
     let scene = walls_scene([9, 6], &[(4, 1..=4)], 2);
     let run = run_specs(&scene, &["bfs", "bug2", "bug2:hand=right"]);
-    let [bfs, left, right] = &run.runs[..] else { panic!() };
+    let [bfs, left, right] = &run.runs[..] else {
+        panic!()
+    };
     assert_eq!(bfs.record.moves, 12);
     assert_eq!(left.record.status, Status::Reached);
     assert_eq!(left.record.moves, 12);
     assert_eq!(
-        (left.record.line_moves, left.record.search_moves, left.record.backtrack_moves),
+        (
+            left.record.line_moves,
+            left.record.search_moves,
+            left.record.backtrack_moves
+        ),
         (Some(6), Some(6), Some(0))
     );
     assert_eq!(left.record.surface_searches, Some(1));
@@ -81,7 +103,11 @@ fn bug2_leaves_onto_a_blocked_line_cube_as_a_new_hit_point() {
     assert_eq!(left.record.status, Status::Reached);
     assert_eq!(left.record.moves, 22);
     assert_eq!(
-        (left.record.line_moves, left.record.search_moves, left.record.backtrack_moves),
+        (
+            left.record.line_moves,
+            left.record.search_moves,
+            left.record.backtrack_moves
+        ),
         (Some(6), Some(13), Some(3))
     );
     assert_eq!(left.record.surface_searches, Some(2));
@@ -124,10 +150,22 @@ fn traps_are_reachable_and_force_a_surface_search_in_every_dimension() {
             if rec.status == Status::NotApplicable {
                 continue;
             }
-            assert_eq!(rec.status, Status::Reached, "dim {dim} {}", rec.planner_spec);
+            assert_eq!(
+                rec.status,
+                Status::Reached,
+                "dim {dim} {}",
+                rec.planner_spec
+            );
             if rec.planner == "makepath" {
-                assert!(rec.surface_searches >= Some(1), "dim {dim} {}", rec.planner_spec);
-                assert!(rec.moves > rec.manhattan, "dim {dim}: the trap forces a detour");
+                assert!(
+                    rec.surface_searches >= Some(1),
+                    "dim {dim} {}",
+                    rec.planner_spec
+                );
+                assert!(
+                    rec.moves > rec.manhattan,
+                    "dim {dim}: the trap forces a detour"
+                );
             }
         }
     }
@@ -145,7 +183,12 @@ fn shells_are_unreachable_for_every_planner_in_every_dimension() {
             assert!(!run.scene.reachable, "dim {dim} {boundary:?}");
             for r in &run.runs {
                 if r.record.status != Status::NotApplicable {
-                    assert_eq!(r.record.status, Status::NoPath, "dim {dim} {}", r.record.planner_spec);
+                    assert_eq!(
+                        r.record.status,
+                        Status::NoPath,
+                        "dim {dim} {}",
+                        r.record.planner_spec
+                    );
                     assert_eq!(r.record.correct, Some(true));
                 }
             }
@@ -191,11 +234,26 @@ fn a_panicking_planner_is_reported_and_the_next_one_runs() {
     let mut planners = vec![Box::new(Faulty) as Box<dyn Planner>];
     planners.extend(all_planners());
     let columns = scene_columns(&spec, &scene, &JobKey::default());
-    let run = run_scene(&scene, columns, 0, &planners, Limits::default(), false, &JobKey::default());
+    let run = run_scene(
+        &scene,
+        columns,
+        0,
+        &planners,
+        Limits::default(),
+        false,
+        &JobKey::default(),
+    );
     assert_eq!(run.runs[0].record.status, Status::Error);
-    assert!(run.runs[0].record.error.as_deref().unwrap().contains("deliberate failure"));
+    assert!(run.runs[0]
+        .record
+        .error
+        .as_deref()
+        .unwrap()
+        .contains("deliberate failure"));
     assert_eq!(run.runs[0].record.correct, Some(false));
-    assert!(run.runs[1..].iter().all(|r| r.record.status == Status::Reached));
+    assert!(run.runs[1..]
+        .iter()
+        .all(|r| r.record.status == Status::Reached));
 }
 
 /// Tight limits end runs in `step_limit` and `time_limit`, not in a wrong answer.
@@ -205,12 +263,37 @@ fn limits_end_runs_with_their_own_status() {
     let spec = generated(2, 9, Generator::Empty);
     let columns = scene_columns(&spec, &scene, &JobKey::default());
     let planners = all_planners();
-    let tight = Limits { max_moves: 5, max_seconds: 60.0 };
-    let run = run_scene(&scene, columns.clone(), 0, &planners, tight, false, &JobKey::default());
-    assert!(run.runs.iter().all(|r| r.record.status == Status::StepLimit && r.record.correct.is_none()));
+    let tight = Limits {
+        max_moves: 5,
+        max_seconds: 60.0,
+    };
+    let run = run_scene(
+        &scene,
+        columns.clone(),
+        0,
+        &planners,
+        tight,
+        false,
+        &JobKey::default(),
+    );
+    assert!(run
+        .runs
+        .iter()
+        .all(|r| r.record.status == Status::StepLimit && r.record.correct.is_none()));
     assert!(run.runs.iter().all(|r| r.record.moves == 5));
-    let no_time = Limits { max_moves: 1_000, max_seconds: 0.0 };
+    let no_time = Limits {
+        max_moves: 1_000,
+        max_seconds: 0.0,
+    };
     let big = Scene::empty(&[300, 300], Boundary::Open, &[0, 0], &[299, 299]).unwrap();
-    let run = run_scene(&big, columns, 0, &planners[..1], no_time, false, &JobKey::default());
+    let run = run_scene(
+        &big,
+        columns,
+        0,
+        &planners[..1],
+        no_time,
+        false,
+        &JobKey::default(),
+    );
     assert_eq!(run.runs[0].record.status, Status::TimeLimit);
 }

@@ -36,8 +36,14 @@ fn generator_for(kind: usize, density: f64, sides: &[u32]) -> Generator {
     let small = *sides.iter().min().unwrap();
     match kind {
         0 => Generator::Uniform { density },
-        1 => Generator::Boxes { density, max_side: (small / 3).max(1) },
-        2 => Generator::Balls { density, max_radius: (small / 4).max(1) },
+        1 => Generator::Boxes {
+            density,
+            max_side: (small / 3).max(1),
+        },
+        2 => Generator::Balls {
+            density,
+            max_radius: (small / 4).max(1),
+        },
         3 => Generator::Maze,
         4 => Generator::Trap { radius: small / 3 },
         5 => Generator::Shell { radius: small / 3 },
@@ -58,7 +64,11 @@ fn cases() -> Vec<SceneSpec> {
             let sides = sides_for(dim, pick);
             let kind = i % 7;
             let density = DENSITIES[(i / 7) % DENSITIES.len()];
-            let boundary = if (i / 56) % 2 == 0 { Boundary::Open } else { Boundary::Walled };
+            let boundary = if (i / 56) % 2 == 0 {
+                Boundary::Open
+            } else {
+                Boundary::Walled
+            };
             let placement = if (i / 112) % 2 == 0 || kind >= 4 {
                 Placement::Corners
             } else {
@@ -106,31 +116,60 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
     let mut reachable = [0usize; 2];
     let mut within: BTreeMap<(String, u32), (u64, u64)> = BTreeMap::new();
     let mut by_generator: BTreeMap<(&'static str, bool), usize> = BTreeMap::new();
+    let mut by_density: BTreeMap<(String, &'static str), (usize, usize)> = BTreeMap::new();
+    let mut misses_without_obstacles = 0u64;
     for (spec, run, found) in &results {
         reachable[usize::from(run.scene.reachable)] += 1;
-        *by_generator.entry((spec.generator.name(), run.scene.reachable)).or_default() += 1;
+        *by_generator
+            .entry((spec.generator.name(), run.scene.reachable))
+            .or_default() += 1;
         for p in found {
             failures.push(format!("{spec:?}\n    {p}"));
         }
         for r in &run.runs {
             if let Some(ok) = r.record.within_bound {
-                let entry = within.entry((r.record.planner_spec.clone(), r.record.dim)).or_default();
+                let entry = within
+                    .entry((r.record.planner_spec.clone(), r.record.dim))
+                    .or_default();
                 entry.0 += u64::from(ok);
                 entry.1 += 1;
+                if !ok && r.record.surface == 0 {
+                    misses_without_obstacles += 1;
+                }
             }
         }
     }
-    eprintln!("scenes: {} ({} reachable, {} unreachable)", results.len(), reachable[1], reachable[0]);
+    eprintln!(
+        "scenes: {} ({} reachable, {} unreachable)",
+        results.len(),
+        reachable[1],
+        reachable[0]
+    );
     eprintln!("by generator (name, reachable) -> scenes: {by_generator:?}");
-    eprintln!("share of runs with moves < 2S + d:");
-    for ((spec, dim), (ok, total)) in &within {
-        eprintln!("  {spec:<40} dim {dim}: {ok:>4}/{total:<4} = {:5.1}%", 100.0 * *ok as f64 / *total as f64);
+    eprintln!("reachable share of uniform/boxes/balls scenes by (density, boundary):");
+    for ((density, boundary), (yes, total)) in &by_density {
+        eprintln!("  {density} {boundary:<6}: {yes:>3}/{total:<3} reachable");
     }
-    assert!(reachable[0] >= 200 && reachable[1] >= 200, "both outcomes must be well represented: {reachable:?}");
+    eprintln!("share of runs with moves < 2S + d ({misses_without_obstacles} misses are scenes with S = 0, where moves = d):");
+    for ((spec, dim), (ok, total)) in &within {
+        eprintln!(
+            "  {spec:<40} dim {dim}: {ok:>4}/{total:<4} = {:5.1}%",
+            100.0 * *ok as f64 / *total as f64
+        );
+    }
+    assert!(
+        reachable[0] >= 200 && reachable[1] >= 200,
+        "both outcomes must be well represented: {reachable:?}"
+    );
     assert!(
         failures.is_empty(),
         "{} problems, first ones:\n{}",
         failures.len(),
-        failures.iter().take(15).cloned().collect::<Vec<_>>().join("\n")
+        failures
+            .iter()
+            .take(15)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
     );
 }

@@ -21,8 +21,13 @@ fn map_spec(name: &str, start: &[u32], goal: &[u32]) -> SceneSpec {
         dim: start.len() as u32,
         sides: Vec::new(),
         boundary: Boundary::Walled,
-        placement: Placement::Fixed { start: start.to_vec(), goal: goal.to_vec() },
-        generator: Generator::Map { path: map_path(name) },
+        placement: Placement::Fixed {
+            start: start.to_vec(),
+            goal: goal.to_vec(),
+        },
+        generator: Generator::Map {
+            path: map_path(name),
+        },
         seed: 1,
     }
 }
@@ -44,7 +49,11 @@ fn free_cells_2d(name: &str) -> (i64, i64, HashSet<(i64, i64)>) {
     (width, height, free)
 }
 
-fn independent_bfs_2d(free: &HashSet<(i64, i64)>, start: (i64, i64), goal: (i64, i64)) -> Option<u64> {
+fn independent_bfs_2d(
+    free: &HashSet<(i64, i64)>,
+    start: (i64, i64),
+    goal: (i64, i64),
+) -> Option<u64> {
     let path = bfs(
         &start,
         |&(x, y)| {
@@ -66,7 +75,12 @@ fn scenario_pairs(scen: &str, count: usize, step: usize) -> Vec<([u32; 2], [u32;
         .step_by(step)
         .take(count)
         .map(|line| {
-            let f: Vec<u32> = line.split('\t').skip(4).take(4).map(|v| v.parse().unwrap()).collect();
+            let f: Vec<u32> = line
+                .split('\t')
+                .skip(4)
+                .take(4)
+                .map(|v| v.parse().unwrap())
+                .collect();
             ([f[0], f[1]], [f[2], f[3]])
         })
         .collect()
@@ -76,7 +90,11 @@ fn check_all_runs(spec: &SceneSpec, run: &SceneRun) {
     let scene = generate(spec).unwrap();
     for r in &run.runs {
         let found = problems(&scene, r);
-        assert!(found.is_empty(), "{spec:?} {}: {found:?}", r.record.planner_spec);
+        assert!(
+            found.is_empty(),
+            "{spec:?} {}: {found:?}",
+            r.record.planner_spec
+        );
     }
 }
 
@@ -85,12 +103,21 @@ fn check_all_runs(spec: &SceneSpec, run: &SceneRun) {
 fn arena_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees() {
     let (width, height, free) = free_cells_2d("arena.map");
     assert_eq!((width, height), (49, 49));
-    let mut pairs = vec![([1, 11], [1, 12]), ([1, 3], [45, 45]), ([3, 3], [46, 24]), ([24, 2], [24, 46])];
+    let mut pairs = vec![
+        ([1, 11], [1, 12]),
+        ([1, 3], [45, 45]),
+        ([3, 3], [46, 24]),
+        ([24, 2], [24, 46]),
+    ];
     pairs.extend(scenario_pairs("arena.map.scen", 12, 13));
     for (start, goal) in pairs {
         let spec = map_spec("arena.map", &start, &goal);
         let run = common::run_all(&spec);
-        let expected = independent_bfs_2d(&free, (start[0].into(), start[1].into()), (goal[0].into(), goal[1].into()));
+        let expected = independent_bfs_2d(
+            &free,
+            (start[0].into(), start[1].into()),
+            (goal[0].into(), goal[1].into()),
+        );
         assert_eq!(run.scene.shortest, expected, "{start:?} -> {goal:?}");
         check_all_runs(&spec, &run);
     }
@@ -115,7 +142,11 @@ fn maze512_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees() {
     for (start, goal) in pairs {
         let spec = map_spec("maze512-32-9.map", &start, &goal);
         let run = common::run_all(&spec);
-        let expected = independent_bfs_2d(&free, (start[0].into(), start[1].into()), (goal[0].into(), goal[1].into()));
+        let expected = independent_bfs_2d(
+            &free,
+            (start[0].into(), start[1].into()),
+            (goal[0].into(), goal[1].into()),
+        );
         assert_eq!(run.scene.shortest, expected, "{start:?} -> {goal:?}");
         assert!(expected.is_some());
         check_all_runs(&spec, &run);
@@ -127,7 +158,13 @@ fn warframe_crop_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees()
     let name = "A1-crop-640-224-64.3dmap";
     let text = std::fs::read_to_string(map_path(name)).unwrap();
     let mut lines = text.lines();
-    let dims: Vec<i64> = lines.next().unwrap().split(' ').skip(1).map(|v| v.parse().unwrap()).collect();
+    let dims: Vec<i64> = lines
+        .next()
+        .unwrap()
+        .split(' ')
+        .skip(1)
+        .map(|v| v.parse().unwrap())
+        .collect();
     let blocked: HashSet<(i64, i64, i64)> = lines
         .map(|l| {
             let v: Vec<i64> = l.split(' ').map(|x| x.parse().unwrap()).collect();
@@ -135,22 +172,43 @@ fn warframe_crop_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees()
         })
         .collect();
     let inside = |&(x, y, z): &(i64, i64, i64)| {
-        x >= 0 && y >= 0 && z >= 0 && x < dims[0] && y < dims[1] && z < dims[2] && !blocked.contains(&(x, y, z))
+        x >= 0
+            && y >= 0
+            && z >= 0
+            && x < dims[0]
+            && y < dims[1]
+            && z < dims[2]
+            && !blocked.contains(&(x, y, z))
     };
     // Scenario pairs of A1.3dscen whose ends both fall inside the crop (shifted).
-    let pairs = [([112, 36, 26], [108, 28, 60]), ([80, 49, 88], [67, 71, 81]), ([101, 57, 48], [114, 47, 47])];
+    let pairs = [
+        ([112, 36, 26], [108, 28, 60]),
+        ([80, 49, 88], [67, 71, 81]),
+        ([101, 57, 48], [114, 47, 47]),
+    ];
     for (start, goal) in pairs {
         let spec = map_spec(name, &start, &goal);
         let run = common::run_all(&spec);
-        let s = (i64::from(start[0]), i64::from(start[1]), i64::from(start[2]));
+        let s = (
+            i64::from(start[0]),
+            i64::from(start[1]),
+            i64::from(start[2]),
+        );
         let g = (i64::from(goal[0]), i64::from(goal[1]), i64::from(goal[2]));
         let expected = bfs(
             &s,
             |&(x, y, z)| {
-                [(x + 1, y, z), (x - 1, y, z), (x, y + 1, z), (x, y - 1, z), (x, y, z + 1), (x, y, z - 1)]
-                    .into_iter()
-                    .filter(inside)
-                    .collect::<Vec<_>>()
+                [
+                    (x + 1, y, z),
+                    (x - 1, y, z),
+                    (x, y + 1, z),
+                    (x, y - 1, z),
+                    (x, y, z + 1),
+                    (x, y, z - 1),
+                ]
+                .into_iter()
+                .filter(inside)
+                .collect::<Vec<_>>()
             },
             |&p| p == g,
         )
@@ -158,7 +216,11 @@ fn warframe_crop_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees()
         assert_eq!(run.scene.shortest, expected, "{start:?} -> {goal:?}");
         assert!(expected.is_some());
         check_all_runs(&spec, &run);
-        assert!(run.runs.iter().filter(|r| r.record.planner == "makepath").all(|r| r.record.status == Status::Reached));
+        assert!(run
+            .runs
+            .iter()
+            .filter(|r| r.record.planner == "makepath")
+            .all(|r| r.record.status == Status::Reached));
     }
 }
 

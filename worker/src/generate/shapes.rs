@@ -7,7 +7,12 @@ use tactbench_schemas::{Boundary, SpecError};
 
 /// Calls `visit` with the point and frame index of every box cube in the axis-aligned
 /// region `low..=high` (clipped to the box).
-fn for_each_in_region(scene: &Scene, low: &[i64], high: &[i64], mut visit: impl FnMut(&[i64], usize)) {
+fn for_each_in_region(
+    scene: &Scene,
+    low: &[i64],
+    high: &[i64],
+    mut visit: impl FnMut(&[i64], usize),
+) {
     let sides = scene.frame().sides();
     let lo: Vec<i64> = low.iter().map(|&l| l.max(0)).collect();
     let hi: Vec<i64> = high
@@ -50,7 +55,11 @@ pub fn block_ball(scene: &mut Scene, centre: &[i64], radius: i64) -> u64 {
     let high: Vec<i64> = centre.iter().map(|c| c + radius).collect();
     let mut cubes = Vec::new();
     for_each_in_region(scene, &low, &high, |point, index| {
-        let d2: i64 = point.iter().zip(centre).map(|(p, c)| (p - c) * (p - c)).sum();
+        let d2: i64 = point
+            .iter()
+            .zip(centre)
+            .map(|(p, c)| (p - c) * (p - c))
+            .sum();
         if d2 <= radius * radius {
             cubes.push(index);
         }
@@ -106,7 +115,8 @@ pub fn carve_maze(scene: &mut Scene, rng: &mut Rng) {
             stack.pop();
             continue;
         }
-        let (axis, dir, next, index) = options.swap_remove(rng::below(rng, options.len() as u64) as usize);
+        let (axis, dir, next, index) =
+            options.swap_remove(rng::below(rng, options.len() as u64) as usize);
         let mut wall = room.clone();
         wall[axis] += dir / 2;
         let wall_index = frame.index(&wall).expect("between two rooms");
@@ -124,7 +134,13 @@ pub fn carve_maze(scene: &mut Scene, rng: &mut Rng) {
             }
             if point[axis] % 2 == 0 {
                 let side = i64::from(frame.sides()[axis]);
-                point[axis] += if point[axis] > 0 { -1 } else if side > 1 { 1 } else { 0 };
+                point[axis] += if point[axis] > 0 {
+                    -1
+                } else if side > 1 {
+                    1
+                } else {
+                    0
+                };
                 let index = frame.index(&point).expect("inside the box");
                 scene.set_blocked(index, false);
             }
@@ -154,7 +170,11 @@ fn main_axis(start: &[u32], goal: &[u32]) -> (usize, i64) {
 }
 
 fn chebyshev(a: &[u32], b: &[u32]) -> u32 {
-    a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max().unwrap_or(0)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.abs_diff(*y))
+        .max()
+        .unwrap_or(0)
 }
 
 /// Largest `r` ≤ `wanted` for which every axis has room for `goal ± (r + 1)` inside the
@@ -172,17 +192,32 @@ fn fitting_radius(sides: &[u32], goal: &[u32], axes: &[usize], wanted: u32) -> O
 /// goal, closed towards the start and open on the far side of the main axis. In open mode
 /// `r` shrinks until the walls fit inside the box; in both modes it shrinks until the start
 /// lies outside the trap.
-pub fn trap_cubes(scene: &Scene, start: &[u32], goal: &[u32], radius: u32) -> Result<Vec<usize>, SpecError> {
+pub fn trap_cubes(
+    scene: &Scene,
+    start: &[u32],
+    goal: &[u32],
+    radius: u32,
+) -> Result<Vec<usize>, SpecError> {
     let sides = scene.frame().sides().to_vec();
     let (axis, sign) = main_axis(start, goal);
     let mut r = radius;
     if scene.boundary() == Boundary::Open {
         let lateral: Vec<usize> = (0..sides.len()).filter(|&a| a != axis).collect();
         let side_room = fitting_radius(&sides, goal, &lateral, r);
-        let bottom_room = if sign > 0 { goal[axis] } else { sides[axis] - 1 - goal[axis] };
+        let bottom_room = if sign > 0 {
+            goal[axis]
+        } else {
+            sides[axis] - 1 - goal[axis]
+        };
         r = match side_room {
             Some(fit) if bottom_room >= 1 => fit.min(bottom_room - 1),
-            _ => return Err(SpecError::new("generator", "trap", "the goal is too close to the box's faces for a trap")),
+            _ => {
+                return Err(SpecError::new(
+                    "generator",
+                    "trap",
+                    "the goal is too close to the box's faces for a trap",
+                ))
+            }
         };
     }
     let inside = |r: u32| {
@@ -194,13 +229,21 @@ pub fn trap_cubes(scene: &Scene, start: &[u32], goal: &[u32], radius: u32) -> Re
     };
     while inside(r) {
         if r == 0 {
-            return Err(SpecError::new("generator", "trap", "the start is too close to the goal for a trap"));
+            return Err(SpecError::new(
+                "generator",
+                "trap",
+                "the start is too close to the goal for a trap",
+            ));
         }
         r -= 1;
     }
     let g: Vec<i64> = goal.iter().map(|&c| i64::from(c)).collect();
     let opening = g[axis] + sign;
-    let top = if opening >= 0 && opening < i64::from(sides[axis]) { 0 } else { -1 };
+    let top = if opening >= 0 && opening < i64::from(sides[axis]) {
+        0
+    } else {
+        -1
+    };
     let reach = i64::from(r) + 1;
     let low: Vec<i64> = g.iter().map(|c| c - reach).collect();
     let high: Vec<i64> = g.iter().map(|c| c + reach).collect();
@@ -225,18 +268,31 @@ pub fn trap_cubes(scene: &Scene, start: &[u32], goal: &[u32], radius: u32) -> Re
 /// seals it in (face moves cannot pass a layer closed at its corners). `r` shrinks until
 /// the shell fits in the box (open mode; in a room the walls close a clipped shell) and
 /// the start lies outside it.
-pub fn shell_cubes(scene: &Scene, start: &[u32], goal: &[u32], radius: u32) -> Result<Vec<usize>, SpecError> {
+pub fn shell_cubes(
+    scene: &Scene,
+    start: &[u32],
+    goal: &[u32],
+    radius: u32,
+) -> Result<Vec<usize>, SpecError> {
     let sides = scene.frame().sides().to_vec();
     let mut r = radius;
     if scene.boundary() == Boundary::Open {
         let axes: Vec<usize> = (0..sides.len()).collect();
         r = fitting_radius(&sides, goal, &axes, r).ok_or_else(|| {
-            SpecError::new("generator", "shell", "the goal is too close to the box's faces to seal it in")
+            SpecError::new(
+                "generator",
+                "shell",
+                "the goal is too close to the box's faces to seal it in",
+            )
         })?;
     }
     while chebyshev(start, goal) <= r + 1 {
         if r == 0 {
-            return Err(SpecError::new("generator", "shell", "the start is too close to the goal to seal the goal in"));
+            return Err(SpecError::new(
+                "generator",
+                "shell",
+                "the start is too close to the goal to seal the goal in",
+            ));
         }
         r -= 1;
     }
@@ -246,7 +302,12 @@ pub fn shell_cubes(scene: &Scene, start: &[u32], goal: &[u32], radius: u32) -> R
     let high: Vec<i64> = g.iter().map(|c| c + reach).collect();
     let mut cubes = Vec::new();
     for_each_in_region(scene, &low, &high, |point, index| {
-        let distance = point.iter().zip(&g).map(|(p, c)| (p - c).abs()).max().unwrap_or(0);
+        let distance = point
+            .iter()
+            .zip(&g)
+            .map(|(p, c)| (p - c).abs())
+            .max()
+            .unwrap_or(0);
         if distance == reach {
             cubes.push(index);
         }

@@ -49,6 +49,9 @@ impl Bug2 {
 /// Headings counter-clockwise from +x: 0 = +x, 1 = +y, 2 = −x, 3 = −y.
 type Heading = usize;
 
+/// A turn of the heading (to the left, to the right).
+type Turn = fn(Heading) -> Heading;
+
 fn turn_left(h: Heading) -> Heading {
     (h + 1) % 4
 }
@@ -115,11 +118,13 @@ impl Planner for Bug2 {
 impl Bug2 {
     fn follow_line_and_walls(&self, robot: &mut Robot<'_>, hits: &mut u64) -> Result<Finish, Halt> {
         let frame = robot.frame();
-        let line: Vec<usize> = digitised_line(&frame.coords(robot.start()), &frame.coords(robot.goal()))
-            .iter()
-            .map(|p| frame.index(p).expect("the line stays in the box"))
-            .collect();
-        let index_of: HashMap<usize, usize> = line.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+        let line: Vec<usize> =
+            digitised_line(&frame.coords(robot.start()), &frame.coords(robot.goal()))
+                .iter()
+                .map(|p| frame.index(p).expect("the line stays in the box"))
+                .collect();
+        let index_of: HashMap<usize, usize> =
+            line.iter().enumerate().map(|(i, &c)| (c, i)).collect();
         let last = line.len() - 1;
         let mut at = 0;
         loop {
@@ -135,8 +140,9 @@ impl Bug2 {
                 return Ok(Finish::Reached);
             }
             *hits += 1;
-            let towards = heading_between(frame, line[at], line[at + 1])
-                .ok_or_else(|| Halt::Bug("consecutive line cubes are not face neighbours".into()))?;
+            let towards = heading_between(frame, line[at], line[at + 1]).ok_or_else(|| {
+                Halt::Bug("consecutive line cubes are not face neighbours".into())
+            })?;
             match self.follow_wall(robot, towards, at, &index_of)? {
                 Some(leave) => at = leave,
                 None => return Ok(Finish::NoPath),
@@ -157,7 +163,7 @@ impl Bug2 {
         index_of: &HashMap<usize, usize>,
     ) -> Result<Option<usize>, Halt> {
         let frame = robot.frame();
-        let (hand_side, other_side): (fn(Heading) -> Heading, fn(Heading) -> Heading) = match self.hand {
+        let (hand_side, other_side): (Turn, Turn) = match self.hand {
             Hand::Left => (turn_left, turn_right),
             Hand::Right => (turn_right, turn_left),
         };
@@ -166,7 +172,12 @@ impl Bug2 {
         let mut first_state: Option<(usize, Heading)> = None;
         loop {
             let here = robot.position();
-            let order = [hand_side(heading), heading, other_side(heading), reverse(heading)];
+            let order = [
+                hand_side(heading),
+                heading,
+                other_side(heading),
+                reverse(heading),
+            ];
             let Some((next, dir)) = order.iter().find_map(|&h| {
                 let cube = neighbour(frame, here, h)?;
                 (!is_blocked(robot, cube)).then_some((cube, h))

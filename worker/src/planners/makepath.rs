@@ -152,7 +152,12 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             planner,
             record: Record::new(frame, robot.outside_is_blocked()),
             visited: BitSet::new(frame.len()),
-            near: frame.around().iter().filter(|o| o.nonzero <= 2).cloned().collect(),
+            near: frame
+                .around()
+                .iter()
+                .filter(|o| o.nonzero <= 2)
+                .cloned()
+                .collect(),
             coords: vec![0; frame.dim()],
             robot,
             rng,
@@ -351,7 +356,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         let mut popped = 0u64;
         while let Some(cube) = queue.pop_front() {
             popped += 1;
-            if popped % 1024 == 0 {
+            if popped.is_multiple_of(1024) {
                 self.robot.check_clock()?;
             }
             if !self.candidates(cube).is_empty() {

@@ -59,7 +59,11 @@ pub fn planner_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecErro
     for (key, value) in &spec.params {
         let Some((_, allowed)) = entry.params.iter().find(|(k, _)| k == key) else {
             let keys: Vec<&str> = entry.params.iter().map(|(k, _)| *k).collect();
-            let known = if keys.is_empty() { "none".to_string() } else { keys.join(", ") };
+            let known = if keys.is_empty() {
+                "none".to_string()
+            } else {
+                keys.join(", ")
+            };
             return Err(error(format!(
                 "unknown parameter `{key}` for {} (parameters: {known})",
                 entry.name
@@ -120,11 +124,21 @@ mod tests {
     fn builds_known_planners_with_canonical_specs() {
         assert_eq!(planner_from_spec("bfs").unwrap().spec(), "bfs");
         assert_eq!(
-            planner_from_spec("makepath:choice=random,backtrack=tree").unwrap().spec(),
+            planner_from_spec("makepath:choice=random,backtrack=tree")
+                .unwrap()
+                .spec(),
             "makepath:backtrack=tree,choice=random"
         );
-        assert_eq!(planner_from_spec("makepath:choice=gradient").unwrap().spec(), "makepath");
-        assert_eq!(planner_from_spec("bug2:hand=right").unwrap().spec(), "bug2:hand=right");
+        assert_eq!(
+            planner_from_spec("makepath:choice=gradient")
+                .unwrap()
+                .spec(),
+            "makepath"
+        );
+        assert_eq!(
+            planner_from_spec("bug2:hand=right").unwrap().spec(),
+            "bug2:hand=right"
+        );
     }
 
     #[test]
@@ -132,7 +146,10 @@ mod tests {
         let err = planner_from_spec("astar").err().unwrap();
         assert!(err.to_string().contains("unknown planner `astar`"), "{err}");
         let err = planner_from_spec("makepath:speed=fast").err().unwrap();
-        assert!(err.to_string().contains("unknown parameter `speed`"), "{err}");
+        assert!(
+            err.to_string().contains("unknown parameter `speed`"),
+            "{err}"
+        );
         let err = planner_from_spec("bug2:hand=middle").err().unwrap();
         assert!(err.to_string().contains("allowed: left, right"), "{err}");
         assert!(planner_from_spec("bfs:x=y").is_err());

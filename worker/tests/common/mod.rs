@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-use tactbench_schemas::{Status, SceneSpec};
+use tactbench_schemas::{SceneSpec, Status};
 use tactbench_worker::planners::{planner_from_spec, Planner};
 use tactbench_worker::robot::Limits;
 use tactbench_worker::run::{run_spec, JobKey, RunOutput, SceneRun};
@@ -23,13 +23,22 @@ pub const ALL_SPECS: &[&str] = &[
 ];
 
 pub fn all_planners() -> Vec<Box<dyn Planner>> {
-    ALL_SPECS.iter().map(|s| planner_from_spec(s).unwrap()).collect()
+    ALL_SPECS
+        .iter()
+        .map(|s| planner_from_spec(s).unwrap())
+        .collect()
 }
 
 /// Runs every planner on the spec's scene with paths recorded and default limits.
 pub fn run_all(spec: &SceneSpec) -> SceneRun {
-    run_spec(spec, &all_planners(), Limits::default(), true, &JobKey::default())
-        .unwrap_or_else(|e| panic!("{spec:?}: {e}"))
+    run_spec(
+        spec,
+        &all_planners(),
+        Limits::default(),
+        true,
+        &JobKey::default(),
+    )
+    .unwrap_or_else(|e| panic!("{spec:?}: {e}"))
 }
 
 /// Everything that must hold for one run; returns the problems found.
@@ -51,7 +60,10 @@ pub fn problems(scene: &Scene, run: &RunOutput) -> Vec<String> {
     }
     if let (Some(l), Some(s), Some(b)) = (r.line_moves, r.search_moves, r.backtrack_moves) {
         if l + s + b != r.moves {
-            out.push(format!("line {l} + search {s} + backtrack {b} != moves {}", r.moves));
+            out.push(format!(
+                "line {l} + search {s} + backtrack {b} != moves {}",
+                r.moves
+            ));
         }
     } else if r.planner != "bfs" {
         out.push("move split missing".into());
@@ -62,11 +74,18 @@ pub fn problems(scene: &Scene, run: &RunOutput) -> Vec<String> {
     };
     out.extend(path_problems(scene, path, r.status == Status::Reached));
     if path.len() as u64 != r.moves + 1 {
-        out.push(format!("path has {} cubes but moves = {}", path.len(), r.moves));
+        out.push(format!(
+            "path has {} cubes but moves = {}",
+            path.len(),
+            r.moves
+        ));
     }
     if let (Status::Reached, Some(shortest)) = (r.status, r.shortest) {
         if r.moves < shortest {
-            out.push(format!("moves {} shorter than bfs shortest {shortest}", r.moves));
+            out.push(format!(
+                "moves {} shorter than bfs shortest {shortest}",
+                r.moves
+            ));
         }
         if r.planner == "bfs" && r.moves != shortest {
             out.push(format!("bfs moves {} != shortest {shortest}", r.moves));
@@ -82,21 +101,36 @@ pub fn path_problems(scene: &Scene, path: &[Vec<i64>], reached: bool) -> Vec<Str
     let start = frame.coords(scene.start());
     let goal = frame.coords(scene.goal());
     if path.first() != Some(&start) {
-        out.push(format!("path starts at {:?}, not the start {start:?}", path.first()));
+        out.push(format!(
+            "path starts at {:?}, not the start {start:?}",
+            path.first()
+        ));
     }
     if reached && path.last() != Some(&goal) {
-        out.push(format!("path ends at {:?}, not the goal {goal:?}", path.last()));
+        out.push(format!(
+            "path ends at {:?}, not the goal {goal:?}",
+            path.last()
+        ));
     }
     for (i, cube) in path.iter().enumerate() {
         match frame.index(cube) {
             Some(index) if !scene.is_blocked(index) => {}
-            _ => out.push(format!("path cube {i} {cube:?} is blocked or outside the frame")),
+            _ => out.push(format!(
+                "path cube {i} {cube:?} is blocked or outside the frame"
+            )),
         }
     }
     for (i, pair) in path.windows(2).enumerate() {
-        let l1: i64 = pair[0].iter().zip(&pair[1]).map(|(a, b)| (a - b).abs()).sum();
+        let l1: i64 = pair[0]
+            .iter()
+            .zip(&pair[1])
+            .map(|(a, b)| (a - b).abs())
+            .sum();
         if l1 != 1 {
-            out.push(format!("step {i} from {:?} to {:?} is not a face move", pair[0], pair[1]));
+            out.push(format!(
+                "step {i} from {:?} to {:?} is not a face move",
+                pair[0], pair[1]
+            ));
         }
     }
     out
