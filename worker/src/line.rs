@@ -73,10 +73,11 @@ mod tests {
 
     #[test]
     fn shallow_line_spreads_its_rise_evenly() {
-        // a = (6, 2): crossings on axis 1 at 1/4 and 3/4 of the way.
+        // a = (6, 2): axis 1 crosses at 1/4 and 3/4 of the way, exactly where axis 0
+        // crosses for the 2nd and 5th time; ties go to axis 0, so the rise comes after.
         let line = digitised_line(&[0, 0], &[6, 2]);
         let ys: Vec<i64> = line.iter().map(|p| p[1]).collect();
-        assert_eq!(ys, vec![0, 0, 1, 1, 1, 1, 1, 2, 2]);
+        assert_eq!(ys, vec![0, 0, 0, 1, 1, 1, 1, 2, 2]);
     }
 
     proptest! {

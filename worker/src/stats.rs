@@ -118,7 +118,9 @@ mod tests {
             let n = dim as u64;
             assert_eq!(stats.surface, 2 * n * n, "dim {dim}");
             assert_eq!(stats.surface_face, 2 * n, "dim {dim}");
-            assert_eq!(stats.surface_start, 2 * n * n, "dim {dim}");
+            // In 1-D the cube cuts the line in two: the start sees only its own side.
+            let start_side = if dim == 1 { 1 } else { 2 * n * n };
+            assert_eq!(stats.surface_start, start_side, "dim {dim}");
             assert_eq!(stats.blocked_cubes, 1);
         }
     }

@@ -123,6 +123,12 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
         *by_generator
             .entry((spec.generator.name(), run.scene.reachable))
             .or_default() += 1;
+        if let Some(density) = spec.generator.density() {
+            let key = (format!("{density:.2}"), spec.boundary.as_str());
+            let entry = by_density.entry(key).or_default();
+            entry.0 += usize::from(run.scene.reachable);
+            entry.1 += 1;
+        }
         for p in found {
             failures.push(format!("{spec:?}\n    {p}"));
         }
