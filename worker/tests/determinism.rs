@@ -72,8 +72,8 @@ fn pinned() -> Vec<(SceneSpec, &'static str)> {
     ]
 }
 
-/// A change here is a visible, versioned change of a generator: update the pins together
-/// with a note in the changelog of the generator.
+/// A failure here means a generator changed the scenes it makes: that is a visible,
+/// versioned change; update the pins in the same commit and say why in its message.
 #[test]
 fn fingerprints_are_pinned() {
     for (spec, expected) in pinned() {

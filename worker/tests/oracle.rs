@@ -114,7 +114,7 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
 
     let mut failures = Vec::new();
     let mut reachable = [0usize; 2];
-    let mut within: BTreeMap<(String, u32), (u64, u64)> = BTreeMap::new();
+    let mut within: BTreeMap<(String, u32), (u64, u64, u64)> = BTreeMap::new();
     let mut by_generator: BTreeMap<(&'static str, bool), usize> = BTreeMap::new();
     let mut by_density: BTreeMap<(String, &'static str), (usize, usize)> = BTreeMap::new();
     let mut misses_without_obstacles = 0u64;
@@ -141,6 +141,8 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
                 entry.1 += 1;
                 if !ok && r.record.surface == 0 {
                     misses_without_obstacles += 1;
+                } else if !ok {
+                    entry.2 += 1;
                 }
             }
         }
@@ -157,9 +159,10 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
         eprintln!("  {density} {boundary:<6}: {yes:>3}/{total:<3} reachable");
     }
     eprintln!("share of runs with moves < 2S + d ({misses_without_obstacles} misses are scenes with S = 0, where moves = d):");
-    for ((spec, dim), (ok, total)) in &within {
+    eprintln!("  (last column: misses on scenes with S > 0, the real exceptions to the claim)");
+    for ((spec, dim), (ok, total, real_misses)) in &within {
         eprintln!(
-            "  {spec:<40} dim {dim}: {ok:>4}/{total:<4} = {:5.1}%",
+            "  {spec:<40} dim {dim}: {ok:>4}/{total:<4} = {:5.1}%   misses with S > 0: {real_misses}",
             100.0 * *ok as f64 / *total as f64
         );
     }
