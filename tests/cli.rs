@@ -5,47 +5,7 @@
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::{Command, Output};
-
-const RUN_COLUMNS: &[&str] = &[
-    "sweep",
-    "dim",
-    "job_id",
-    "point",
-    "trial",
-    "scene_seed",
-    "fingerprint",
-    "sides",
-    "cells",
-    "generator",
-    "density",
-    "generator_params",
-    "boundary",
-    "placement",
-    "planner",
-    "planner_spec",
-    "status",
-    "correct",
-    "error",
-    "moves",
-    "line_moves",
-    "search_moves",
-    "backtrack_moves",
-    "surface_searches",
-    "sensed_cubes",
-    "memory_cubes",
-    "expanded",
-    "manhattan",
-    "shortest",
-    "surface",
-    "surface_face",
-    "surface_start",
-    "bound",
-    "within_bound",
-    "wall_ns",
-    "worker",
-    "host",
-    "tactbench_version",
-];
+use tactbench_schemas::record::RUN_COLUMNS;
 
 fn tactbench(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tactbench"))

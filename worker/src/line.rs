@@ -6,6 +6,9 @@
 //! minimising `(2 s_i + 1) / a_i` among axes with `s_i < a_i`, compared by integer
 //! cross-multiplication, ties to the lowest axis. Exact and identical on every machine.
 
+use crate::frame::Frame;
+use std::collections::HashMap;
+
 /// The points of the line from `start` to `goal`, both included, in order.
 pub fn digitised_line(start: &[i64], goal: &[i64]) -> Vec<Vec<i64>> {
     let dim = start.len();
@@ -31,6 +34,16 @@ pub fn digitised_line(start: &[i64], goal: &[i64]) -> Vec<Vec<i64>> {
         out.push(point.clone());
     }
     out
+}
+
+/// The line from `start` to `goal` as frame indices, and each cube's index along it.
+pub fn line_cubes(frame: &Frame, start: usize, goal: usize) -> (Vec<usize>, HashMap<usize, usize>) {
+    let cubes: Vec<usize> = digitised_line(&frame.coords(start), &frame.coords(goal))
+        .iter()
+        .map(|p| frame.index(p).expect("the line stays in the box"))
+        .collect();
+    let index_of = cubes.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+    (cubes, index_of)
 }
 
 /// The axis whose next crossing comes first: minimal `(2 s_i + 1) / a_i`, lowest on ties.

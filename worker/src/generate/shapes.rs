@@ -188,6 +188,44 @@ fn fitting_radius(sides: &[u32], goal: &[u32], axes: &[usize], wanted: u32) -> O
     (room >= 1).then(|| wanted.min(room - 1))
 }
 
+/// Shrinks `r` until `start_inside(r)` is false; fails for the generator `name` when even
+/// `r = 0` leaves the start inside.
+fn shrink_until_outside(
+    mut r: u32,
+    name: &str,
+    start_inside: impl Fn(u32) -> bool,
+) -> Result<u32, SpecError> {
+    while start_inside(r) {
+        if r == 0 {
+            return Err(SpecError::new(
+                "generator",
+                name,
+                "the start is too close to the goal to fit one around the goal",
+            ));
+        }
+        r -= 1;
+    }
+    Ok(r)
+}
+
+/// The box cubes within Chebyshev distance `reach` of `goal` for which `keep(point)` holds.
+fn cubes_near_goal(
+    scene: &Scene,
+    goal: &[i64],
+    reach: i64,
+    keep: impl Fn(&[i64]) -> bool,
+) -> Vec<usize> {
+    let low: Vec<i64> = goal.iter().map(|c| c - reach).collect();
+    let high: Vec<i64> = goal.iter().map(|c| c + reach).collect();
+    let mut cubes = Vec::new();
+    for_each_in_region(scene, &low, &high, |point, index| {
+        if keep(point) {
+            cubes.push(index);
+        }
+    });
+    cubes
+}
+
 /// The cubes of a trap (paper, figure 1): a hollow box of inner radius `r` around the
 /// goal, closed towards the start and open on the far side of the main axis. In open mode
 /// `r` shrinks until the walls fit inside the box; in both modes it shrinks until the start
@@ -227,16 +265,7 @@ pub fn trap_cubes(
             .all(|a| start[a].abs_diff(goal[a]) <= r + 1);
         (-(i64::from(r) + 1)..=0).contains(&t) && lateral_ok
     };
-    while inside(r) {
-        if r == 0 {
-            return Err(SpecError::new(
-                "generator",
-                "trap",
-                "the start is too close to the goal for a trap",
-            ));
-        }
-        r -= 1;
-    }
+    let r = shrink_until_outside(r, "trap", inside)?;
     let g: Vec<i64> = goal.iter().map(|&c| i64::from(c)).collect();
     let opening = g[axis] + sign;
     let top = if opening >= 0 && opening < i64::from(sides[axis]) {
@@ -245,10 +274,7 @@ pub fn trap_cubes(
         -1
     };
     let reach = i64::from(r) + 1;
-    let low: Vec<i64> = g.iter().map(|c| c - reach).collect();
-    let high: Vec<i64> = g.iter().map(|c| c + reach).collect();
-    let mut cubes = Vec::new();
-    for_each_in_region(scene, &low, &high, |point, index| {
+    Ok(cubes_near_goal(scene, &g, reach, |point| {
         let t = (point[axis] - g[axis]) * sign;
         let lateral = (0..point.len())
             .filter(|&a| a != axis)
@@ -257,11 +283,8 @@ pub fn trap_cubes(
             .unwrap_or(0);
         let bottom = t == -reach;
         let wall = (-reach..=top).contains(&t) && lateral == reach;
-        if bottom || wall {
-            cubes.push(index);
-        }
-    });
-    Ok(cubes)
+        bottom || wall
+    }))
 }
 
 /// The cubes of a shell: every cube at Chebyshev distance `r + 1` from the goal, which
@@ -286,31 +309,11 @@ pub fn shell_cubes(
             )
         })?;
     }
-    while chebyshev(start, goal) <= r + 1 {
-        if r == 0 {
-            return Err(SpecError::new(
-                "generator",
-                "shell",
-                "the start is too close to the goal to seal the goal in",
-            ));
-        }
-        r -= 1;
-    }
+    let r = shrink_until_outside(r, "shell", |r| chebyshev(start, goal) <= r + 1)?;
     let g: Vec<i64> = goal.iter().map(|&c| i64::from(c)).collect();
     let reach = i64::from(r) + 1;
-    let low: Vec<i64> = g.iter().map(|c| c - reach).collect();
-    let high: Vec<i64> = g.iter().map(|c| c + reach).collect();
-    let mut cubes = Vec::new();
-    for_each_in_region(scene, &low, &high, |point, index| {
-        let distance = point
-            .iter()
-            .zip(&g)
-            .map(|(p, c)| (p - c).abs())
-            .max()
-            .unwrap_or(0);
-        if distance == reach {
-            cubes.push(index);
-        }
-    });
-    Ok(cubes)
+    Ok(cubes_near_goal(scene, &g, reach, |point| {
+        let distance = point.iter().zip(&g).map(|(p, c)| (p - c).abs()).max();
+        distance == Some(reach)
+    }))
 }

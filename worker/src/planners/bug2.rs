@@ -21,7 +21,7 @@
 use super::registry::{canonical, param_or_default};
 use super::{Finish, Knowledge, Planner, RunContext};
 use crate::frame::Frame;
-use crate::line::digitised_line;
+use crate::line::line_cubes;
 use crate::robot::{Halt, Phase, Robot};
 use std::collections::HashMap;
 use tactbench_schemas::PlannerSpec;
@@ -118,13 +118,7 @@ impl Planner for Bug2 {
 impl Bug2 {
     fn follow_line_and_walls(&self, robot: &mut Robot<'_>, hits: &mut u64) -> Result<Finish, Halt> {
         let frame = robot.frame();
-        let line: Vec<usize> =
-            digitised_line(&frame.coords(robot.start()), &frame.coords(robot.goal()))
-                .iter()
-                .map(|p| frame.index(p).expect("the line stays in the box"))
-                .collect();
-        let index_of: HashMap<usize, usize> =
-            line.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+        let (line, index_of) = line_cubes(frame, robot.start(), robot.goal());
         let last = line.len() - 1;
         let mut at = 0;
         loop {

@@ -29,10 +29,10 @@ use super::registry::{canonical, param_or_default};
 use super::{Finish, Knowledge, Planner, RunContext};
 use crate::bitset::BitSet;
 use crate::frame::{Frame, Offset};
-use crate::line::digitised_line;
+use crate::line::line_cubes;
 use crate::rng::{self, Rng};
 use crate::robot::{Halt, Phase, Robot};
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 use tactbench_schemas::PlannerSpec;
 
 /// How the robot reaches the next unvisited boundary cube when none is adjacent.
@@ -132,7 +132,7 @@ struct Search<'p, 'r, 's> {
     record: Record,
     visited: BitSet,
     line: Vec<usize>,
-    line_index: IndexMap<usize>,
+    line_index: HashMap<usize, usize>,
     near: Vec<Offset>,
     goal: Vec<i64>,
     coords: Vec<i64>,
@@ -143,11 +143,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     fn new(planner: &'p Makepath, robot: &'r mut Robot<'s>, rng: &'p mut Rng) -> Self {
         let frame = robot.frame();
         let goal = frame.coords(robot.goal());
-        let line: Vec<usize> = digitised_line(&frame.coords(robot.start()), &goal)
-            .iter()
-            .map(|p| frame.index(p).expect("the line stays in the box"))
-            .collect();
-        let line_index = line.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+        let (line, line_index) = line_cubes(frame, robot.start(), robot.goal());
         Search {
             planner,
             record: Record::new(frame, robot.outside_is_blocked()),
