@@ -7,6 +7,8 @@
 
 mod commands;
 mod scene_args;
+mod summary;
+mod sweeps;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -36,6 +38,31 @@ enum Command {
     Scene(SceneCommand),
     /// List the planners, their parameters and defaults.
     Planners,
+    /// Run a sweep here: coordinator and worker in this process over loopback Zenoh,
+    /// with a progress bar, Parquet results and a summary.
+    Run(sweeps::RunArgs),
+    /// Submit a sweep file to a coordinator.
+    Submit(sweeps::SubmitArgs),
+    /// Follow a sweep's progress until it ends.
+    Watch(sweeps::WatchArgs),
+    /// Show the state of one or all sweeps.
+    Status(sweeps::StatusArgs),
+    /// Stop handing out a sweep's jobs (stored results stay).
+    Cancel(sweeps::CancelArgs),
+    /// List live workers.
+    Workers(sweeps::WorkersArgs),
+    /// Summarise a results folder: per planner and dim, from the runs table.
+    Results(ResultsArgs),
+}
+
+#[derive(clap::Args)]
+struct ResultsArgs {
+    /// Results folder.
+    #[arg(default_value = "results")]
+    dir: std::path::PathBuf,
+    /// Only this sweep.
+    #[arg(long)]
+    sweep: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -50,6 +77,19 @@ fn main() -> ExitCode {
         Command::Plan(args) => commands::plan(&args),
         Command::Scene(SceneCommand::Export(args)) => commands::export(&args),
         Command::Planners => commands::list_planners(),
+        Command::Run(args) => sweeps::run(&args).and_then(|completed| {
+            if completed {
+                Ok(())
+            } else {
+                Err(anyhow::anyhow!("the sweep did not complete"))
+            }
+        }),
+        Command::Submit(args) => sweeps::submit(&args),
+        Command::Watch(args) => sweeps::watch(&args),
+        Command::Status(args) => sweeps::status(&args),
+        Command::Cancel(args) => sweeps::cancel(&args),
+        Command::Workers(args) => sweeps::workers(&args),
+        Command::Results(args) => summary::print(&args.dir, args.sweep.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

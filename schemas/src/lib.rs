@@ -4,12 +4,16 @@
 //! - [`scene`]: what a scene is made from (dimension, sides, generator, placement, seed)
 //!   and the checks that run before anything is allocated;
 //! - [`planner_spec`]: the `name:key=value,...` syntax of a planner run;
+//! - [`sweep`]: sweep files (TOML), their validation and lazy expansion into jobs;
+//! - [`messages`]: versioned bus messages (PROTOCOL.md);
 //! - [`record`]: the rows of the runs and scenes tables (DESIGN §9), with the exact
 //!   column names as field names.
 
+pub mod messages;
 pub mod planner_spec;
 pub mod record;
 pub mod scene;
+pub mod sweep;
 
 pub use planner_spec::{PlannerSpec, PlannerSpecError};
 pub use record::{RunRecord, SceneRecord, Status};

@@ -6,13 +6,15 @@
 //! - [`generate`], [`maps`], [`scene_file`]: scenes from specs, MovingAI maps and files;
 //! - [`stats`], [`search`]: BFS, reachability and boundary-cube counts (the oracle);
 //! - [`planners`]: bfs, makepath, bug2 behind one trait, and their registry;
-//! - [`run`]: running planners on a scene into result rows.
+//! - [`run`]: running planners on a scene into result rows;
+//! - [`job`]: running one sweep job (an assignment) into a job result.
 //!
 //! Planners are plain synchronous code; nothing here touches the bus.
 
 pub mod bitset;
 pub mod frame;
 pub mod generate;
+pub mod job;
 pub mod line;
 pub mod maps;
 pub mod planners;

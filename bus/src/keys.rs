@@ -1,0 +1,89 @@
+//! The key space (see `schemas/PROTOCOL.md`). Everything lives under a prefix (default
+//! `tactbench`) so deployments and tests never cross.
+
+/// Key expressions under one prefix.
+#[derive(Clone, Debug)]
+pub struct Keys {
+    prefix: String,
+}
+
+impl Keys {
+    pub fn new(prefix: &str) -> Self {
+        Keys {
+            prefix: prefix.trim_end_matches('/').to_string(),
+        }
+    }
+
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    fn key(&self, rest: &str) -> String {
+        format!("{}/{rest}", self.prefix)
+    }
+
+    /// Queryable (coordinator): workers ask for jobs.
+    pub fn jobs_next(&self) -> String {
+        self.key("jobs/next")
+    }
+
+    /// Queryable (coordinator): workers hand in results; the reply is the ack.
+    pub fn results_submit(&self) -> String {
+        self.key("results/submit")
+    }
+
+    pub fn sweeps_submit(&self) -> String {
+        self.key("sweeps/submit")
+    }
+
+    pub fn sweeps_status(&self) -> String {
+        self.key("sweeps/status")
+    }
+
+    pub fn sweeps_cancel(&self) -> String {
+        self.key("sweeps/cancel")
+    }
+
+    pub fn workers_list(&self) -> String {
+        self.key("workers/list")
+    }
+
+    /// Liveliness token of the coordinator.
+    pub fn coordinator_token(&self) -> String {
+        self.key("alive/coordinator")
+    }
+
+    /// Liveliness token of one worker.
+    pub fn worker_token(&self, worker: &str) -> String {
+        self.key(&format!("alive/workers/{worker}"))
+    }
+
+    /// All worker liveliness tokens.
+    pub fn worker_tokens(&self) -> String {
+        self.key("alive/workers/*")
+    }
+
+    /// The worker name in a worker token key.
+    pub fn worker_of_token<'a>(&self, key: &'a str) -> Option<&'a str> {
+        key.strip_prefix(&self.prefix)?
+            .strip_prefix("/alive/workers/")
+    }
+
+    /// Progress publications of one sweep.
+    pub fn progress(&self, sweep: &str) -> String {
+        self.key(&format!("progress/{sweep}"))
+    }
+}
+
+/// A worker name usable in a key: letters, digits, `-`, `_`, `.` only.
+pub fn sanitize(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}

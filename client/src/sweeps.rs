@@ -1,0 +1,461 @@
+//! Sweep commands: `submit`, `watch`, `status`, `cancel`, `workers` talk to a coordinator
+//! over Zenoh; `run` embeds a coordinator and a worker in this process, still over a
+//! loopback Zenoh session, so the local path and the distributed path are the same code.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tactbench_bus::call::{request, CallError};
+use tactbench_bus::worker::{serve as serve_worker, Executor, WorkerOptions};
+use tactbench_bus::zenoh::Session;
+use tactbench_bus::{session, Keys};
+use tactbench_schemas::messages::{
+    decode, encode, CancelRequest, StatusReply, SubmitRequest, SweepState, SweepStatus,
+    WorkersReply, PROTOCOL_VERSION,
+};
+use tactbench_schemas::sweep::Sweep;
+use tactbench_service::coordinator::{Coordinator, Settings};
+use tactbench_worker::job::execute;
+use tactbench_worker::planners::planner_from_spec;
+
+/// Where the coordinator is.
+#[derive(Args, Debug, Clone)]
+pub struct Connection {
+    /// Coordinator endpoint.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    pub connect: String,
+    /// Key prefix on the bus (must match the coordinator's).
+    #[arg(long, default_value = "tactbench")]
+    pub prefix: String,
+}
+
+#[derive(Args, Debug)]
+pub struct SubmitArgs {
+    /// Sweep file (TOML).
+    pub file: PathBuf,
+    /// Show progress until the sweep ends.
+    #[arg(long)]
+    pub watch: bool,
+    /// Block until the sweep ends; exit 0 only when it completed.
+    #[arg(long)]
+    pub wait: bool,
+    #[command(flatten)]
+    pub connection: Connection,
+}
+
+#[derive(Args, Debug)]
+pub struct WatchArgs {
+    /// Sweep name.
+    pub id: String,
+    #[command(flatten)]
+    pub connection: Connection,
+}
+
+#[derive(Args, Debug)]
+pub struct StatusArgs {
+    /// Sweep name [default: all sweeps].
+    pub id: Option<String>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub connection: Connection,
+}
+
+#[derive(Args, Debug)]
+pub struct CancelArgs {
+    /// Sweep name.
+    pub id: String,
+    #[command(flatten)]
+    pub connection: Connection,
+}
+
+#[derive(Args, Debug)]
+pub struct WorkersArgs {
+    #[command(flatten)]
+    pub connection: Connection,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Sweep file (TOML).
+    pub file: PathBuf,
+    /// Results folder.
+    #[arg(long, default_value = "results")]
+    pub results: PathBuf,
+    /// Threads for running planners [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+const CALL_TIMEOUT: Duration = Duration::from_secs(10);
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    Ok(tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?)
+}
+
+/// Reads and validates a sweep file; errors name the file, line, field and reason.
+pub fn load_sweep(path: &PathBuf) -> Result<(String, Sweep)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let check = |spec: &str| planner_from_spec(spec).map(|_| ()).map_err(|e| e.reason);
+    let sweep = Sweep::parse(&text, &check).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ok((text, sweep))
+}
+
+async fn connect(connection: &Connection) -> Result<Session> {
+    let config = session::client(std::slice::from_ref(&connection.connect), false, 3000)?;
+    session::open(config)
+        .await
+        .map_err(|e| anyhow!("cannot reach a coordinator at {}: {e}", connection.connect))
+}
+
+/// One call, retried briefly while nothing answers yet (a fresh connection may not see
+/// the coordinator's queryables for a moment).
+async fn call(session: &Session, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
+    let started = Instant::now();
+    loop {
+        match request(session, key, payload.clone(), CALL_TIMEOUT).await {
+            Err(CallError::NoResponder) if started.elapsed() < Duration::from_secs(3) => {
+                tokio::time::sleep(Duration::from_millis(100)).await
+            }
+            other => return other.map_err(|e| anyhow!("{e}")),
+        }
+    }
+}
+
+async fn status_of(
+    session: &Session,
+    keys: &Keys,
+    sweep: Option<&str>,
+) -> Result<Vec<SweepStatus>> {
+    let key = match sweep {
+        Some(name) => format!("{}?sweep={name}", keys.sweeps_status()),
+        None => keys.sweeps_status(),
+    };
+    let reply: StatusReply =
+        decode(&call(session, &key, Vec::new()).await?).map_err(|e| anyhow!(e))?;
+    Ok(reply.sweeps)
+}
+
+async fn submit_text(session: &Session, keys: &Keys, toml: &str) -> Result<SweepStatus> {
+    let request = SubmitRequest {
+        v: PROTOCOL_VERSION,
+        toml: toml.to_string(),
+    };
+    let reply: StatusReply = decode(&call(session, &keys.sweeps_submit(), encode(&request)).await?)
+        .map_err(|e| anyhow!(e))?;
+    reply
+        .sweeps
+        .into_iter()
+        .next()
+        .ok_or_else(|| anyhow!("the coordinator sent an empty reply"))
+}
+
+/// `tactbench submit`.
+pub fn submit(args: &SubmitArgs) -> Result<()> {
+    let (text, sweep) = load_sweep(&args.file)?;
+    let keys = Keys::new(&args.connection.prefix);
+    runtime()?.block_on(async {
+        let session = connect(&args.connection).await?;
+        let status = submit_text(&session, &keys, &text).await?;
+        eprintln!(
+            "submitted {} ({} jobs, {} done)",
+            status.sweep, status.total_jobs, status.done_jobs
+        );
+        if args.watch || args.wait {
+            let last = watch_until_done(&session, &keys, &sweep.name, args.watch).await?;
+            if args.wait && last.state != SweepState::Completed {
+                bail!("sweep {} ended {:?}", last.sweep, last.state);
+            }
+        }
+        Ok(())
+    })
+}
+
+/// `tactbench watch`.
+pub fn watch(args: &WatchArgs) -> Result<()> {
+    let keys = Keys::new(&args.connection.prefix);
+    runtime()?.block_on(async {
+        let session = connect(&args.connection).await?;
+        watch_until_done(&session, &keys, &args.id, true)
+            .await
+            .map(|_| ())
+    })
+}
+
+/// Follows a sweep's progress (publications, plus a status poll every second) until it
+/// is no longer running. With `show`, draws a bar on a terminal or prints plain lines.
+async fn watch_until_done(
+    session: &Session,
+    keys: &Keys,
+    sweep: &str,
+    show: bool,
+) -> Result<SweepStatus> {
+    let subscriber = session
+        .declare_subscriber(keys.progress(sweep))
+        .with(tactbench_bus::zenoh::handlers::RingChannel::new(16))
+        .await
+        .map_err(|e| anyhow!("{e}"))?;
+    let mut status = status_of(session, keys, Some(sweep)).await?.remove(0);
+    let display = Display::new(show, &status);
+    let mut poll = tokio::time::interval(Duration::from_secs(1));
+    while status.state == SweepState::Running {
+        tokio::select! {
+            Ok(sample) = subscriber.recv_async() => {
+                if let Ok(update) = decode::<SweepStatus>(&sample.payload().to_bytes()) {
+                    status = update;
+                }
+            }
+            _ = poll.tick() => {
+                if let Ok(mut list) = status_of(session, keys, Some(sweep)).await {
+                    status = list.remove(0);
+                }
+            }
+        }
+        display.update(&status);
+    }
+    display.finish(&status);
+    Ok(status)
+}
+
+/// Progress output: an indicatif bar on a terminal, plain lines otherwise.
+struct Display {
+    bar: Option<ProgressBar>,
+    plain: bool,
+    last_line: std::cell::Cell<Instant>,
+}
+
+impl Display {
+    fn new(show: bool, status: &SweepStatus) -> Self {
+        let terminal = std::io::stdout().is_terminal();
+        let bar = (show && terminal).then(|| {
+            let bar = ProgressBar::new(status.total_jobs);
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{prefix} [{bar:30}] {pos}/{len} jobs  {msg}  ETA {eta}",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
+            );
+            bar.set_prefix(status.sweep.clone());
+            bar.set_position(status.done_jobs);
+            bar
+        });
+        Display {
+            bar,
+            plain: show && !terminal,
+            last_line: std::cell::Cell::new(Instant::now() - Duration::from_secs(10)),
+        }
+    }
+
+    fn message(status: &SweepStatus) -> String {
+        format!(
+            "{:.0} runs/s, {} workers, {} failed runs",
+            status.runs_per_second,
+            status.workers.len(),
+            status.failed_runs
+        )
+    }
+
+    fn update(&self, status: &SweepStatus) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(status.done_jobs);
+            bar.set_message(Self::message(status));
+        } else if self.plain && self.last_line.get().elapsed() >= Duration::from_secs(2) {
+            self.last_line.set(Instant::now());
+            println!(
+                "{}: {}/{} jobs, {}",
+                status.sweep,
+                status.done_jobs,
+                status.total_jobs,
+                Self::message(status)
+            );
+        }
+    }
+
+    fn finish(&self, status: &SweepStatus) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(status.done_jobs);
+            bar.finish_with_message(Self::message(status));
+        }
+        if self.bar.is_some() || self.plain {
+            println!(
+                "{}: {:?} — {}/{} jobs in {:.1} s, {} failed runs",
+                status.sweep,
+                status.state,
+                status.done_jobs,
+                status.total_jobs,
+                status.elapsed_seconds,
+                status.failed_runs
+            );
+        }
+    }
+}
+
+/// `tactbench status`.
+pub fn status(args: &StatusArgs) -> Result<()> {
+    let keys = Keys::new(&args.connection.prefix);
+    runtime()?.block_on(async {
+        let session = connect(&args.connection).await?;
+        let sweeps = status_of(&session, &keys, args.id.as_deref()).await?;
+        if args.json {
+            for s in &sweeps {
+                println!("{}", serde_json::to_string(s)?);
+            }
+        } else {
+            println!(
+                "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10}",
+                "sweep", "state", "done", "total", "leased", "failed", "runs/s"
+            );
+            for s in &sweeps {
+                println!(
+                    "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10.1}",
+                    s.sweep,
+                    format!("{:?}", s.state).to_lowercase(),
+                    s.done_jobs,
+                    s.total_jobs,
+                    s.leased_jobs,
+                    s.failed_runs,
+                    s.runs_per_second
+                );
+            }
+        }
+        Ok(())
+    })
+}
+
+/// `tactbench cancel`.
+pub fn cancel(args: &CancelArgs) -> Result<()> {
+    let keys = Keys::new(&args.connection.prefix);
+    runtime()?.block_on(async {
+        let session = connect(&args.connection).await?;
+        let request = CancelRequest {
+            v: PROTOCOL_VERSION,
+            sweep: args.id.clone(),
+        };
+        let reply: StatusReply =
+            decode(&call(&session, &keys.sweeps_cancel(), encode(&request)).await?)
+                .map_err(|e| anyhow!(e))?;
+        for s in reply.sweeps {
+            println!(
+                "{}: {:?} at {}/{} jobs",
+                s.sweep, s.state, s.done_jobs, s.total_jobs
+            );
+        }
+        Ok(())
+    })
+}
+
+/// `tactbench workers`.
+pub fn workers(args: &WorkersArgs) -> Result<()> {
+    let keys = Keys::new(&args.connection.prefix);
+    runtime()?.block_on(async {
+        let session = connect(&args.connection).await?;
+        let reply: WorkersReply = decode(&call(&session, &keys.workers_list(), Vec::new()).await?)
+            .map_err(|e| anyhow!(e))?;
+        println!(
+            "{:<32} {:<20} {:>8} {:>10}",
+            "worker", "host", "leased", "done jobs"
+        );
+        for w in reply.workers {
+            println!(
+                "{:<32} {:<20} {:>8} {:>10}",
+                w.worker, w.host, w.leased_jobs, w.done_jobs
+            );
+        }
+        Ok(())
+    })
+}
+
+fn free_loopback_port() -> Result<u16> {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
+    Ok(listener.local_addr()?.port())
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "localhost".into())
+}
+
+/// The executor of an in-process worker: jobs in parallel on a rayon pool.
+pub fn local_executor(threads: usize, worker: String, host: String) -> Result<Executor> {
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?,
+    );
+    Ok(Arc::new(move |jobs| {
+        pool.install(|| {
+            jobs.par_iter()
+                .map(|job| execute(job, &worker, &host))
+                .collect()
+        })
+    }))
+}
+
+/// `tactbench run`: coordinator and worker in this process, over loopback Zenoh.
+pub fn run(args: &RunArgs) -> Result<bool> {
+    let (text, sweep) = load_sweep(&args.file)?;
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let endpoint = vec![format!("tcp/127.0.0.1:{}", free_loopback_port()?)];
+    let keys = Keys::new("tactbench");
+    let last = runtime()?.block_on(async {
+        let coordinator = Coordinator::open(Settings::new(args.results.clone()))?;
+        let router = session::open(session::router(&endpoint)?).await?;
+        let (stop_server, server_stopped) = tokio::sync::watch::channel(false);
+        let server = tokio::spawn(tactbench_service::server::serve(
+            router,
+            keys.clone(),
+            coordinator,
+            server_stopped,
+        ));
+        let client = session::open(session::client(&endpoint, true, 2000)?).await?;
+        let host = host_name();
+        let name = format!("{host}-{}-embedded", std::process::id());
+        let options = WorkerOptions {
+            name: name.clone(),
+            host: host.clone(),
+            capacity: (threads * 8) as u32,
+            drain_timeout: Duration::from_secs(30),
+            verbose: false,
+        };
+        let executor = local_executor(threads, name, host)?;
+        let stop_worker = Arc::new(AtomicBool::new(false));
+        let worker = {
+            let (session, keys, stop) = (client.clone(), keys.clone(), stop_worker.clone());
+            tokio::spawn(
+                async move { serve_worker(&session, &keys, &options, executor, stop).await },
+            )
+        };
+        let submitted = submit_text(&client, &keys, &text).await?;
+        eprintln!(
+            "running {} ({} jobs, {} already done) with {threads} threads; results in {}",
+            submitted.sweep,
+            submitted.total_jobs,
+            submitted.done_jobs,
+            args.results.display()
+        );
+        let last = watch_until_done(&client, &keys, &sweep.name, true).await?;
+        stop_worker.store(true, std::sync::atomic::Ordering::SeqCst);
+        worker.await??;
+        let _ = stop_server.send(true);
+        server.await??;
+        Ok::<SweepStatus, anyhow::Error>(last)
+    })?;
+    crate::summary::print(&args.results, Some(&sweep.name))?;
+    Ok(last.state == SweepState::Completed)
+}

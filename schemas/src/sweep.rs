@@ -1,0 +1,795 @@
+//! Sweep files (DESIGN §7): a TOML file naming planners, limits and one or more grids
+//! whose keys take a value or a list (cartesian product). Parsed with spans so every error
+//! names the line and the field; expanded lazily into jobs `(point, trial)`.
+//!
+//! ```toml
+//! name = "quick"
+//! seed = 42
+//! trials = 2
+//! planners = ["bfs", "makepath", "bug2"]
+//! [limits]
+//! moves = 1_000_000
+//! seconds = 10
+//! [[grid]]
+//! dim = [2, 3]
+//! cells = 4096            # side = round(cells^(1/dim)); or side = 16; or sides = [..]
+//! generator = ["uniform", "boxes"]
+//! density = [0.1, 0.3]
+//! boundary = "open"
+//! placement = "corners"
+//! ```
+//!
+//! Scene seeds: `scene_seed(seed, point, trial)` = SplitMix64-finalise(seed ⊕
+//! SplitMix64-finalise(point · 2^32 + trial)), so every (point, trial) has its own stream.
+
+use crate::planner_spec::PlannerSpec;
+use crate::scene::{check_dim, check_sides, SpecError};
+use crate::{Boundary, Generator, Placement, SceneSpec};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use toml::Spanned;
+
+/// Largest number of jobs a sweep may expand to.
+pub const MAX_JOBS: u64 = 10_000_000;
+
+/// A value or a list of values.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum OneOrMany<T> {
+    One(T),
+    Many(Vec<T>),
+}
+
+impl<T: Clone> OneOrMany<T> {
+    fn values(&self) -> Vec<T> {
+        match self {
+            OneOrMany::One(v) => vec![v.clone()],
+            OneOrMany::Many(v) => v.clone(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSweep {
+    name: Spanned<String>,
+    seed: Spanned<u64>,
+    #[serde(default = "one")]
+    trials: Spanned<u32>,
+    planners: Spanned<Vec<Spanned<String>>>,
+    #[serde(default)]
+    limits: RawLimits,
+    grid: Spanned<Vec<Spanned<RawGrid>>>,
+}
+
+fn one() -> Spanned<u32> {
+    Spanned::new(0..0, 1)
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLimits {
+    moves: Option<Spanned<u64>>,
+    seconds: Option<Spanned<f64>>,
+}
+
+type Axis<T> = Option<Spanned<OneOrMany<T>>>;
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGrid {
+    dim: Axis<u32>,
+    cells: Axis<u64>,
+    side: Axis<u32>,
+    sides: Option<Spanned<Vec<u32>>>,
+    generator: Axis<String>,
+    density: Axis<f64>,
+    max_side: Axis<u32>,
+    max_radius: Axis<u32>,
+    radius: Axis<u32>,
+    boundary: Axis<String>,
+    placement: Axis<String>,
+    min_distance: Axis<u64>,
+    map: Axis<String>,
+}
+
+/// Per-run limits of a sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepLimits {
+    pub moves: u64,
+    pub seconds: f64,
+}
+
+impl Default for SweepLimits {
+    fn default() -> Self {
+        SweepLimits {
+            moves: 50_000_000,
+            seconds: 60.0,
+        }
+    }
+}
+
+/// One grid block, with every axis as a list of values.
+#[derive(Clone, Debug, PartialEq)]
+struct Grid {
+    dims: Vec<u32>,
+    /// Per dimension: explicit sides, a side, or a cell count.
+    size: Vec<Size>,
+    generators: Vec<String>,
+    densities: Vec<f64>,
+    max_sides: Vec<Option<u32>>,
+    max_radii: Vec<Option<u32>>,
+    radii: Vec<Option<u32>>,
+    boundaries: Vec<Boundary>,
+    placements: Vec<String>,
+    min_distances: Vec<Option<u64>>,
+    maps: Vec<String>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Size {
+    Cells(u64),
+    Side(u32),
+    Sides(Vec<u32>),
+}
+
+impl Grid {
+    /// Lengths of the axes, in the order points are enumerated (last axis fastest).
+    fn radix(&self) -> [usize; 11] {
+        [
+            self.dims.len(),
+            self.size.len(),
+            self.generators.len(),
+            self.densities.len(),
+            self.max_sides.len(),
+            self.max_radii.len(),
+            self.radii.len(),
+            self.boundaries.len(),
+            self.placements.len(),
+            self.min_distances.len(),
+            self.maps.len(),
+        ]
+    }
+
+    fn points(&self) -> u64 {
+        self.radix().iter().map(|&n| n as u64).product()
+    }
+}
+
+/// A validated sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    pub name: String,
+    pub seed: u64,
+    pub trials: u32,
+    pub planners: Vec<String>,
+    pub limits: SweepLimits,
+    grids: Vec<Grid>,
+    points: u64,
+}
+
+/// A sweep error: where (line, 1-based; 0 when the whole file) and what.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SweepError {
+    pub line: usize,
+    pub field: String,
+    pub reason: String,
+}
+
+impl fmt::Display for SweepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line > 0 {
+            write!(f, "line {}: {}: {}", self.line, self.field, self.reason)
+        } else {
+            write!(f, "{}: {}", self.field, self.reason)
+        }
+    }
+}
+
+impl std::error::Error for SweepError {}
+
+/// One job: the scene spec of a (point, trial) and the sweep-wide settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JobSpec {
+    pub point: u32,
+    pub trial: u32,
+    pub job_id: String,
+    pub scene: SceneSpec,
+}
+
+/// The scene seed of a job (see the module docs).
+pub fn scene_seed(master: u64, point: u32, trial: u32) -> u64 {
+    let key = (u64::from(point) << 32) | u64::from(trial);
+    splitmix_finalise(master ^ splitmix_finalise(key))
+}
+
+fn splitmix_finalise(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The job id of a (point, trial): `p<point>-t<trial>`.
+pub fn job_id(point: u32, trial: u32) -> String {
+    format!("p{point}-t{trial}")
+}
+
+/// Whether a name is a valid sweep name: a letter first, then `[A-Za-z0-9_.-]`.
+pub fn valid_name(name: &str) -> bool {
+    let mut chars = name.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic())
+        && chars.all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c))
+        && name.len() <= 100
+}
+
+impl Sweep {
+    /// Parses and validates sweep text. `check_planner` tells whether a planner spec
+    /// names a known planner with known parameters (the worker's registry).
+    pub fn parse(
+        text: &str,
+        check_planner: &dyn Fn(&str) -> Result<(), String>,
+    ) -> Result<Sweep, SweepError> {
+        let lines = LineIndex::new(text);
+        let raw: RawSweep = toml::from_str(text).map_err(|e| {
+            let line = e.span().map_or(0, |s| lines.line(s.start));
+            SweepError {
+                line,
+                field: "syntax".into(),
+                reason: e.message().to_string(),
+            }
+        })?;
+        let at = |span: std::ops::Range<usize>, field: &str, reason: String| SweepError {
+            line: lines.line(span.start),
+            field: field.to_string(),
+            reason,
+        };
+        if !valid_name(raw.name.get_ref()) {
+            return Err(at(
+                raw.name.span(),
+                "name",
+                format!(
+                    "{:?}: must start with a letter and use only A-Z a-z 0-9 _ . - (at most 100)",
+                    raw.name.get_ref()
+                ),
+            ));
+        }
+        if *raw.trials.get_ref() == 0 {
+            return Err(at(raw.trials.span(), "trials", "must be at least 1".into()));
+        }
+        if raw.planners.get_ref().is_empty() {
+            return Err(at(
+                raw.planners.span(),
+                "planners",
+                "the list is empty".into(),
+            ));
+        }
+        let mut planners = Vec::new();
+        for spec in raw.planners.get_ref() {
+            PlannerSpec::parse(spec.get_ref())
+                .map_err(|e| e.reason)
+                .and_then(|_| check_planner(spec.get_ref()))
+                .map_err(|reason| at(spec.span(), "planners", reason))?;
+            planners.push(spec.get_ref().clone());
+        }
+        let limits = parse_limits(&raw.limits, &at)?;
+        if raw.grid.get_ref().is_empty() {
+            return Err(at(
+                raw.grid.span(),
+                "grid",
+                "at least one [[grid]] is needed".into(),
+            ));
+        }
+        let mut grids = Vec::new();
+        for (i, raw_grid) in raw.grid.get_ref().iter().enumerate() {
+            grids.push(parse_grid(raw_grid.get_ref(), raw_grid.span(), i, &at)?);
+        }
+        let points: u64 = grids.iter().map(Grid::points).sum();
+        let jobs = points.saturating_mul(u64::from(*raw.trials.get_ref()));
+        if jobs > MAX_JOBS || points > u64::from(u32::MAX) {
+            return Err(at(
+                raw.grid.span(),
+                "grid",
+                format!(
+                    "{points} points × {} trials = {jobs} jobs, more than the limit {MAX_JOBS}",
+                    raw.trials.get_ref()
+                ),
+            ));
+        }
+        Ok(Sweep {
+            name: raw.name.into_inner(),
+            seed: raw.seed.into_inner(),
+            trials: raw.trials.into_inner(),
+            planners,
+            limits,
+            grids,
+            points,
+        })
+    }
+
+    /// Number of grid points (all grids).
+    pub fn points(&self) -> u64 {
+        self.points
+    }
+
+    /// Number of jobs: points × trials.
+    pub fn jobs(&self) -> u64 {
+        self.points * u64::from(self.trials)
+    }
+
+    /// The job with this index (`point * trials + trial`), built on demand.
+    pub fn job(&self, index: u64) -> Option<JobSpec> {
+        if index >= self.jobs() {
+            return None;
+        }
+        let point = (index / u64::from(self.trials)) as u32;
+        let trial = (index % u64::from(self.trials)) as u32;
+        let scene = self.scene_at(point, scene_seed(self.seed, point, trial))?;
+        Some(JobSpec {
+            point,
+            trial,
+            job_id: job_id(point, trial),
+            scene,
+        })
+    }
+
+    /// The index of a job id, if it belongs to this sweep.
+    pub fn job_index(&self, id: &str) -> Option<u64> {
+        let (p, t) = id.strip_prefix('p')?.split_once("-t")?;
+        let (point, trial): (u64, u64) = (p.parse().ok()?, t.parse().ok()?);
+        (point < self.points && trial < u64::from(self.trials))
+            .then(|| point * u64::from(self.trials) + trial)
+    }
+
+    fn scene_at(&self, point: u32, seed: u64) -> Option<SceneSpec> {
+        let mut rest = u64::from(point);
+        for grid in &self.grids {
+            let count = grid.points();
+            if rest < count {
+                return Some(grid_point(grid, rest, seed));
+            }
+            rest -= count;
+        }
+        None
+    }
+}
+
+/// Decodes point `index` of a grid (mixed radix, last axis fastest) into a scene spec.
+fn grid_point(grid: &Grid, mut index: u64, seed: u64) -> SceneSpec {
+    let radix = grid.radix();
+    let mut digit = [0usize; 11];
+    for axis in (0..radix.len()).rev() {
+        digit[axis] = (index % radix[axis] as u64) as usize;
+        index /= radix[axis] as u64;
+    }
+    let dim = grid.dims[digit[0]];
+    let sides = match &grid.size[digit[1]] {
+        Size::Sides(s) => s.clone(),
+        Size::Side(s) => vec![*s; dim as usize],
+        Size::Cells(c) => {
+            vec![((*c as f64).powf(1.0 / f64::from(dim)).round() as u32).max(1); dim as usize]
+        }
+    };
+    let small = sides.iter().copied().min().unwrap_or(1);
+    let density = grid.densities[digit[3]];
+    let generator = match grid.generators[digit[2]].as_str() {
+        "empty" => Generator::Empty,
+        "uniform" => Generator::Uniform { density },
+        "boxes" => Generator::Boxes {
+            density,
+            max_side: grid.max_sides[digit[4]].unwrap_or((small / 4).max(1)),
+        },
+        "balls" => Generator::Balls {
+            density,
+            max_radius: grid.max_radii[digit[5]].unwrap_or((small / 6).max(1)),
+        },
+        "maze" => Generator::Maze,
+        "trap" => Generator::Trap {
+            radius: grid.radii[digit[6]].unwrap_or(small / 4),
+        },
+        "shell" => Generator::Shell {
+            radius: grid.radii[digit[6]].unwrap_or(small / 4),
+        },
+        _ => Generator::Map {
+            path: grid.maps[digit[10]].clone(),
+        },
+    };
+    let placement = match grid.placements[digit[8]].as_str() {
+        "random" => {
+            let span: u64 = sides.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
+            Placement::Random {
+                min_distance: grid.min_distances[digit[9]].unwrap_or(span / 2),
+            }
+        }
+        _ => Placement::Corners,
+    };
+    SceneSpec {
+        dim,
+        sides,
+        boundary: grid.boundaries[digit[7]],
+        placement,
+        generator,
+        seed,
+    }
+}
+
+type At<'a> = dyn Fn(std::ops::Range<usize>, &str, String) -> SweepError + 'a;
+
+fn parse_limits(raw: &RawLimits, at: &At<'_>) -> Result<SweepLimits, SweepError> {
+    let mut limits = SweepLimits::default();
+    if let Some(moves) = &raw.moves {
+        if *moves.get_ref() == 0 {
+            return Err(at(
+                moves.span(),
+                "limits.moves",
+                "must be at least 1".into(),
+            ));
+        }
+        limits.moves = *moves.get_ref();
+    }
+    if let Some(seconds) = &raw.seconds {
+        let s = *seconds.get_ref();
+        if s.is_nan() || s <= 0.0 {
+            return Err(at(
+                seconds.span(),
+                "limits.seconds",
+                format!("{s}: must be a positive number"),
+            ));
+        }
+        limits.seconds = s;
+    }
+    Ok(limits)
+}
+
+/// The values of an axis (or `default` when absent), rejecting an empty list.
+fn axis<T: Clone>(
+    value: &Axis<T>,
+    field: &str,
+    at: &At<'_>,
+    default: Vec<T>,
+) -> Result<(Vec<T>, std::ops::Range<usize>), SweepError> {
+    match value {
+        None => Ok((default, 0..0)),
+        Some(v) => {
+            let values = v.get_ref().values();
+            if values.is_empty() {
+                return Err(at(v.span(), field, "the list is empty".into()));
+            }
+            Ok((values, v.span()))
+        }
+    }
+}
+
+const GENERATORS: &[&str] = &[
+    "empty", "uniform", "boxes", "balls", "maze", "trap", "shell", "map",
+];
+
+fn parse_grid(
+    raw: &RawGrid,
+    block: std::ops::Range<usize>,
+    i: usize,
+    at: &At<'_>,
+) -> Result<Grid, SweepError> {
+    let f = |name: &str| format!("grid[{i}].{name}");
+    let (dims, dims_span) = axis(&raw.dim, &f("dim"), at, vec![])?;
+    if dims.is_empty() {
+        return Err(at(block, &f("dim"), "is required".into()));
+    }
+    for &d in &dims {
+        check_dim(d).map_err(|e| {
+            at(
+                dims_span.clone(),
+                &f("dim"),
+                format!("{}: {}", e.value, e.reason),
+            )
+        })?;
+    }
+    let size = parse_size(raw, &dims, block.clone(), &f, at)?;
+    let (generators, gen_span) = axis(
+        &raw.generator,
+        &f("generator"),
+        at,
+        vec!["uniform".to_string()],
+    )?;
+    for g in &generators {
+        if !GENERATORS.contains(&g.as_str()) {
+            return Err(at(
+                gen_span.clone(),
+                &f("generator"),
+                format!("{g:?}: unknown (known: {})", GENERATORS.join(", ")),
+            ));
+        }
+    }
+    let (densities, density_span) = axis(&raw.density, &f("density"), at, vec![0.2])?;
+    for &d in &densities {
+        if !(0.0..=1.0).contains(&d) {
+            return Err(at(
+                density_span.clone(),
+                &f("density"),
+                format!("{d}: must be within [0, 1]"),
+            ));
+        }
+    }
+    let optional = |v: &Axis<u32>, name: &str| -> Result<Vec<Option<u32>>, SweepError> {
+        let (values, span) = axis(v, &f(name), at, vec![])?;
+        if values.is_empty() {
+            return Ok(vec![None]);
+        }
+        if name != "radius" && values.contains(&0) {
+            return Err(at(span, &f(name), "0: must be at least 1".into()));
+        }
+        Ok(values.into_iter().map(Some).collect())
+    };
+    let (boundary_names, boundary_span) =
+        axis(&raw.boundary, &f("boundary"), at, vec!["open".to_string()])?;
+    let boundaries = boundary_names
+        .iter()
+        .map(|b| {
+            Boundary::parse(b).map_err(|e| {
+                at(
+                    boundary_span.clone(),
+                    &f("boundary"),
+                    format!("{:?}: {}", b, e.reason),
+                )
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let (placements, placement_span) = axis(
+        &raw.placement,
+        &f("placement"),
+        at,
+        vec!["corners".to_string()],
+    )?;
+    for p in &placements {
+        if p != "corners" && p != "random" {
+            return Err(at(
+                placement_span.clone(),
+                &f("placement"),
+                format!("{p:?}: expected \"corners\" or \"random\""),
+            ));
+        }
+    }
+    let (min_distances, _) = axis(&raw.min_distance, &f("min_distance"), at, vec![])?;
+    let (maps, maps_span) = axis(&raw.map, &f("map"), at, vec![])?;
+    if generators.iter().any(|g| g == "map") && maps.is_empty() {
+        return Err(at(
+            gen_span,
+            &f("map"),
+            "generator \"map\" needs map = \"FILE\"".into(),
+        ));
+    }
+    if !maps.is_empty() && !generators.iter().any(|g| g == "map") {
+        return Err(at(
+            maps_span,
+            &f("map"),
+            "only used with generator = \"map\"".into(),
+        ));
+    }
+    Ok(Grid {
+        dims,
+        size,
+        generators,
+        densities,
+        max_sides: optional(&raw.max_side, "max_side")?,
+        max_radii: optional(&raw.max_radius, "max_radius")?,
+        radii: optional(&raw.radius, "radius")?,
+        boundaries,
+        placements,
+        min_distances: if min_distances.is_empty() {
+            vec![None]
+        } else {
+            min_distances.into_iter().map(Some).collect()
+        },
+        maps: if maps.is_empty() {
+            vec![String::new()]
+        } else {
+            maps
+        },
+    })
+}
+
+fn parse_size(
+    raw: &RawGrid,
+    dims: &[u32],
+    block: std::ops::Range<usize>,
+    f: &dyn Fn(&str) -> String,
+    at: &At<'_>,
+) -> Result<Vec<Size>, SweepError> {
+    let given = [raw.cells.is_some(), raw.side.is_some(), raw.sides.is_some()];
+    if given.iter().filter(|&&g| g).count() > 1 {
+        return Err(at(
+            block,
+            &f("cells"),
+            "give only one of cells, side and sides".into(),
+        ));
+    }
+    let (size, span) = if let Some(sides) = &raw.sides {
+        (vec![Size::Sides(sides.get_ref().clone())], sides.span())
+    } else if raw.side.is_some() {
+        let (sides, span) = axis(&raw.side, &f("side"), at, vec![])?;
+        (sides.into_iter().map(Size::Side).collect(), span)
+    } else {
+        let (cells, span) = axis(&raw.cells, &f("cells"), at, vec![4096])?;
+        (cells.into_iter().map(Size::Cells).collect(), span)
+    };
+    for s in &size {
+        for &dim in dims {
+            let sides = match s {
+                Size::Sides(v) => v.clone(),
+                Size::Side(v) => vec![*v; dim as usize],
+                Size::Cells(c) => vec![
+                    ((*c as f64).powf(1.0 / f64::from(dim)).round() as u32)
+                        .max(1);
+                    dim as usize
+                ],
+            };
+            check_sides(dim, &sides).map_err(|e: SpecError| {
+                let field = if raw.cells.is_some() {
+                    "cells"
+                } else if raw.side.is_some() {
+                    "side"
+                } else {
+                    "sides"
+                };
+                at(
+                    span.clone(),
+                    &f(field),
+                    format!("{} (dim {dim}): {}", e.value, e.reason),
+                )
+            })?;
+        }
+    }
+    Ok(size)
+}
+
+/// Byte offset → 1-based line number.
+struct LineIndex {
+    starts: Vec<usize>,
+}
+
+impl LineIndex {
+    fn new(text: &str) -> Self {
+        let mut starts = vec![0];
+        starts.extend(text.match_indices('\n').map(|(i, _)| i + 1));
+        LineIndex { starts }
+    }
+
+    fn line(&self, offset: usize) -> usize {
+        match self.starts.binary_search(&offset) {
+            Ok(i) => i + 1,
+            Err(i) => i,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn known(spec: &str) -> Result<(), String> {
+        let name = spec.split(':').next().unwrap_or("");
+        if ["bfs", "makepath", "bug2"].contains(&name) {
+            Ok(())
+        } else {
+            Err(format!("unknown planner `{name}`"))
+        }
+    }
+
+    const GOOD: &str = r#"
+name = "quick"
+seed = 42
+trials = 2
+planners = ["bfs", "makepath"]
+
+[limits]
+moves = 1000
+
+[[grid]]
+dim = [2, 3]
+cells = 4096
+generator = ["uniform", "boxes"]
+density = [0.1, 0.3]
+
+[[grid]]
+dim = 2
+side = 9
+generator = "trap"
+boundary = ["open", "walled"]
+"#;
+
+    fn error(text: &str) -> SweepError {
+        Sweep::parse(text, &known).unwrap_err()
+    }
+
+    #[test]
+    fn expands_the_cartesian_product_lazily() {
+        let sweep = Sweep::parse(GOOD, &known).unwrap();
+        assert_eq!(sweep.points(), 2 * 2 * 2 + 2);
+        assert_eq!(sweep.jobs(), 20);
+        let first = sweep.job(0).unwrap();
+        assert_eq!(
+            (first.point, first.trial, first.job_id.as_str()),
+            (0, 0, "p0-t0")
+        );
+        assert_eq!(first.scene.sides, vec![64, 64]);
+        assert_eq!(first.scene.generator, Generator::Uniform { density: 0.1 });
+        let third_dim3 = sweep.job(2 * 4).unwrap();
+        assert_eq!(third_dim3.scene.dim, 3);
+        assert_eq!(third_dim3.scene.sides, vec![16, 16, 16]);
+        let last = sweep.job(19).unwrap();
+        assert_eq!(last.scene.boundary, Boundary::Walled);
+        assert_eq!(last.scene.generator, Generator::Trap { radius: 2 });
+        assert!(sweep.job(20).is_none());
+        assert_eq!(sweep.job_index("p9-t1"), Some(19));
+        assert_eq!(sweep.job_index("p10-t0"), None);
+        assert_ne!(
+            sweep.job(0).unwrap().scene.seed,
+            sweep.job(1).unwrap().scene.seed
+        );
+        assert_eq!(sweep.limits.moves, 1000);
+    }
+
+    #[test]
+    fn syntax_errors_name_the_line() {
+        let e = error("name = \"x\"\nseed = \n");
+        assert_eq!((e.line, e.field.as_str()), (2, "syntax"), "{e}");
+    }
+
+    #[test]
+    fn unknown_keys_name_the_line_and_key() {
+        let text = GOOD.replace("density = [0.1, 0.3]", "densty = [0.1, 0.3]");
+        let e = error(&text);
+        assert_eq!(e.line, 13, "{e}");
+        assert!(e.reason.contains("densty"), "{e}");
+    }
+
+    #[test]
+    fn wrong_types_name_the_line() {
+        let e = error(&GOOD.replace("seed = 42", "seed = \"forty-two\""));
+        assert_eq!(e.line, 3, "{e}");
+    }
+
+    #[test]
+    fn empty_lists_are_refused() {
+        let e = error(&GOOD.replace("density = [0.1, 0.3]", "density = []"));
+        assert_eq!((e.line, e.field.as_str()), (13, "grid[0].density"), "{e}");
+        let e = error(&GOOD.replace("planners = [\"bfs\", \"makepath\"]", "planners = []"));
+        assert_eq!((e.line, e.field.as_str()), (5, "planners"), "{e}");
+    }
+
+    #[test]
+    fn dimensions_out_of_range_are_refused() {
+        let e = error(&GOOD.replace("dim = [2, 3]", "dim = [2, 9]"));
+        assert_eq!((e.line, e.field.as_str()), (11, "grid[0].dim"), "{e}");
+        assert!(e.reason.contains("9"), "{e}");
+    }
+
+    #[test]
+    fn too_many_jobs_are_refused() {
+        let e = error(&GOOD.replace("trials = 2", "trials = 4000000"));
+        assert_eq!(e.field, "grid", "{e}");
+        assert!(e.reason.contains("more than the limit"), "{e}");
+    }
+
+    #[test]
+    fn unknown_planners_are_refused() {
+        let e = error(&GOOD.replace("\"makepath\"]", "\"astar\"]"));
+        assert_eq!((e.line, e.field.as_str()), (5, "planners"), "{e}");
+        assert!(e.reason.contains("astar"), "{e}");
+    }
+
+    #[test]
+    fn bad_names_are_refused() {
+        for name in ["7up", "a b", "", "x/y"] {
+            let e = error(&GOOD.replace("name = \"quick\"", &format!("name = {name:?}")));
+            assert_eq!((e.line, e.field.as_str()), (2, "name"), "{e}");
+        }
+    }
+
+    #[test]
+    fn scene_seeds_are_pinned() {
+        assert_eq!(scene_seed(42, 0, 0), scene_seed(42, 0, 0));
+        assert_ne!(scene_seed(42, 0, 1), scene_seed(42, 1, 0));
+        assert_eq!(format!("{:016x}", scene_seed(1, 2, 3)), "PINSEED");
+    }
+}

@@ -1,0 +1,208 @@
+//! The results folder's bookkeeping: `sweeps/<name>/sweep.toml` (as submitted) and
+//! `sweeps/<name>/manifest.json` (state, counts, versions, hosts, timings).
+//!
+//! The manifest is the commit point of a flush: Parquet files of flush `k` count only once
+//! a manifest with `committed_flush >= k` has been renamed into place, and results are
+//! acknowledged only after that. On restart, files of later flushes (a crash between the
+//! file renames and the manifest) are deleted, and the finished jobs are read back from
+//! the scenes files that remain.
+
+use crate::sink::{part_name, SCHEMA_VERSION};
+use anyhow::{Context, Result};
+use arrow_array::{Array, StringArray};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashSet};
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use tactbench_schemas::messages::{SweepState, PROTOCOL_VERSION};
+use tactbench_schemas::TACTBENCH_VERSION;
+
+/// `manifest.json` of a sweep.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Manifest {
+    pub name: String,
+    pub state: SweepState,
+    pub total_jobs: u64,
+    pub done_jobs: u64,
+    pub runs_rows: u64,
+    pub scenes_rows: u64,
+    pub failed_runs: u64,
+    /// Highest flush sequence whose files are part of the tables (0: none yet).
+    pub committed_flush: u64,
+    pub tactbench_version: String,
+    pub schema_version: u32,
+    pub protocol_version: u32,
+    /// Hosts that produced results, with their job counts.
+    pub hosts: BTreeMap<String, u64>,
+    /// Workers that produced results, with their job counts.
+    pub workers: BTreeMap<String, u64>,
+    pub submitted_unix: u64,
+    pub finished_unix: Option<u64>,
+    /// Seconds the sweep has been running under a coordinator (summed across restarts).
+    pub running_seconds: f64,
+}
+
+impl Manifest {
+    pub fn new(name: &str, total_jobs: u64) -> Self {
+        Manifest {
+            name: name.to_string(),
+            state: SweepState::Running,
+            total_jobs,
+            done_jobs: 0,
+            runs_rows: 0,
+            scenes_rows: 0,
+            failed_runs: 0,
+            committed_flush: 0,
+            tactbench_version: TACTBENCH_VERSION.to_string(),
+            schema_version: SCHEMA_VERSION,
+            protocol_version: PROTOCOL_VERSION,
+            hosts: BTreeMap::new(),
+            workers: BTreeMap::new(),
+            submitted_unix: unix_now(),
+            finished_unix: None,
+            running_seconds: 0.0,
+        }
+    }
+}
+
+pub fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+pub fn sweep_folder(results: &Path, name: &str) -> PathBuf {
+    results.join("sweeps").join(name)
+}
+
+/// Writes a file atomically (temporary name, fsync, rename, fsync the folder).
+pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    let folder = path.parent().context("file has a folder")?;
+    std::fs::create_dir_all(folder)?;
+    let name = path
+        .file_name()
+        .context("file has a name")?
+        .to_string_lossy();
+    let temporary = folder.join(format!(".{name}.tmp"));
+    let mut file = File::create(&temporary)
+        .with_context(|| format!("cannot create {}", temporary.display()))?;
+    file.write_all(contents)?;
+    file.sync_all()?;
+    std::fs::rename(&temporary, path)?;
+    File::open(folder)?.sync_all()?;
+    Ok(())
+}
+
+pub fn save_manifest(results: &Path, manifest: &Manifest) -> Result<()> {
+    let path = sweep_folder(results, &manifest.name).join("manifest.json");
+    let text = serde_json::to_vec_pretty(manifest)?;
+    write_atomic(&path, &text)
+}
+
+pub fn save_sweep_text(results: &Path, name: &str, toml: &str) -> Result<()> {
+    write_atomic(
+        &sweep_folder(results, name).join("sweep.toml"),
+        toml.as_bytes(),
+    )
+}
+
+/// A sweep found in the results folder.
+pub struct Stored {
+    pub manifest: Manifest,
+    pub toml: String,
+    /// Job ids present in the committed scenes files.
+    pub done: HashSet<String>,
+}
+
+/// Every sweep in the results folder, after removing uncommitted files.
+pub fn load_all(results: &Path) -> Result<Vec<Stored>> {
+    let folder = results.join("sweeps");
+    let Ok(entries) = std::fs::read_dir(&folder) else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for entry in entries {
+        let dir = entry?.path();
+        let manifest_path = dir.join("manifest.json");
+        if !manifest_path.exists() {
+            continue;
+        }
+        let manifest: Manifest = serde_json::from_slice(&std::fs::read(&manifest_path)?)
+            .with_context(|| format!("{} is not a tactbench manifest", manifest_path.display()))?;
+        let toml = std::fs::read_to_string(dir.join("sweep.toml"))?;
+        remove_uncommitted(results, &manifest)?;
+        let done = committed_job_ids(results, &manifest.name)?;
+        out.push(Stored {
+            manifest,
+            toml,
+            done,
+        });
+    }
+    Ok(out)
+}
+
+/// Part files of a table partition folder (`<table>/sweep=<name>/dim=*/part-*.parquet`).
+fn part_files(results: &Path, table: &str, sweep: &str) -> Result<Vec<(u64, PathBuf)>> {
+    let root = results.join(table).join(format!("sweep={sweep}"));
+    let mut out = Vec::new();
+    let Ok(dims) = std::fs::read_dir(&root) else {
+        return Ok(out);
+    };
+    for dim in dims {
+        for file in std::fs::read_dir(dim?.path())? {
+            let path = file?.path();
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            if let Some(seq) = name
+                .strip_prefix("part-")
+                .and_then(|r| r.strip_suffix(".parquet"))
+            {
+                if let Ok(seq) = seq.parse::<u64>() {
+                    out.push((seq, path));
+                }
+            } else if name.starts_with('.') && name.ends_with(".tmp") {
+                std::fs::remove_file(&path)?;
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<()> {
+    for table in ["runs", "scenes"] {
+        for (seq, path) in part_files(results, table, &manifest.name)? {
+            if seq > manifest.committed_flush {
+                std::fs::remove_file(&path)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Job ids in the committed scenes files of a sweep.
+fn committed_job_ids(results: &Path, sweep: &str) -> Result<HashSet<String>> {
+    let mut done = HashSet::new();
+    for (_, path) in part_files(results, "scenes", sweep)? {
+        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&path)?)?.build()?;
+        for batch in reader {
+            let batch = batch?;
+            let ids = batch
+                .column_by_name("job_id")
+                .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+                .with_context(|| format!("{} has no job_id column", path.display()))?;
+            for i in 0..ids.len() {
+                done.insert(ids.value(i).to_string());
+            }
+        }
+    }
+    Ok(done)
+}
+
+/// The path a flush file would have (for tests).
+pub fn flush_file(results: &Path, table: &str, sweep: &str, dim: u32, seq: u64) -> PathBuf {
+    crate::sink::partition(results, table, sweep, dim).join(part_name(seq))
+}

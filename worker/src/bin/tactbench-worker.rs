@@ -1,0 +1,135 @@
+//! `tactbench-worker`: a bus worker process. Connects to the coordinator, pulls jobs it
+//! can run, runs them with rayon on `--threads` cores, and hands results in until they are
+//! acknowledged as durable. Survives the coordinator going away and coming back; on
+//! SIGINT or SIGTERM it takes no new work, hands in what it holds, and exits.
+
+use clap::Parser;
+use rayon::prelude::*;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+use tactbench_bus::worker::{serve, Executor, WorkerOptions};
+use tactbench_bus::{keys::sanitize, session, Keys};
+use tactbench_worker::job::execute;
+
+#[derive(Parser)]
+#[command(
+    name = "tactbench-worker",
+    version,
+    about = "tactbench worker: runs sweep jobs from a coordinator"
+)]
+struct Args {
+    /// Coordinator endpoint (repeatable), e.g. tcp/HOST:7447.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    connect: Vec<String>,
+    /// Threads for running planners [default: all cores].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Key prefix on the bus (must match the coordinator's).
+    #[arg(long, default_value = "tactbench")]
+    prefix: String,
+    /// Worker name [default: HOST-PID].
+    #[arg(long)]
+    name: Option<String>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .ok()
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "unknown-host".into())
+}
+
+fn run(args: Args) -> anyhow::Result<()> {
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    let host = host_name();
+    let name = sanitize(
+        &args
+            .name
+            .unwrap_or_else(|| format!("{host}-{}", std::process::id())),
+    );
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?,
+    );
+    let (worker, worker_host) = (name.clone(), host.clone());
+    let executor: Executor = Arc::new(move |jobs| {
+        pool.install(|| {
+            jobs.par_iter()
+                .map(|job| execute(job, &worker, &worker_host))
+                .collect()
+        })
+    });
+    let stop = Arc::new(AtomicBool::new(false));
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    runtime.block_on(async {
+        tokio::spawn(flag_on_signal(stop.clone()));
+        let session = session::open(session::client(&args.connect, true, 2000)?).await?;
+        eprintln!(
+            "tactbench-worker {name}: {threads} threads, coordinator {}",
+            args.connect.join(", ")
+        );
+        let options = WorkerOptions {
+            name: name.clone(),
+            host,
+            capacity: (threads * 8) as u32,
+            drain_timeout: Duration::from_secs(60),
+            verbose: true,
+        };
+        let watcher = stop.clone();
+        let summary = serve(
+            &session,
+            &Keys::new(&args.prefix),
+            &options,
+            executor,
+            watcher,
+        )
+        .await?;
+        eprintln!(
+            "tactbench-worker {name}: stopped after {} jobs ({} acknowledged)",
+            summary.jobs_run, summary.jobs_acked
+        );
+        let _ = tokio::time::timeout(Duration::from_secs(5), session.close()).await;
+        Ok::<(), anyhow::Error>(())
+    })?;
+    if stop.load(Ordering::SeqCst) {
+        eprintln!("tactbench-worker {name}: stopped by signal");
+    }
+    Ok(())
+}
+
+/// Sets `flag` on the first SIGINT or SIGTERM.
+async fn flag_on_signal(flag: Arc<AtomicBool>) {
+    use tokio::signal::unix::{signal, SignalKind};
+    let (Ok(mut interrupt), Ok(mut terminate)) = (
+        signal(SignalKind::interrupt()),
+        signal(SignalKind::terminate()),
+    ) else {
+        return;
+    };
+    tokio::select! {
+        _ = interrupt.recv() => {}
+        _ = terminate.recv() => {}
+    }
+    flag.store(true, Ordering::SeqCst);
+}
