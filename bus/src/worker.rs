@@ -125,7 +125,7 @@ pub async fn serve(
 }
 
 /// Batches waiting for their ack before the worker stops pulling.
-const MAX_UNACKED: usize = 8;
+const MAX_UNACKED: usize = 64;
 
 /// Submits batches concurrently (each waits for the flush that makes it durable), each
 /// retried until acknowledged; returns the jobs acknowledged.

@@ -33,7 +33,7 @@ impl Settings {
         Settings {
             results,
             flush_rows: 50_000,
-            flush_interval: Duration::from_millis(500),
+            flush_interval: Duration::from_millis(250),
             lease: Duration::from_secs(300),
         }
     }

@@ -30,7 +30,7 @@ struct Args {
     #[arg(long, default_value_t = 50_000)]
     flush_rows: usize,
     /// ...or after this many milliseconds, whichever comes first.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 250)]
     flush_ms: u64,
     /// Seconds a worker may hold a job before it is handed to another.
     #[arg(long, default_value_t = 300)]

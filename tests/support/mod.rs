@@ -1,0 +1,232 @@
+//! Helpers for end-to-end tests: the real binaries as child processes (killed when
+//! dropped), free loopback ports, bounded waits, and reading the Parquet tables back.
+
+#![allow(dead_code)]
+
+use arrow_array::{Array, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// A binary of this workspace, built next to `tactbench`.
+pub fn binary(name: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_BIN_EXE_tactbench")).with_file_name(name);
+    assert!(path.exists(), "{} is missing: run `cargo test --workspace` so every binary is built", path.display());
+    path
+}
+
+pub fn tactbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tactbench")).args(args).output().expect("tactbench starts")
+}
+
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// A fresh folder, removed when dropped.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("tactbench-e2e-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        TempDir(dir)
+    }
+
+    pub fn join(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A child process killed (SIGKILL) when dropped.
+pub struct Process {
+    pub child: Child,
+    pub name: String,
+}
+
+impl Process {
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    /// Sends SIGTERM and waits (bounded) for the exit status.
+    pub fn terminate(&mut self, within: Duration) -> Option<std::process::ExitStatus> {
+        let _ = Command::new("kill").args(["-TERM", &self.child.id().to_string()]).status();
+        let started = Instant::now();
+        while started.elapsed() < within {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                return Some(status);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        None
+    }
+}
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// Where a test deployment lives: endpoint, prefix and results folder.
+pub struct Deployment {
+    pub port: u16,
+    pub prefix: String,
+    pub results: PathBuf,
+}
+
+impl Deployment {
+    pub fn new(tag: &str, results: PathBuf) -> Self {
+        Deployment { port: free_port(), prefix: format!("test-{tag}-{}", std::process::id()), results }
+    }
+
+    pub fn endpoint(&self) -> String {
+        format!("tcp/127.0.0.1:{}", self.port)
+    }
+
+    pub fn service(&self) -> Process {
+        let child = Command::new(binary("tactbench-service"))
+            .args(["--listen", &self.endpoint(), "--prefix", &self.prefix, "--flush-ms", "200"])
+            .arg("--results")
+            .arg(&self.results)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("the service starts");
+        let process = Process { child, name: "service".into() };
+        wait_for(Duration::from_secs(20), "the service answers", || self.status(None).is_some());
+        process
+    }
+
+    pub fn worker(&self, name: &str) -> Process {
+        let child = Command::new(binary("tactbench-worker"))
+            .args(["--connect", &self.endpoint(), "--prefix", &self.prefix, "--threads", "1", "--name", name])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("the worker starts");
+        Process { child, name: name.into() }
+    }
+
+    /// `tactbench <command> ... --connect ... --prefix ...`.
+    pub fn client(&self, args: &[&str]) -> Output {
+        let mut all: Vec<&str> = args.to_vec();
+        let endpoint = self.endpoint();
+        all.extend(["--connect", &endpoint, "--prefix", &self.prefix]);
+        tactbench(&all)
+    }
+
+    /// The status of one sweep (or all) as JSON values, or `None` if nothing answers.
+    pub fn status(&self, sweep: Option<&str>) -> Option<Vec<serde_json::Value>> {
+        let mut args = vec!["status", "--json"];
+        args.extend(sweep);
+        let out = self.client(&args);
+        out.status.success().then(|| {
+            String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+        })
+    }
+
+    pub fn done_jobs(&self, sweep: &str) -> u64 {
+        self.status(Some(sweep)).and_then(|s| s[0]["done_jobs"].as_u64()).unwrap_or(0)
+    }
+
+    pub fn state(&self, sweep: &str) -> String {
+        self.status(Some(sweep)).and_then(|s| s[0]["state"].as_str().map(String::from)).unwrap_or_default()
+    }
+}
+
+/// Polls `condition` every 100 ms; panics with `what` after `limit`.
+pub fn wait_for(limit: Duration, what: &str, mut condition: impl FnMut() -> bool) {
+    let started = Instant::now();
+    while !condition() {
+        assert!(started.elapsed() < limit, "timed out after {limit:?} waiting until {what}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// All rows of a table for a sweep, as maps from column name to a printed value.
+pub fn read_table(results: &Path, table: &str, sweep: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    let root = results.join(table).join(format!("sweep={sweep}"));
+    let mut rows = Vec::new();
+    let Ok(dims) = std::fs::read_dir(&root) else { return rows };
+    for dim in dims {
+        let dim = dim.unwrap().path();
+        let dim_value = dim.file_name().unwrap().to_string_lossy().trim_start_matches("dim=").to_string();
+        for file in std::fs::read_dir(&dim).unwrap() {
+            let path = file.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if name.starts_with('.') {
+                continue;
+            }
+            let reader = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap();
+            for batch in reader {
+                let batch = batch.unwrap();
+                for i in 0..batch.num_rows() {
+                    let mut row = row_of(&batch, i);
+                    row.insert("dim".into(), dim_value.clone());
+                    rows.push(row);
+                }
+            }
+        }
+    }
+    rows
+}
+
+fn row_of(batch: &RecordBatch, i: usize) -> std::collections::BTreeMap<String, String> {
+    let schema = batch.schema();
+    schema
+        .fields()
+        .iter()
+        .zip(batch.columns())
+        .map(|(field, column)| (field.name().clone(), cell(column.as_ref(), i)))
+        .collect()
+}
+
+fn cell(column: &dyn Array, i: usize) -> String {
+    if column.is_null(i) {
+        return "null".into();
+    }
+    let any = column.as_any();
+    if let Some(a) = any.downcast_ref::<StringArray>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<UInt64Array>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<UInt32Array>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<Float64Array>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<ListArray>() {
+        let values = a.value(i);
+        let values = values.as_any().downcast_ref::<UInt32Array>().expect("list<u32>");
+        format!("{:?}", values.values().to_vec())
+    } else {
+        panic!("unexpected column type {:?}", column.data_type())
+    }
+}
+
+/// Rows without the columns that may differ between runs (timing, worker, host).
+pub fn comparable(mut rows: Vec<std::collections::BTreeMap<String, String>>) -> Vec<String> {
+    let mut out: Vec<String> = rows
+        .iter_mut()
+        .map(|row| {
+            for column in ["wall_ns", "gen_ns", "worker", "host"] {
+                row.remove(column);
+            }
+            format!("{row:?}")
+        })
+        .collect();
+    out.sort();
+    out
+}
