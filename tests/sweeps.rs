@@ -24,7 +24,10 @@ fn assert_exact(results: &Path, sweep: &str) {
     let scenes = read_table(results, "scenes", sweep);
     assert_eq!(runs.len(), JOBS * PLANNERS, "runs rows");
     assert_eq!(scenes.len(), JOBS, "scenes rows");
-    let pairs: BTreeSet<(String, String)> = runs.iter().map(|r| (r["job_id"].clone(), r["planner_spec"].clone())).collect();
+    let pairs: BTreeSet<(String, String)> = runs
+        .iter()
+        .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
+        .collect();
     assert_eq!(pairs.len(), runs.len(), "a (job, planner) appears twice");
     let jobs: BTreeSet<&String> = scenes.iter().map(|s| &s["job_id"]).collect();
     assert_eq!(jobs.len(), JOBS, "a scene appears twice");
@@ -38,7 +41,9 @@ fn assert_exact(results: &Path, sweep: &str) {
 }
 
 fn wait_until_completed(deployment: &Deployment, sweep: &str, limit: Duration) {
-    wait_for(limit, &format!("{sweep} completes"), || deployment.state(sweep) == "completed");
+    wait_for(limit, &format!("{sweep} completes"), || {
+        deployment.state(sweep) == "completed"
+    });
 }
 
 #[test]
@@ -46,27 +51,45 @@ fn three_workers_complete_a_sweep_exactly_and_match_tactbench_run() {
     let dir = TempDir::new("three");
     let deployment = Deployment::new("three", dir.join("results"));
     let _service = deployment.service();
-    let _workers: Vec<Process> = (1..=3).map(|i| deployment.worker(&format!("w{i}"))).collect();
+    let _workers: Vec<Process> = (1..=3)
+        .map(|i| deployment.worker(&format!("w{i}")))
+        .collect();
     let submit = deployment.client(&["submit", E2E, "--wait"]);
-    assert!(submit.status.success(), "{}", String::from_utf8_lossy(&submit.stderr));
+    assert!(
+        submit.status.success(),
+        "{}",
+        String::from_utf8_lossy(&submit.stderr)
+    );
     assert_exact(&deployment.results, "e2e");
-    let manifest: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(deployment.results.join("sweeps/e2e/manifest.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(deployment.results.join("sweeps/e2e/manifest.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(manifest["state"], "completed");
     assert_eq!(manifest["done_jobs"], JOBS as u64);
     assert_eq!(manifest["runs_rows"], (JOBS * PLANNERS) as u64);
 
     let local = dir.join("local");
     let run = tactbench(&["run", E2E, "--results", local.to_str().unwrap()]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     for table in ["runs", "scenes"] {
         let distributed = comparable(read_table(&deployment.results, table, "e2e"));
         let embedded = comparable(read_table(&local, table, "e2e"));
         assert_eq!(distributed.len(), embedded.len(), "{table}");
-        assert!(distributed == embedded, "{table}: the distributed and embedded rows differ");
+        assert!(
+            distributed == embedded,
+            "{table}: the distributed and embedded rows differ"
+        );
     }
     let summary = String::from_utf8_lossy(&run.stdout).into_owned();
-    assert!(summary.contains("makepath:backtrack=tree") && summary.contains("within bound%"), "{summary}");
+    assert!(
+        summary.contains("makepath:backtrack=tree") && summary.contains("within bound%"),
+        "{summary}"
+    );
 }
 
 #[test]
@@ -77,13 +100,21 @@ fn a_worker_killed_halfway_is_replaced_and_the_sweep_completes_exactly() {
     let mut doomed = deployment.worker("doomed");
     let _steady = deployment.worker("steady");
     assert!(deployment.client(&["submit", E2E_LONG]).status.success());
-    wait_for(Duration::from_secs(120), "half the jobs are done", || deployment.done_jobs("e2e-long") >= (JOBS / 2) as u64);
-    assert!(deployment.done_jobs("e2e-long") < JOBS as u64, "the sweep ended before the kill; make it longer");
+    wait_for(Duration::from_secs(120), "half the jobs are done", || {
+        deployment.done_jobs("e2e-long") >= (JOBS / 2) as u64
+    });
+    assert!(
+        deployment.done_jobs("e2e-long") < JOBS as u64,
+        "the sweep ended before the kill; make it longer"
+    );
     doomed.kill();
     let _late = deployment.worker("late");
     wait_until_completed(&deployment, "e2e-long", Duration::from_secs(180));
     let rows = read_table(&deployment.results, "runs", "e2e-long");
-    assert!(rows.iter().any(|r| r["worker"] == "late"), "the worker started halfway got no work");
+    assert!(
+        rows.iter().any(|r| r["worker"] == "late"),
+        "the worker started halfway got no work"
+    );
     assert_exact(&deployment.results, "e2e-long");
 }
 
@@ -92,18 +123,34 @@ fn a_coordinator_killed_halfway_resumes_and_loses_nothing_acknowledged() {
     let dir = TempDir::new("killservice");
     let deployment = Deployment::new("killservice", dir.join("results"));
     let mut service = deployment.service();
-    let _workers: Vec<Process> = (1..=2).map(|i| deployment.worker(&format!("w{i}"))).collect();
+    let _workers: Vec<Process> = (1..=2)
+        .map(|i| deployment.worker(&format!("w{i}")))
+        .collect();
     assert!(deployment.client(&["submit", E2E_LONG]).status.success());
-    wait_for(Duration::from_secs(120), "half the jobs are done", || deployment.done_jobs("e2e-long") >= (JOBS / 2) as u64);
+    wait_for(Duration::from_secs(120), "half the jobs are done", || {
+        deployment.done_jobs("e2e-long") >= (JOBS / 2) as u64
+    });
     service.kill();
     // What was committed (and so acknowledged) at the kill must survive unchanged.
-    let committed: BTreeSet<String> = comparable(read_table(&deployment.results, "runs", "e2e-long")).into_iter().collect();
-    assert!(!committed.is_empty() && committed.len() < JOBS * PLANNERS, "{} rows at the kill", committed.len());
+    let committed: BTreeSet<String> =
+        comparable(read_table(&deployment.results, "runs", "e2e-long"))
+            .into_iter()
+            .collect();
+    assert!(
+        !committed.is_empty() && committed.len() < JOBS * PLANNERS,
+        "{} rows at the kill",
+        committed.len()
+    );
     let _service = deployment.service();
     wait_until_completed(&deployment, "e2e-long", Duration::from_secs(180));
     assert_exact(&deployment.results, "e2e-long");
-    let after: BTreeSet<String> = comparable(read_table(&deployment.results, "runs", "e2e-long")).into_iter().collect();
-    assert!(committed.is_subset(&after), "rows committed before the kill are gone");
+    let after: BTreeSet<String> = comparable(read_table(&deployment.results, "runs", "e2e-long"))
+        .into_iter()
+        .collect();
+    assert!(
+        committed.is_subset(&after),
+        "rows committed before the kill are gone"
+    );
 }
 
 #[test]
@@ -112,15 +159,34 @@ fn two_sweeps_submitted_together_both_progress_and_complete() {
     let deployment = Deployment::new("two", dir.join("results"));
     let _service = deployment.service();
     let second = dir.join("second.toml");
-    std::fs::write(&second, std::fs::read_to_string(E2E_LONG).unwrap().replace("name = \"e2e-long\"", "name = \"second\"")).unwrap();
+    std::fs::write(
+        &second,
+        std::fs::read_to_string(E2E_LONG)
+            .unwrap()
+            .replace("name = \"e2e-long\"", "name = \"second\""),
+    )
+    .unwrap();
     assert!(deployment.client(&["submit", E2E_LONG]).status.success());
-    assert!(deployment.client(&["submit", second.to_str().unwrap()]).status.success());
-    let _workers: Vec<Process> = (1..=2).map(|i| deployment.worker(&format!("w{i}"))).collect();
+    assert!(deployment
+        .client(&["submit", second.to_str().unwrap()])
+        .status
+        .success());
+    let _workers: Vec<Process> = (1..=2)
+        .map(|i| deployment.worker(&format!("w{i}")))
+        .collect();
     let mut both_moving = false;
     let started = Instant::now();
-    while !(deployment.state("e2e-long") == "completed" && deployment.state("second") == "completed") {
-        assert!(started.elapsed() < Duration::from_secs(240), "the sweeps did not complete");
-        let (a, b) = (deployment.done_jobs("e2e-long"), deployment.done_jobs("second"));
+    while !(deployment.state("e2e-long") == "completed"
+        && deployment.state("second") == "completed")
+    {
+        assert!(
+            started.elapsed() < Duration::from_secs(240),
+            "the sweeps did not complete"
+        );
+        let (a, b) = (
+            deployment.done_jobs("e2e-long"),
+            deployment.done_jobs("second"),
+        );
         both_moving |= a > 0 && b > 0 && a < JOBS as u64 && b < JOBS as u64;
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -134,33 +200,64 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
     let dir = TempDir::new("malformed");
     let deployment = Deployment::new("malformed", dir.join("results"));
     let _service = deployment.service();
-    let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
     runtime.block_on(async {
         let config = tactbench_bus::session::client(&[deployment.endpoint()], false, 3000).unwrap();
         let session = tactbench_bus::session::open(config).await.unwrap();
         let keys = tactbench_bus::Keys::new(&deployment.prefix);
         let targets = [
-            keys.jobs_next(), keys.results_submit(), keys.sweeps_submit(), keys.sweeps_cancel(),
+            keys.jobs_next(),
+            keys.results_submit(),
+            keys.sweeps_submit(),
+            keys.sweeps_cancel(),
         ];
-        let garbage: [&[u8]; 4] = [b"\xff\xfe not json", br#"{"v":99,"worker":"x"}"#, br#"{"v":1}"#, b""];
+        let garbage: [&[u8]; 4] = [
+            b"\xff\xfe not json",
+            br#"{"v":99,"worker":"x"}"#,
+            br#"{"v":1}"#,
+            b"",
+        ];
         for key in &targets {
             for payload in garbage {
-                let reply = tactbench_bus::call::request(&session, key, payload.to_vec(), Duration::from_secs(5)).await;
+                let reply = tactbench_bus::call::request(
+                    &session,
+                    key,
+                    payload.to_vec(),
+                    Duration::from_secs(5),
+                )
+                .await;
                 match reply {
                     Err(tactbench_bus::call::CallError::Remote(e)) => {
-                        assert!(["malformed", "version"].contains(&e.code.as_str()), "{key}: {e:?}")
+                        assert!(
+                            ["malformed", "version"].contains(&e.code.as_str()),
+                            "{key}: {e:?}"
+                        )
                     }
                     other => panic!("{key} answered {payload:?} with {other:?}"),
                 }
             }
         }
         // A bogus liveliness token coming and going must not disturb anything either.
-        let token = session.liveliness().declare_token(keys.worker_token("ghost")).await.unwrap();
+        let token = session
+            .liveliness()
+            .declare_token(keys.worker_token("ghost"))
+            .await
+            .unwrap();
         drop(token);
         let _ = zenoh::Wait::wait(session.close());
     });
-    assert!(deployment.status(None).is_some(), "the coordinator stopped answering");
-    assert!(deployment.client(&["submit", E2E]).status.success(), "the coordinator no longer accepts sweeps");
+    assert!(
+        deployment.status(None).is_some(),
+        "the coordinator stopped answering"
+    );
+    assert!(
+        deployment.client(&["submit", E2E]).status.success(),
+        "the coordinator no longer accepts sweeps"
+    );
 }
 
 /// Every kind of bad sweep is refused by `submit` and `run` before anything is sent:
@@ -170,25 +267,73 @@ fn bad_sweeps_are_refused_before_anything_is_sent() {
     let dir = TempDir::new("bad");
     let good = std::fs::read_to_string(E2E).unwrap();
     let cases: BTreeMap<&str, (String, &str)> = BTreeMap::from([
-        ("syntax", (good.replace("seed = 7", "seed = "), "line 3: syntax")),
-        ("unknown_key", (good.replace("density =", "densty ="), "line 15: syntax: unknown field `densty`")),
-        ("wrong_type", (good.replace("trials = 26", "trials = \"many\""), "line 4: syntax")),
-        ("empty_list", (good.replace("dim = [2, 3]", "dim = []"), "line 12: grid[0].dim: the list is empty")),
-        ("dim_range", (good.replace("dim = [2, 3]", "dim = [2, 9]"), "line 12: grid[0].dim: 9")),
-        ("too_many_jobs", (good.replace("trials = 26", "trials = 1000000"), "more than the limit")),
-        ("unknown_planner", (good.replace("\"bug2\"", "\"astar\""), "line 5: planners: unknown planner `astar`")),
+        (
+            "syntax",
+            (good.replace("seed = 7", "seed = "), "line 3: syntax"),
+        ),
+        (
+            "unknown_key",
+            (
+                good.replace("density =", "densty ="),
+                "line 15: syntax: unknown field `densty`",
+            ),
+        ),
+        (
+            "wrong_type",
+            (
+                good.replace("trials = 26", "trials = \"many\""),
+                "line 4: syntax",
+            ),
+        ),
+        (
+            "empty_list",
+            (
+                good.replace("dim = [2, 3]", "dim = []"),
+                "line 12: grid[0].dim: the list is empty",
+            ),
+        ),
+        (
+            "dim_range",
+            (
+                good.replace("dim = [2, 3]", "dim = [2, 9]"),
+                "line 12: grid[0].dim: 9",
+            ),
+        ),
+        (
+            "too_many_jobs",
+            (
+                good.replace("trials = 26", "trials = 1000000"),
+                "more than the limit",
+            ),
+        ),
+        (
+            "unknown_planner",
+            (
+                good.replace("\"bug2\"", "\"astar\""),
+                "line 5: planners: unknown planner `astar`",
+            ),
+        ),
     ]);
     let nowhere = format!("tcp/127.0.0.1:{}", free_port());
     for (name, (text, expected)) in &cases {
         let file = dir.join(&format!("{name}.toml"));
         std::fs::write(&file, text).unwrap();
         let path = file.to_str().unwrap();
-        for args in [vec!["submit", path, "--connect", &nowhere], vec!["run", path, "--results", dir.join("r").to_str().unwrap()]] {
+        for args in [
+            vec!["submit", path, "--connect", &nowhere],
+            vec!["run", path, "--results", dir.join("r").to_str().unwrap()],
+        ] {
             let out = tactbench(&args);
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(1), "{name} {args:?}: {err}");
-            assert!(err.contains(expected), "{name} {args:?}: {err:?} lacks {expected:?}");
-            assert!(err.contains(path), "{name}: the error names the file: {err}");
+            assert!(
+                err.contains(expected),
+                "{name} {args:?}: {err:?} lacks {expected:?}"
+            );
+            assert!(
+                err.contains(path),
+                "{name}: the error names the file: {err}"
+            );
         }
     }
     assert!(!dir.join("r").exists(), "run wrote results for a bad sweep");

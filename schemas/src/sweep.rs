@@ -739,7 +739,7 @@ boundary = ["open", "walled"]
     fn unknown_keys_name_the_line_and_key() {
         let text = GOOD.replace("density = [0.1, 0.3]", "densty = [0.1, 0.3]");
         let e = error(&text);
-        assert_eq!(e.line, 13, "{e}");
+        assert_eq!(e.line, 14, "{e}");
         assert!(e.reason.contains("densty"), "{e}");
     }
 
@@ -752,7 +752,7 @@ boundary = ["open", "walled"]
     #[test]
     fn empty_lists_are_refused() {
         let e = error(&GOOD.replace("density = [0.1, 0.3]", "density = []"));
-        assert_eq!((e.line, e.field.as_str()), (13, "grid[0].density"), "{e}");
+        assert_eq!((e.line, e.field.as_str()), (14, "grid[0].density"), "{e}");
         let e = error(&GOOD.replace("planners = [\"bfs\", \"makepath\"]", "planners = []"));
         assert_eq!((e.line, e.field.as_str()), (5, "planners"), "{e}");
     }
@@ -790,6 +790,6 @@ boundary = ["open", "walled"]
     fn scene_seeds_are_pinned() {
         assert_eq!(scene_seed(42, 0, 0), scene_seed(42, 0, 0));
         assert_ne!(scene_seed(42, 0, 1), scene_seed(42, 1, 0));
-        assert_eq!(format!("{:016x}", scene_seed(1, 2, 3)), "PINSEED");
+        assert_eq!(format!("{:016x}", scene_seed(1, 2, 3)), "b1f106f42c488000");
     }
 }

@@ -44,7 +44,7 @@ fn lists(values: impl Iterator<Item = Vec<u32>>) -> ArrayRef {
 }
 
 /// The scene columns (`job_id` … `placement`) of a table.
-fn scene_columns<'a>(rows: &[&'a SceneColumns]) -> Vec<(&'static str, ArrayRef)> {
+fn scene_columns(rows: &[&SceneColumns]) -> Vec<(&'static str, ArrayRef)> {
     vec![
         ("job_id", strings(rows.iter().map(|r| r.job_id.as_str()))),
         (

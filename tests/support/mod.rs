@@ -3,7 +3,10 @@
 
 #![allow(dead_code)]
 
-use arrow_array::{Array, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use arrow_array::{
+    Array, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array,
+    UInt64Array,
+};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -12,16 +15,27 @@ use std::time::{Duration, Instant};
 /// A binary of this workspace, built next to `tactbench`.
 pub fn binary(name: &str) -> PathBuf {
     let path = Path::new(env!("CARGO_BIN_EXE_tactbench")).with_file_name(name);
-    assert!(path.exists(), "{} is missing: run `cargo test --workspace` so every binary is built", path.display());
+    assert!(
+        path.exists(),
+        "{} is missing: run `cargo test --workspace` so every binary is built",
+        path.display()
+    );
     path
 }
 
 pub fn tactbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tactbench")).args(args).output().expect("tactbench starts")
+    Command::new(env!("CARGO_BIN_EXE_tactbench"))
+        .args(args)
+        .output()
+        .expect("tactbench starts")
 }
 
 pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 /// A fresh folder, removed when dropped.
@@ -60,7 +74,9 @@ impl Process {
 
     /// Sends SIGTERM and waits (bounded) for the exit status.
     pub fn terminate(&mut self, within: Duration) -> Option<std::process::ExitStatus> {
-        let _ = Command::new("kill").args(["-TERM", &self.child.id().to_string()]).status();
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
         let started = Instant::now();
         while started.elapsed() < within {
             if let Ok(Some(status)) = self.child.try_wait() {
@@ -87,7 +103,11 @@ pub struct Deployment {
 
 impl Deployment {
     pub fn new(tag: &str, results: PathBuf) -> Self {
-        Deployment { port: free_port(), prefix: format!("test-{tag}-{}", std::process::id()), results }
+        Deployment {
+            port: free_port(),
+            prefix: format!("test-{tag}-{}", std::process::id()),
+            results,
+        }
     }
 
     pub fn endpoint(&self) -> String {
@@ -96,26 +116,50 @@ impl Deployment {
 
     pub fn service(&self) -> Process {
         let child = Command::new(binary("tactbench-service"))
-            .args(["--listen", &self.endpoint(), "--prefix", &self.prefix, "--flush-ms", "200"])
+            .args([
+                "--listen",
+                &self.endpoint(),
+                "--prefix",
+                &self.prefix,
+                "--flush-ms",
+                "200",
+            ])
             .arg("--results")
             .arg(&self.results)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
             .expect("the service starts");
-        let process = Process { child, name: "service".into() };
-        wait_for(Duration::from_secs(20), "the service answers", || self.status(None).is_some());
+        let process = Process {
+            child,
+            name: "service".into(),
+        };
+        wait_for(Duration::from_secs(20), "the service answers", || {
+            self.status(None).is_some()
+        });
         process
     }
 
     pub fn worker(&self, name: &str) -> Process {
         let child = Command::new(binary("tactbench-worker"))
-            .args(["--connect", &self.endpoint(), "--prefix", &self.prefix, "--threads", "1", "--name", name])
+            .args([
+                "--connect",
+                &self.endpoint(),
+                "--prefix",
+                &self.prefix,
+                "--threads",
+                "1",
+                "--name",
+                name,
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
             .expect("the worker starts");
-        Process { child, name: name.into() }
+        Process {
+            child,
+            name: name.into(),
+        }
     }
 
     /// `tactbench <command> ... --connect ... --prefix ...`.
@@ -132,16 +176,23 @@ impl Deployment {
         args.extend(sweep);
         let out = self.client(&args);
         out.status.success().then(|| {
-            String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+            String::from_utf8_lossy(&out.stdout)
+                .lines()
+                .map(|l| serde_json::from_str(l).unwrap())
+                .collect()
         })
     }
 
     pub fn done_jobs(&self, sweep: &str) -> u64 {
-        self.status(Some(sweep)).and_then(|s| s[0]["done_jobs"].as_u64()).unwrap_or(0)
+        self.status(Some(sweep))
+            .and_then(|s| s[0]["done_jobs"].as_u64())
+            .unwrap_or(0)
     }
 
     pub fn state(&self, sweep: &str) -> String {
-        self.status(Some(sweep)).and_then(|s| s[0]["state"].as_str().map(String::from)).unwrap_or_default()
+        self.status(Some(sweep))
+            .and_then(|s| s[0]["state"].as_str().map(String::from))
+            .unwrap_or_default()
     }
 }
 
@@ -149,26 +200,44 @@ impl Deployment {
 pub fn wait_for(limit: Duration, what: &str, mut condition: impl FnMut() -> bool) {
     let started = Instant::now();
     while !condition() {
-        assert!(started.elapsed() < limit, "timed out after {limit:?} waiting until {what}");
+        assert!(
+            started.elapsed() < limit,
+            "timed out after {limit:?} waiting until {what}"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
 }
 
 /// All rows of a table for a sweep, as maps from column name to a printed value.
-pub fn read_table(results: &Path, table: &str, sweep: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+pub fn read_table(
+    results: &Path,
+    table: &str,
+    sweep: &str,
+) -> Vec<std::collections::BTreeMap<String, String>> {
     let root = results.join(table).join(format!("sweep={sweep}"));
     let mut rows = Vec::new();
-    let Ok(dims) = std::fs::read_dir(&root) else { return rows };
+    let Ok(dims) = std::fs::read_dir(&root) else {
+        return rows;
+    };
     for dim in dims {
         let dim = dim.unwrap().path();
-        let dim_value = dim.file_name().unwrap().to_string_lossy().trim_start_matches("dim=").to_string();
+        let dim_value = dim
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .trim_start_matches("dim=")
+            .to_string();
         for file in std::fs::read_dir(&dim).unwrap() {
             let path = file.unwrap().path();
             let name = path.file_name().unwrap().to_string_lossy().into_owned();
             if name.starts_with('.') {
                 continue;
             }
-            let reader = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap();
+            let reader =
+                ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap())
+                    .unwrap()
+                    .build()
+                    .unwrap();
             for batch in reader {
                 let batch = batch.unwrap();
                 for i in 0..batch.num_rows() {
@@ -209,7 +278,10 @@ fn cell(column: &dyn Array, i: usize) -> String {
         a.value(i).to_string()
     } else if let Some(a) = any.downcast_ref::<ListArray>() {
         let values = a.value(i);
-        let values = values.as_any().downcast_ref::<UInt32Array>().expect("list<u32>");
+        let values = values
+            .as_any()
+            .downcast_ref::<UInt32Array>()
+            .expect("list<u32>");
         format!("{:?}", values.values().to_vec())
     } else {
         panic!("unexpected column type {:?}", column.data_type())
