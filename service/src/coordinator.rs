@@ -58,6 +58,7 @@ struct Active {
     buffered_jobs: Vec<u64>,
     buffered_since: Option<Instant>,
     buffered_failed: u64,
+    buffered_failed_jobs: Vec<(String, String)>,
     started: Instant,
     runs_this_session: u64,
     seconds_before: f64,
@@ -80,6 +81,7 @@ impl Active {
             buffered_jobs: Vec::new(),
             buffered_since: None,
             buffered_failed: 0,
+            buffered_failed_jobs: Vec::new(),
             started: Instant::now(),
             runs_this_session: 0,
             seconds_before,
@@ -181,12 +183,16 @@ impl Coordinator {
             let sweep = Sweep::parse(&stored.toml, &any_planner)
                 .map_err(|e| anyhow::anyhow!("stored sweep {}: {e}", stored.manifest.name))?;
             let mut active = Active::new(sweep, stored.manifest);
-            for id in &stored.done {
+            let failed: Vec<String> = active.manifest.failed_jobs.keys().cloned().collect();
+            let mut done = 0;
+            for id in stored.done.iter().chain(&failed) {
                 if let Some(job) = active.sweep.job_index(id) {
-                    active.mark_done(job);
+                    if !active.is_done(job) {
+                        active.mark_done(job);
+                        done += 1;
+                    }
                 }
             }
-            let done = stored.done.len() as u64;
             active.manifest.done_jobs = done;
             sweeps.insert(active.sweep.name.clone(), active);
         }
@@ -308,6 +314,9 @@ impl Coordinator {
                 .workers
                 .entry(worker.to_string())
                 .or_default() += 1;
+            if let (None, Some(error)) = (&result.scene, &result.error) {
+                active.buffered_failed_jobs.push((result.job_id.clone(), error.clone()));
+            }
             active.runs.extend(result.runs);
             active.scenes.extend(result.scene);
             accepted.stored.push(result.job_id);
@@ -350,6 +359,7 @@ impl Coordinator {
             manifest.runs_rows += active.runs.len() as u64;
             manifest.scenes_rows += active.scenes.len() as u64;
             manifest.failed_runs += active.buffered_failed;
+            manifest.failed_jobs.extend(active.buffered_failed_jobs.drain(..));
             manifest.running_seconds =
                 active.seconds_before + active.started.elapsed().as_secs_f64();
             if manifest.done_jobs >= manifest.total_jobs {
@@ -378,12 +388,13 @@ impl Coordinator {
     pub fn worker_gone(&mut self, worker: &str) -> usize {
         let mut moved = 0;
         for active in self.sweeps.values_mut() {
-            let jobs: Vec<u64> = active
+            let mut jobs: Vec<u64> = active
                 .leased
                 .iter()
                 .filter(|(_, l)| l.worker == worker)
                 .map(|(&j, _)| j)
                 .collect();
+            jobs.sort_unstable();
             for job in jobs {
                 active.leased.remove(&job);
                 active.requeue.push_back(job);
@@ -398,12 +409,13 @@ impl Coordinator {
         let now = Instant::now();
         let mut moved = 0;
         for active in self.sweeps.values_mut() {
-            let jobs: Vec<u64> = active
+            let mut jobs: Vec<u64> = active
                 .leased
                 .iter()
                 .filter(|(_, l)| l.deadline <= now)
                 .map(|(&j, _)| j)
                 .collect();
+            jobs.sort_unstable();
             for job in jobs {
                 active.leased.remove(&job);
                 active.requeue.push_back(job);
@@ -459,5 +471,136 @@ impl Coordinator {
                 }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tactbench_schemas::messages::JobResult;
+
+    const SWEEP: &str = r#"
+name = "unit"
+seed = 1
+trials = 3
+planners = ["bfs"]
+[[grid]]
+dim = 2
+side = 4
+generator = ["empty", "uniform"]
+"#;
+
+    fn coordinator(tag: &str, lease: Duration) -> (Coordinator, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("tactbench-coordinator-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut settings = Settings::new(dir.clone());
+        settings.lease = lease;
+        (Coordinator::open(settings).unwrap(), dir)
+    }
+
+    fn result(job: &Assignment) -> JobResult {
+        JobResult { sweep: job.sweep.clone(), job_id: job.job_id.clone(), scene: None, runs: Vec::new(), error: None }
+    }
+
+    #[test]
+    fn leases_each_job_once_and_drops_duplicate_results() {
+        let (mut c, dir) = coordinator("dedupe", Duration::from_secs(60));
+        c.submit(SWEEP).unwrap();
+        let first = c.lease("a", "h", 4);
+        let second = c.lease("b", "h", 10);
+        assert_eq!((first.len(), second.len()), (4, 2));
+        let mut ids: Vec<&str> = first.iter().chain(&second).map(|j| j.job_id.as_str()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids.len(), 6, "every job leased once");
+        assert!(c.lease("c", "h", 5).is_empty());
+        let accepted = c.accept("a", first.iter().map(result).collect());
+        assert_eq!((accepted.stored.len(), accepted.duplicates.len()), (4, 0));
+        let again = c.accept("b", first.iter().map(result).collect());
+        assert_eq!((again.stored.len(), again.duplicates.len()), (0, 4));
+        assert!(again.wait_for_flush, "buffered copies are acknowledged only after the flush");
+        c.flush().unwrap();
+        let after = c.accept("b", first.iter().map(result).collect());
+        assert!(!after.wait_for_flush && after.duplicates.len() == 4);
+        assert_eq!(c.status(Some("unit")).unwrap()[0].done_jobs, 4);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn jobs_of_a_lost_worker_or_an_expired_lease_go_to_others() {
+        let (mut c, dir) = coordinator("requeue", Duration::from_millis(1));
+        c.submit(SWEEP).unwrap();
+        let held = c.lease("lost", "h", 2);
+        assert_eq!(c.worker_gone("lost"), 2);
+        let retaken = c.lease("other", "h", 2);
+        assert_eq!(
+            held.iter().map(|j| &j.job_id).collect::<Vec<_>>(),
+            retaken.iter().map(|j| &j.job_id).collect::<Vec<_>>()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+        assert_eq!(c.expire_leases(), 2);
+        assert_eq!(c.lease("third", "h", 2).len(), 2);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn two_sweeps_take_turns() {
+        let (mut c, dir) = coordinator("fair", Duration::from_secs(60));
+        c.submit(SWEEP).unwrap();
+        c.submit(&SWEEP.replace("name = \"unit\"", "name = \"other\"")).unwrap();
+        let jobs = c.lease("w", "h", 4);
+        let from_unit = jobs.iter().filter(|j| j.sweep == "unit").count();
+        assert_eq!(from_unit, 2, "{jobs:?}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    /// A result with a (minimal) scene row, as a worker would send.
+    fn result_with_scene(job: &Assignment) -> JobResult {
+        let scene = SceneRecord {
+            sweep: job.sweep.clone(),
+            dim: 2,
+            scene: tactbench_schemas::record::SceneColumns { job_id: job.job_id.clone(), ..Default::default() },
+            start: vec![1, 1],
+            goal: vec![2, 2],
+            blocked_cubes: 0,
+            reachable: true,
+            shortest: Some(2),
+            manhattan: 2,
+            surface: 0,
+            surface_face: 0,
+            surface_start: 0,
+            gen_ns: 1,
+        };
+        JobResult { scene: Some(scene), ..result(job) }
+    }
+
+    #[test]
+    fn a_restart_resumes_without_handing_out_finished_jobs() {
+        let (mut c, dir) = coordinator("resume", Duration::from_secs(60));
+        c.submit(SWEEP).unwrap();
+        let jobs = c.lease("w", "h", 6);
+        // Three results are flushed (durable), one job failed as a whole, two were never
+        // handed in before the "crash".
+        c.accept("w", jobs[..3].iter().map(result_with_scene).collect());
+        let failed = JobResult { error: Some("scene could not be built".into()), ..result(&jobs[3]) };
+        c.accept("w", vec![failed]);
+        c.flush().unwrap();
+        drop(c);
+        let mut resumed = Coordinator::open(Settings::new(dir.clone())).unwrap();
+        assert_eq!(resumed.status(Some("unit")).unwrap()[0].done_jobs, 4);
+        let again: Vec<String> = resumed.lease("w", "h", 10).into_iter().map(|j| j.job_id).collect();
+        let expected: Vec<String> = jobs[4..].iter().map(|j| j.job_id.clone()).collect();
+        assert_eq!(again, expected, "only the jobs never stored are handed out again");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_different_sweep_under_a_taken_name_is_refused() {
+        let (mut c, dir) = coordinator("names", Duration::from_secs(60));
+        c.submit(SWEEP).unwrap();
+        assert!(c.submit(SWEEP).is_ok(), "the same text again is a no-op");
+        let err = c.submit(&SWEEP.replace("seed = 1", "seed = 2")).unwrap_err();
+        assert!(err.contains("already exists"), "{err}");
+        let _ = std::fs::remove_dir_all(dir);
     }
 }

@@ -42,6 +42,10 @@ pub struct Manifest {
     pub finished_unix: Option<u64>,
     /// Seconds the sweep has been running under a coordinator (summed across restarts).
     pub running_seconds: f64,
+    /// Jobs that failed as a whole (their scene could not be built), with the reason.
+    /// They have no rows; they count as done.
+    #[serde(default)]
+    pub failed_jobs: BTreeMap<String, String>,
 }
 
 impl Manifest {
@@ -63,6 +67,7 @@ impl Manifest {
             submitted_unix: unix_now(),
             finished_unix: None,
             running_seconds: 0.0,
+            failed_jobs: BTreeMap::new(),
         }
     }
 }

@@ -141,25 +141,18 @@ impl Deployment {
     }
 
     pub fn worker(&self, name: &str) -> Process {
+        self.worker_with_stderr(name, Stdio::null())
+    }
+
+    pub fn worker_with_stderr(&self, name: &str, stderr: Stdio) -> Process {
         let child = Command::new(binary("tactbench-worker"))
-            .args([
-                "--connect",
-                &self.endpoint(),
-                "--prefix",
-                &self.prefix,
-                "--threads",
-                "1",
-                "--name",
-                name,
-            ])
+            .args(["--connect", &self.endpoint(), "--prefix", &self.prefix])
+            .args(["--threads", "1", "--name", name])
             .stdout(Stdio::null())
-            .stderr(Stdio::null())
+            .stderr(stderr)
             .spawn()
             .expect("the worker starts");
-        Process {
-            child,
-            name: name.into(),
-        }
+        Process { child, name: name.into() }
     }
 
     /// `tactbench <command> ... --connect ... --prefix ...`.
