@@ -125,16 +125,32 @@ fn a_worker_stopped_by_sigterm_hands_in_what_it_ran_and_exits_cleanly() {
     let _service = deployment.service();
     let mut polite = deployment.worker_with_stderr("polite", std::process::Stdio::piped());
     assert!(deployment.client(&["submit", E2E_LONG]).status.success());
-    wait_for(Duration::from_secs(120), "some jobs are done", || deployment.done_jobs("e2e-long") >= 40);
-    let status = polite.terminate(Duration::from_secs(60)).expect("the worker exits after SIGTERM");
+    wait_for(Duration::from_secs(120), "some jobs are done", || {
+        deployment.done_jobs("e2e-long") >= 40
+    });
+    let status = polite
+        .terminate(Duration::from_secs(60))
+        .expect("the worker exits after SIGTERM");
     assert!(status.success(), "{status:?}");
     let mut stderr = String::new();
     std::io::Read::read_to_string(polite.child.stderr.as_mut().unwrap(), &mut stderr).unwrap();
-    let last = stderr.lines().find(|l| l.contains("stopped after")).unwrap_or_else(|| panic!("{stderr}"));
-    let numbers: Vec<u64> = last.split(|c: char| !c.is_ascii_digit()).filter_map(|w| w.parse().ok()).collect();
+    let last = stderr
+        .lines()
+        .find(|l| l.contains("stopped after"))
+        .unwrap_or_else(|| panic!("{stderr}"));
+    let numbers: Vec<u64> = last
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|w| w.parse().ok())
+        .collect();
     let (ran, acked) = (numbers[numbers.len() - 2], numbers[numbers.len() - 1]);
-    assert!(ran > 0 && ran == acked, "every job it ran was handed in: {last}");
-    assert!(deployment.done_jobs("e2e-long") < JOBS as u64, "the sweep ended before SIGTERM; make it longer");
+    assert!(
+        ran > 0 && ran == acked,
+        "every job it ran was handed in: {last}"
+    );
+    assert!(
+        deployment.done_jobs("e2e-long") < JOBS as u64,
+        "the sweep ended before SIGTERM; make it longer"
+    );
     let _next = deployment.worker("next");
     wait_until_completed(&deployment, "e2e-long", Duration::from_secs(180));
     assert_exact(&deployment.results, "e2e-long");

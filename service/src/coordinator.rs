@@ -315,7 +315,9 @@ impl Coordinator {
                 .entry(worker.to_string())
                 .or_default() += 1;
             if let (None, Some(error)) = (&result.scene, &result.error) {
-                active.buffered_failed_jobs.push((result.job_id.clone(), error.clone()));
+                active
+                    .buffered_failed_jobs
+                    .push((result.job_id.clone(), error.clone()));
             }
             active.runs.extend(result.runs);
             active.scenes.extend(result.scene);
@@ -359,7 +361,9 @@ impl Coordinator {
             manifest.runs_rows += active.runs.len() as u64;
             manifest.scenes_rows += active.scenes.len() as u64;
             manifest.failed_runs += active.buffered_failed;
-            manifest.failed_jobs.extend(active.buffered_failed_jobs.drain(..));
+            manifest
+                .failed_jobs
+                .extend(active.buffered_failed_jobs.drain(..));
             manifest.running_seconds =
                 active.seconds_before + active.started.elapsed().as_secs_f64();
             if manifest.done_jobs >= manifest.total_jobs {
@@ -491,7 +495,10 @@ generator = ["empty", "uniform"]
 "#;
 
     fn coordinator(tag: &str, lease: Duration) -> (Coordinator, PathBuf) {
-        let dir = std::env::temp_dir().join(format!("tactbench-coordinator-{tag}-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!(
+            "tactbench-coordinator-{tag}-{}",
+            std::process::id()
+        ));
         let _ = std::fs::remove_dir_all(&dir);
         let mut settings = Settings::new(dir.clone());
         settings.lease = lease;
@@ -499,7 +506,13 @@ generator = ["empty", "uniform"]
     }
 
     fn result(job: &Assignment) -> JobResult {
-        JobResult { sweep: job.sweep.clone(), job_id: job.job_id.clone(), scene: None, runs: Vec::new(), error: None }
+        JobResult {
+            sweep: job.sweep.clone(),
+            job_id: job.job_id.clone(),
+            scene: None,
+            runs: Vec::new(),
+            error: None,
+        }
     }
 
     #[test]
@@ -509,7 +522,11 @@ generator = ["empty", "uniform"]
         let first = c.lease("a", "h", 4);
         let second = c.lease("b", "h", 10);
         assert_eq!((first.len(), second.len()), (4, 2));
-        let mut ids: Vec<&str> = first.iter().chain(&second).map(|j| j.job_id.as_str()).collect();
+        let mut ids: Vec<&str> = first
+            .iter()
+            .chain(&second)
+            .map(|j| j.job_id.as_str())
+            .collect();
         ids.sort_unstable();
         ids.dedup();
         assert_eq!(ids.len(), 6, "every job leased once");
@@ -518,7 +535,10 @@ generator = ["empty", "uniform"]
         assert_eq!((accepted.stored.len(), accepted.duplicates.len()), (4, 0));
         let again = c.accept("b", first.iter().map(result).collect());
         assert_eq!((again.stored.len(), again.duplicates.len()), (0, 4));
-        assert!(again.wait_for_flush, "buffered copies are acknowledged only after the flush");
+        assert!(
+            again.wait_for_flush,
+            "buffered copies are acknowledged only after the flush"
+        );
         c.flush().unwrap();
         let after = c.accept("b", first.iter().map(result).collect());
         assert!(!after.wait_for_flush && after.duplicates.len() == 4);
@@ -547,7 +567,8 @@ generator = ["empty", "uniform"]
     fn two_sweeps_take_turns() {
         let (mut c, dir) = coordinator("fair", Duration::from_secs(60));
         c.submit(SWEEP).unwrap();
-        c.submit(&SWEEP.replace("name = \"unit\"", "name = \"other\"")).unwrap();
+        c.submit(&SWEEP.replace("name = \"unit\"", "name = \"other\""))
+            .unwrap();
         let jobs = c.lease("w", "h", 4);
         let from_unit = jobs.iter().filter(|j| j.sweep == "unit").count();
         assert_eq!(from_unit, 2, "{jobs:?}");
@@ -559,7 +580,10 @@ generator = ["empty", "uniform"]
         let scene = SceneRecord {
             sweep: job.sweep.clone(),
             dim: 2,
-            scene: tactbench_schemas::record::SceneColumns { job_id: job.job_id.clone(), ..Default::default() },
+            scene: tactbench_schemas::record::SceneColumns {
+                job_id: job.job_id.clone(),
+                ..Default::default()
+            },
             start: vec![1, 1],
             goal: vec![2, 2],
             blocked_cubes: 0,
@@ -571,7 +595,10 @@ generator = ["empty", "uniform"]
             surface_start: 0,
             gen_ns: 1,
         };
-        JobResult { scene: Some(scene), ..result(job) }
+        JobResult {
+            scene: Some(scene),
+            ..result(job)
+        }
     }
 
     #[test]
@@ -582,15 +609,25 @@ generator = ["empty", "uniform"]
         // Three results are flushed (durable), one job failed as a whole, two were never
         // handed in before the "crash".
         c.accept("w", jobs[..3].iter().map(result_with_scene).collect());
-        let failed = JobResult { error: Some("scene could not be built".into()), ..result(&jobs[3]) };
+        let failed = JobResult {
+            error: Some("scene could not be built".into()),
+            ..result(&jobs[3])
+        };
         c.accept("w", vec![failed]);
         c.flush().unwrap();
         drop(c);
         let mut resumed = Coordinator::open(Settings::new(dir.clone())).unwrap();
         assert_eq!(resumed.status(Some("unit")).unwrap()[0].done_jobs, 4);
-        let again: Vec<String> = resumed.lease("w", "h", 10).into_iter().map(|j| j.job_id).collect();
+        let again: Vec<String> = resumed
+            .lease("w", "h", 10)
+            .into_iter()
+            .map(|j| j.job_id)
+            .collect();
         let expected: Vec<String> = jobs[4..].iter().map(|j| j.job_id.clone()).collect();
-        assert_eq!(again, expected, "only the jobs never stored are handed out again");
+        assert_eq!(
+            again, expected,
+            "only the jobs never stored are handed out again"
+        );
         let _ = std::fs::remove_dir_all(dir);
     }
 
@@ -599,7 +636,9 @@ generator = ["empty", "uniform"]
         let (mut c, dir) = coordinator("names", Duration::from_secs(60));
         c.submit(SWEEP).unwrap();
         assert!(c.submit(SWEEP).is_ok(), "the same text again is a no-op");
-        let err = c.submit(&SWEEP.replace("seed = 1", "seed = 2")).unwrap_err();
+        let err = c
+            .submit(&SWEEP.replace("seed = 1", "seed = 2"))
+            .unwrap_err();
         assert!(err.contains("already exists"), "{err}");
         let _ = std::fs::remove_dir_all(dir);
     }

@@ -152,7 +152,10 @@ impl Deployment {
             .stderr(stderr)
             .spawn()
             .expect("the worker starts");
-        Process { child, name: name.into() }
+        Process {
+            child,
+            name: name.into(),
+        }
     }
 
     /// `tactbench <command> ... --connect ... --prefix ...`.

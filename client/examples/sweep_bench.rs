@@ -1,0 +1,204 @@
+//! Benchmark (not a test): the quick sweep three ways, side by side, interleaved, three
+//! rounds each, on this machine:
+//! - `distributed`: `tactbench-service` + 2 `tactbench-worker` processes (1 thread each)
+//!   over TCP loopback, timed from `tactbench submit --wait` to its exit;
+//! - `embedded`: `tactbench run` (coordinator and worker in one process, loopback Zenoh,
+//!   Parquet written), 2 threads;
+//! - `direct`: the same jobs run in this process with rayon on 2 threads, no bus, no files.
+//!
+//! Build the binaries first (`cargo build`), then `cargo run -p tactbench --example sweep_bench`.
+
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tactbench_schemas::sweep::Sweep;
+use tactbench_worker::job::execute;
+use tactbench_worker::planners::planner_from_spec;
+
+const ROUNDS: usize = 3;
+
+fn binaries() -> PathBuf {
+    let exe = std::env::current_exe().expect("own path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/examples")
+        .to_path_buf();
+    for name in ["tactbench", "tactbench-service", "tactbench-worker"] {
+        assert!(
+            dir.join(name).exists(),
+            "{} is missing: run `cargo build` first",
+            dir.join(name).display()
+        );
+    }
+    dir
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn distributed(bin: &Path, sweep: &Path, scratch: &Path) -> Duration {
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let prefix = format!("bench-{}-{port}", std::process::id());
+    let quiet = || Stdio::null();
+    let _service = Killed(
+        Command::new(bin.join("tactbench-service"))
+            .args(["--listen", &endpoint, "--prefix", &prefix, "--results"])
+            .arg(scratch.join("distributed"))
+            .stderr(quiet())
+            .spawn()
+            .unwrap(),
+    );
+    let _workers: Vec<Killed> = (0..2)
+        .map(|i| {
+            Killed(
+                Command::new(bin.join("tactbench-worker"))
+                    .args([
+                        "--connect",
+                        &endpoint,
+                        "--prefix",
+                        &prefix,
+                        "--threads",
+                        "1",
+                        "--name",
+                        &format!("bench{i}"),
+                    ])
+                    .stderr(quiet())
+                    .spawn()
+                    .unwrap(),
+            )
+        })
+        .collect();
+    let ready = Instant::now();
+    while !Command::new(bin.join("tactbench"))
+        .args(["status", "--connect", &endpoint, "--prefix", &prefix])
+        .stdout(quiet())
+        .stderr(quiet())
+        .status()
+        .unwrap()
+        .success()
+    {
+        assert!(
+            ready.elapsed() < Duration::from_secs(20),
+            "the service did not start"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(300)); // let both workers connect
+    let started = Instant::now();
+    let status = Command::new(bin.join("tactbench"))
+        .args(["submit"])
+        .arg(sweep)
+        .args(["--wait", "--connect", &endpoint, "--prefix", &prefix])
+        .stderr(quiet())
+        .status()
+        .unwrap();
+    assert!(status.success(), "the distributed sweep failed");
+    started.elapsed()
+}
+
+fn embedded(bin: &Path, sweep: &Path, scratch: &Path) -> Duration {
+    let started = Instant::now();
+    let status = Command::new(bin.join("tactbench"))
+        .arg("run")
+        .arg(sweep)
+        .args(["--threads", "2", "--results"])
+        .arg(scratch.join("embedded"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "tactbench run failed");
+    started.elapsed()
+}
+
+fn direct(sweep: &Sweep, pool: &rayon::ThreadPool) -> (Duration, usize) {
+    let started = Instant::now();
+    let rows: usize = pool.install(|| {
+        (0..sweep.jobs())
+            .into_par_iter()
+            .map(|index| {
+                let job = sweep.job(index).expect("job index");
+                let assignment = tactbench_schemas::messages::Assignment {
+                    sweep: sweep.name.clone(),
+                    job_id: job.job_id,
+                    point: job.point,
+                    trial: job.trial,
+                    scene: job.scene,
+                    planners: sweep.planners.clone(),
+                    limits: sweep.limits,
+                };
+                execute(&assignment, "direct", "localhost").runs.len()
+            })
+            .sum()
+    });
+    (started.elapsed(), rows)
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(|a, b| a.total_cmp(b));
+    values[values.len() / 2]
+}
+
+fn main() {
+    let bin = binaries();
+    let sweep_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/quick.toml");
+    let text = std::fs::read_to_string(&sweep_path).unwrap();
+    let check = |s: &str| planner_from_spec(s).map(|_| ()).map_err(|e| e.reason);
+    let sweep = Sweep::parse(&text, &check).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (mut d, mut e, mut x) = (Vec::new(), Vec::new(), Vec::new());
+    let mut rows = 0;
+    for round in 0..ROUNDS {
+        let scratch =
+            std::env::temp_dir().join(format!("tactbench-bench-{}-{round}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&scratch);
+        std::fs::create_dir_all(&scratch).unwrap();
+        d.push(distributed(&bin, &sweep_path, &scratch).as_secs_f64());
+        e.push(embedded(&bin, &sweep_path, &scratch).as_secs_f64());
+        let (t, r) = direct(&sweep, &pool);
+        x.push(t.as_secs_f64());
+        rows = r;
+        let _ = std::fs::remove_dir_all(&scratch);
+        eprintln!(
+            "round {round}: distributed {:.2} s, embedded {:.2} s, direct {:.2} s",
+            d[round], e[round], x[round]
+        );
+    }
+    let (d, e, x) = (median(d), median(e), median(x));
+    println!(
+        "quick sweep: {} jobs, {rows} result rows, median of {ROUNDS} interleaved rounds",
+        sweep.jobs()
+    );
+    println!(
+        "{:<12} {:>8} {:>10} {:>12} {:>12}",
+        "mode", "wall s", "rows/s", "÷ direct", "÷ embedded"
+    );
+    for (name, t) in [("distributed", d), ("embedded", e), ("direct", x)] {
+        println!(
+            "{name:<12} {t:>8.2} {:>10.0} {:>12.2} {:>12.2}",
+            rows as f64 / t,
+            t / x,
+            t / e
+        );
+    }
+}
