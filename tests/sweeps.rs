@@ -376,3 +376,44 @@ fn bad_sweeps_are_refused_before_anything_is_sent() {
     }
     assert!(!dir.join("r").exists(), "run wrote results for a bad sweep");
 }
+
+#[test]
+fn cancel_stops_handing_out_jobs_and_workers_lists_live_workers() {
+    let dir = TempDir::new("cancel");
+    let deployment = Deployment::new("cancel", dir.join("results"));
+    let _service = deployment.service();
+    let _workers: Vec<Process> = ["left", "right"]
+        .iter()
+        .map(|name| deployment.worker(name))
+        .collect();
+    wait_for(Duration::from_secs(20), "both workers are listed", || {
+        let out = deployment.client(&["workers"]);
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        text.contains("left") && text.contains("right")
+    });
+    assert!(deployment.client(&["submit", E2E_LONG]).status.success());
+    wait_for(Duration::from_secs(60), "some jobs are done", || {
+        deployment.done_jobs("e2e-long") > 0
+    });
+    let cancel = deployment.client(&["cancel", "e2e-long"]);
+    assert!(
+        cancel.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cancel.stderr)
+    );
+    assert_eq!(deployment.state("e2e-long"), "cancelled");
+    // Results in flight may still land, but no new job is handed out: the count settles.
+    std::thread::sleep(Duration::from_secs(2));
+    let settled = deployment.done_jobs("e2e-long");
+    std::thread::sleep(Duration::from_secs(2));
+    assert_eq!(deployment.done_jobs("e2e-long"), settled);
+    assert!(settled < JOBS as u64);
+    let manifest: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(deployment.results.join("sweeps/e2e-long/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(manifest["state"], "cancelled");
+    let unknown = deployment.client(&["cancel", "no-such-sweep"]);
+    assert_eq!(unknown.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("no sweep named \"no-such-sweep\""));
+}
