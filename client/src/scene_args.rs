@@ -1,9 +1,10 @@
 //! Scene options shared by `plan` and `scene export`, and how they become a scene.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use tactbench_schemas::record::SceneColumns;
 use tactbench_schemas::scene::format_list;
+use tactbench_schemas::scene::GeneratorParams;
 use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
 use tactbench_worker::run::{scene_columns, JobKey};
@@ -126,10 +127,9 @@ impl SceneArgs {
                 self.dim
             );
         }
-        let small = sides.iter().copied().min().unwrap_or(1);
         let generator = match &self.map {
             Some(path) => Generator::Map { path: path.clone() },
-            None => self.generator(small)?,
+            None => self.generator(&sides)?,
         };
         let boundary = Boundary::parse(&self.boundary).map_err(anyhow::Error::msg)?;
         let placement = match (&self.start, &self.goal) {
@@ -149,32 +149,29 @@ impl SceneArgs {
         })
     }
 
-    fn generator(&self, small: u32) -> Result<Generator> {
-        let density = self.density;
-        Ok(match self.generator.as_str() {
-            "empty" => Generator::Empty,
-            "uniform" => Generator::Uniform { density },
-            "boxes" => Generator::Boxes { density, max_side: self.max_side.unwrap_or((small / 4).max(1)) },
-            "balls" => Generator::Balls { density, max_radius: self.max_radius.unwrap_or((small / 6).max(1)) },
-            "maze" => Generator::Maze,
-            "trap" => Generator::Trap { radius: self.radius.unwrap_or(small / 4) },
-            "shell" => Generator::Shell { radius: self.radius.unwrap_or(small / 4) },
-            "map" => bail!("generator = map: give the file with --map FILE"),
-            other => bail!(
-                "generator = {other}: unknown (known: empty, uniform, boxes, balls, maze, trap, shell; or --map FILE)"
-            ),
+    fn generator(&self, sides: &[u32]) -> Result<Generator> {
+        if self.generator == "map" {
+            bail!("generator = map: give the file with --map FILE");
+        }
+        let params = GeneratorParams {
+            density: self.density,
+            max_side: self.max_side,
+            max_radius: self.max_radius,
+            radius: self.radius,
+            map: None,
+        };
+        Generator::from_name(&self.generator, &params, sides).ok_or_else(|| {
+            anyhow!(
+                "generator = {}: unknown (known: empty, uniform, boxes, balls, maze, trap, shell; or --map FILE)",
+                self.generator
+            )
         })
     }
 
     fn placement(&self, sides: &[u32]) -> Result<Placement> {
         match self.placement.as_str() {
             "corners" => Ok(Placement::Corners),
-            "random" => {
-                let span: u64 = sides.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
-                Ok(Placement::Random {
-                    min_distance: self.min_distance.unwrap_or(span / 2),
-                })
-            }
+            "random" => Ok(Placement::random(sides, self.min_distance)),
             other => {
                 bail!("placement = {other}: expected `corners` or `random` (or --start and --goal)")
             }

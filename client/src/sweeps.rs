@@ -5,14 +5,13 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_bus::call::{request, CallError};
-use tactbench_bus::worker::{serve as serve_worker, Executor, WorkerOptions};
+use tactbench_bus::worker::{serve as serve_worker, WorkerOptions};
 use tactbench_bus::zenoh::Session;
 use tactbench_bus::{session, Keys};
 use tactbench_schemas::messages::{
@@ -21,7 +20,7 @@ use tactbench_schemas::messages::{
 };
 use tactbench_schemas::sweep::Sweep;
 use tactbench_service::coordinator::{Coordinator, Settings};
-use tactbench_worker::job::execute;
+use tactbench_worker::job::{host_name, pool_executor};
 use tactbench_worker::planners::planner_from_spec;
 
 /// Where the coordinator is.
@@ -382,28 +381,6 @@ fn free_loopback_port() -> Result<u16> {
     Ok(listener.local_addr()?.port())
 }
 
-fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|h| h.trim().to_string())
-        .unwrap_or_else(|_| "localhost".into())
-}
-
-/// The executor of an in-process worker: jobs in parallel on a rayon pool.
-pub fn local_executor(threads: usize, worker: String, host: String) -> Result<Executor> {
-    let pool = Arc::new(
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()?,
-    );
-    Ok(Arc::new(move |jobs| {
-        pool.install(|| {
-            jobs.par_iter()
-                .map(|job| execute(job, &worker, &host))
-                .collect()
-        })
-    }))
-}
-
 /// `tactbench run`: coordinator and worker in this process, over loopback Zenoh.
 pub fn run(args: &RunArgs) -> Result<bool> {
     let (text, sweep) = load_sweep(&args.file)?;
@@ -433,7 +410,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             drain_timeout: Duration::from_secs(30),
             verbose: false,
         };
-        let executor = local_executor(threads, name, host)?;
+        let executor = pool_executor(threads, name, host)?;
         let stop_worker = Arc::new(AtomicBool::new(false));
         let worker = {
             let (session, keys, stop) = (client.clone(), keys.clone(), stop_worker.clone());

@@ -147,6 +147,61 @@ impl Generator {
     }
 }
 
+/// Generator parameters as a user gives them; absent ones take defaults from the box.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GeneratorParams {
+    pub density: f64,
+    pub max_side: Option<u32>,
+    pub max_radius: Option<u32>,
+    pub radius: Option<u32>,
+    pub map: Option<String>,
+}
+
+/// Every generator name.
+pub const GENERATOR_NAMES: &[&str] = &[
+    "empty", "uniform", "boxes", "balls", "maze", "trap", "shell", "map",
+];
+
+impl Generator {
+    /// The generator called `name`, or `None` for an unknown name (or `map` without a
+    /// path). Defaults, from the smallest side `s`: `max_side = s/4`, `max_radius = s/6`
+    /// (both at least 1), `radius = s/4`.
+    pub fn from_name(name: &str, params: &GeneratorParams, sides: &[u32]) -> Option<Generator> {
+        let small = sides.iter().copied().min().unwrap_or(1);
+        let density = params.density;
+        let radius = params.radius.unwrap_or(small / 4);
+        Some(match name {
+            "empty" => Generator::Empty,
+            "uniform" => Generator::Uniform { density },
+            "boxes" => Generator::Boxes {
+                density,
+                max_side: params.max_side.unwrap_or((small / 4).max(1)),
+            },
+            "balls" => Generator::Balls {
+                density,
+                max_radius: params.max_radius.unwrap_or((small / 6).max(1)),
+            },
+            "maze" => Generator::Maze,
+            "trap" => Generator::Trap { radius },
+            "shell" => Generator::Shell { radius },
+            "map" => Generator::Map {
+                path: params.map.clone()?,
+            },
+            _ => return None,
+        })
+    }
+}
+
+impl Placement {
+    /// Random placement; the minimum L1 distance defaults to half the largest in the box.
+    pub fn random(sides: &[u32], min_distance: Option<u64>) -> Placement {
+        let span: u64 = sides.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
+        Placement::Random {
+            min_distance: min_distance.unwrap_or(span / 2),
+        }
+    }
+}
+
 /// Everything a scene is generated from. Same spec, same scene, bit for bit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SceneSpec {

@@ -23,7 +23,7 @@
 //! SplitMix64-finalise(point · 2^32 + trial)), so every (point, trial) has its own stream.
 
 use crate::planner_spec::PlannerSpec;
-use crate::scene::{check_dim, check_sides, SpecError};
+use crate::scene::{check_dim, check_sides, GeneratorParams, SpecError, GENERATOR_NAMES};
 use crate::{Boundary, Generator, Placement, SceneSpec};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -370,37 +370,17 @@ fn grid_point(grid: &Grid, mut index: u64, seed: u64) -> SceneSpec {
             vec![((*c as f64).powf(1.0 / f64::from(dim)).round() as u32).max(1); dim as usize]
         }
     };
-    let small = sides.iter().copied().min().unwrap_or(1);
-    let density = grid.densities[digit[3]];
-    let generator = match grid.generators[digit[2]].as_str() {
-        "empty" => Generator::Empty,
-        "uniform" => Generator::Uniform { density },
-        "boxes" => Generator::Boxes {
-            density,
-            max_side: grid.max_sides[digit[4]].unwrap_or((small / 4).max(1)),
-        },
-        "balls" => Generator::Balls {
-            density,
-            max_radius: grid.max_radii[digit[5]].unwrap_or((small / 6).max(1)),
-        },
-        "maze" => Generator::Maze,
-        "trap" => Generator::Trap {
-            radius: grid.radii[digit[6]].unwrap_or(small / 4),
-        },
-        "shell" => Generator::Shell {
-            radius: grid.radii[digit[6]].unwrap_or(small / 4),
-        },
-        _ => Generator::Map {
-            path: grid.maps[digit[10]].clone(),
-        },
+    let params = GeneratorParams {
+        density: grid.densities[digit[3]],
+        max_side: grid.max_sides[digit[4]],
+        max_radius: grid.max_radii[digit[5]],
+        radius: grid.radii[digit[6]],
+        map: Some(grid.maps[digit[10]].clone()),
     };
+    let generator = Generator::from_name(&grid.generators[digit[2]], &params, &sides)
+        .expect("generator names are validated when the sweep is parsed");
     let placement = match grid.placements[digit[8]].as_str() {
-        "random" => {
-            let span: u64 = sides.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
-            Placement::Random {
-                min_distance: grid.min_distances[digit[9]].unwrap_or(span / 2),
-            }
-        }
+        "random" => Placement::random(&sides, grid.min_distances[digit[9]]),
         _ => Placement::Corners,
     };
     SceneSpec {
@@ -460,10 +440,6 @@ fn axis<T: Clone>(
     }
 }
 
-const GENERATORS: &[&str] = &[
-    "empty", "uniform", "boxes", "balls", "maze", "trap", "shell", "map",
-];
-
 fn parse_grid(
     raw: &RawGrid,
     block: std::ops::Range<usize>,
@@ -492,11 +468,11 @@ fn parse_grid(
         vec!["uniform".to_string()],
     )?;
     for g in &generators {
-        if !GENERATORS.contains(&g.as_str()) {
+        if !GENERATOR_NAMES.contains(&g.as_str()) {
             return Err(at(
                 gen_span.clone(),
                 &f("generator"),
-                format!("{g:?}: unknown (known: {})", GENERATORS.join(", ")),
+                format!("{g:?}: unknown (known: {})", GENERATOR_NAMES.join(", ")),
             ));
         }
     }

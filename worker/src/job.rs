@@ -55,3 +55,34 @@ pub fn execute(job: &Assignment, worker: &str, host: &str) -> JobResult {
         },
     }
 }
+
+/// The executor a bus worker runs: jobs in parallel on a rayon pool of `threads`, each
+/// row stamped with `worker` and `host`.
+pub fn pool_executor(
+    threads: usize,
+    worker: String,
+    host: String,
+) -> Result<tactbench_bus::worker::Executor, rayon::ThreadPoolBuildError> {
+    use rayon::prelude::*;
+    let pool = std::sync::Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()?,
+    );
+    Ok(std::sync::Arc::new(move |jobs: Vec<Assignment>| {
+        pool.install(|| {
+            jobs.par_iter()
+                .map(|job| execute(job, &worker, &host))
+                .collect()
+        })
+    }))
+}
+
+/// This machine's host name (the `host` column).
+pub fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .ok()
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "unknown-host".into())
+}

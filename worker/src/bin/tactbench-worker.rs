@@ -4,14 +4,13 @@
 //! SIGINT or SIGTERM it takes no new work, hands in what it holds, and exits.
 
 use clap::Parser;
-use rayon::prelude::*;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-use tactbench_bus::worker::{serve, Executor, WorkerOptions};
+use tactbench_bus::worker::{serve, WorkerOptions};
 use tactbench_bus::{keys::sanitize, session, Keys};
-use tactbench_worker::job::execute;
+use tactbench_worker::job::{host_name, pool_executor};
 
 #[derive(Parser)]
 #[command(
@@ -45,14 +44,6 @@ fn main() -> ExitCode {
     }
 }
 
-fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|h| h.trim().to_string())
-        .ok()
-        .filter(|h| !h.is_empty())
-        .unwrap_or_else(|| "unknown-host".into())
-}
-
 fn run(args: Args) -> anyhow::Result<()> {
     let threads = args
         .threads
@@ -64,19 +55,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             .name
             .unwrap_or_else(|| format!("{host}-{}", std::process::id())),
     );
-    let pool = Arc::new(
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()?,
-    );
-    let (worker, worker_host) = (name.clone(), host.clone());
-    let executor: Executor = Arc::new(move |jobs| {
-        pool.install(|| {
-            jobs.par_iter()
-                .map(|job| execute(job, &worker, &worker_host))
-                .collect()
-        })
-    });
+    let executor = pool_executor(threads, name.clone(), host.clone())?;
     let stop = Arc::new(AtomicBool::new(false));
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
