@@ -390,33 +390,23 @@ impl Coordinator {
 
     /// Hands the jobs of a worker that went away to others.
     pub fn worker_gone(&mut self, worker: &str) -> usize {
-        let mut moved = 0;
-        for active in self.sweeps.values_mut() {
-            let mut jobs: Vec<u64> = active
-                .leased
-                .iter()
-                .filter(|(_, l)| l.worker == worker)
-                .map(|(&j, _)| j)
-                .collect();
-            jobs.sort_unstable();
-            for job in jobs {
-                active.leased.remove(&job);
-                active.requeue.push_back(job);
-                moved += 1;
-            }
-        }
-        moved
+        self.requeue_leases(|lease| lease.worker == worker)
     }
 
     /// Hands out again the jobs whose lease has run out.
     pub fn expire_leases(&mut self) -> usize {
         let now = Instant::now();
+        self.requeue_leases(|lease| lease.deadline <= now)
+    }
+
+    /// Ends the leases matching `ends` and queues their jobs first, in job order.
+    fn requeue_leases(&mut self, ends: impl Fn(&Lease) -> bool) -> usize {
         let mut moved = 0;
         for active in self.sweeps.values_mut() {
             let mut jobs: Vec<u64> = active
                 .leased
                 .iter()
-                .filter(|(_, l)| l.deadline <= now)
+                .filter(|(_, l)| ends(l))
                 .map(|(&j, _)| j)
                 .collect();
             jobs.sort_unstable();
