@@ -417,3 +417,29 @@ fn cancel_stops_handing_out_jobs_and_workers_lists_live_workers() {
     assert_eq!(unknown.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("no sweep named \"no-such-sweep\""));
 }
+
+/// The shipped example sweeps validate against the real planner registry.
+#[test]
+fn shipped_examples_are_valid_sweeps() {
+    use tactbench_schemas::sweep::Sweep;
+    let check = |spec: &str| {
+        tactbench_worker::planners::planner_from_spec(spec)
+            .map(|_| ())
+            .map_err(|e| e.reason)
+    };
+    let examples = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples");
+    let mut jobs = BTreeMap::new();
+    for entry in std::fs::read_dir(examples).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let sweep = Sweep::parse(&std::fs::read_to_string(&path).unwrap(), &check)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            for index in [0, sweep.jobs() - 1] {
+                assert!(sweep.job(index).is_some());
+            }
+            jobs.insert(sweep.name.clone(), sweep.jobs());
+        }
+    }
+    assert_eq!(jobs.get("quick"), Some(&600));
+    assert_eq!(jobs.get("dimensions"), Some(&3000));
+}

@@ -64,7 +64,13 @@ fn list_or_error(list: &[String]) -> Result<&[String]> {
 
 /// Opens a session (call from a multi-thread tokio runtime).
 pub async fn open(config: Config) -> Result<Session> {
-    zenoh::open(config)
-        .await
-        .map_err(|e| anyhow!("cannot open the zenoh session: {e}"))
+    zenoh::open(config).await.map_err(|e| {
+        // zenoh appends the source location of the error; users need only the message.
+        let text = e.to_string();
+        let message = text.split(" at /").next().unwrap_or(&text).trim_end();
+        anyhow!(
+            "cannot open the zenoh session: {}",
+            message.trim_end_matches('!')
+        )
+    })
 }
