@@ -14,10 +14,6 @@ impl Keys {
         }
     }
 
-    pub fn prefix(&self) -> &str {
-        &self.prefix
-    }
-
     fn key(&self, rest: &str) -> String {
         format!("{}/{rest}", self.prefix)
     }

@@ -7,7 +7,7 @@
 //! file renames and the manifest) are deleted, and the finished jobs are read back from
 //! the scenes files that remain.
 
-use crate::sink::{part_name, SCHEMA_VERSION};
+use crate::sink::SCHEMA_VERSION;
 use anyhow::{Context, Result};
 use arrow_array::{Array, StringArray};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -205,9 +205,4 @@ fn committed_job_ids(results: &Path, sweep: &str) -> Result<HashSet<String>> {
         }
     }
     Ok(done)
-}
-
-/// The path a flush file would have (for tests).
-pub fn flush_file(results: &Path, table: &str, sweep: &str, dim: u32, seq: u64) -> PathBuf {
-    crate::sink::partition(results, table, sweep, dim).join(part_name(seq))
 }

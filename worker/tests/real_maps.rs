@@ -98,6 +98,31 @@ fn check_all_runs(spec: &SceneSpec, run: &SceneRun) {
     }
 }
 
+/// On each pair: BFS length equals the independent BFS (and, if asked, the goal is
+/// reachable), and every planner agrees with BFS cube by cube.
+fn check_2d_pairs(
+    map: &str,
+    free: &HashSet<(i64, i64)>,
+    pairs: &[([u32; 2], [u32; 2])],
+    must_reach: bool,
+) {
+    for (start, goal) in pairs {
+        let spec = map_spec(map, start, goal);
+        let run = common::run_all(&spec);
+        let expected = independent_bfs_2d(
+            free,
+            (start[0].into(), start[1].into()),
+            (goal[0].into(), goal[1].into()),
+        );
+        assert_eq!(run.scene.shortest, expected, "{map} {start:?} -> {goal:?}");
+        assert!(
+            !must_reach || expected.is_some(),
+            "{map} {start:?} -> {goal:?} is unreachable"
+        );
+        check_all_runs(&spec, &run);
+    }
+}
+
 /// Start/goal pairs of the arena: a few fixed ones plus every 13th line of its scenarios.
 #[test]
 fn arena_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees() {
@@ -110,17 +135,7 @@ fn arena_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees() {
         ([24, 2], [24, 46]),
     ];
     pairs.extend(scenario_pairs("arena.map.scen", 12, 13));
-    for (start, goal) in pairs {
-        let spec = map_spec("arena.map", &start, &goal);
-        let run = common::run_all(&spec);
-        let expected = independent_bfs_2d(
-            &free,
-            (start[0].into(), start[1].into()),
-            (goal[0].into(), goal[1].into()),
-        );
-        assert_eq!(run.scene.shortest, expected, "{start:?} -> {goal:?}");
-        check_all_runs(&spec, &run);
-    }
+    check_2d_pairs("arena.map", &free, &pairs, false);
 }
 
 #[test]
@@ -139,18 +154,7 @@ fn maze512_bfs_lengths_match_an_independent_bfs_and_every_planner_agrees() {
             ([a.0 as u32, a.1 as u32], [b.0 as u32, b.1 as u32])
         })
         .collect();
-    for (start, goal) in pairs {
-        let spec = map_spec("maze512-32-9.map", &start, &goal);
-        let run = common::run_all(&spec);
-        let expected = independent_bfs_2d(
-            &free,
-            (start[0].into(), start[1].into()),
-            (goal[0].into(), goal[1].into()),
-        );
-        assert_eq!(run.scene.shortest, expected, "{start:?} -> {goal:?}");
-        assert!(expected.is_some());
-        check_all_runs(&spec, &run);
-    }
+    check_2d_pairs("maze512-32-9.map", &free, &pairs, true);
 }
 
 #[test]
