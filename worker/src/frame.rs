@@ -4,6 +4,8 @@
 //! at `side`, so that every cube a path can need (DESIGN §2) has an index and no planner
 //! indexes out of range. Axis 0 is the fastest-varying (stride 1).
 
+use crate::bitset::BitSet;
+
 /// Geometry of the frame: sides, strides and neighbourhood offsets.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Frame {
@@ -162,6 +164,35 @@ impl Frame {
         Some(index.wrapping_add_signed(offset.step))
     }
 
+    /// The cubes whose coordinate on `axis` is `-1` (`upper == false`) or `side`
+    /// (`upper == true`): one face of the frame's outer layer, built by runs of words.
+    pub fn layer(&self, axis: usize, upper: bool) -> BitSet {
+        let mut bits = BitSet::new(self.len);
+        let run = self.strides[axis];
+        let period = run * self.padded[axis];
+        let first = if upper { period - run } else { 0 };
+        let mut base = 0;
+        while base < self.len {
+            bits.set_range(base + first, base + first + run);
+            base += period;
+        }
+        bits
+    }
+
+    /// The frame's outer layer: cubes with some coordinate at `-1` or `side`.
+    pub fn rim(&self) -> BitSet {
+        let mut rim = BitSet::new(self.len);
+        for axis in 0..self.dim() {
+            for upper in [false, true] {
+                let layer = self.layer(axis, upper);
+                for (word, add) in rim.words_mut().iter_mut().zip(layer.words()) {
+                    *word |= add;
+                }
+            }
+        }
+        rim
+    }
+
     /// All indices of cubes inside the box, ascending.
     pub fn box_indices(&self) -> impl Iterator<Item = usize> + '_ {
         let dim = self.dim();
@@ -259,5 +290,24 @@ mod tests {
         let corner = frame.index(&[-1, -1]).unwrap();
         assert_eq!(frame.step(corner, 0, false), None);
         assert_eq!(frame.step(corner, 0, true), frame.index(&[0, -1]));
+    }
+
+    #[test]
+    fn layers_and_rim_match_coordinates() {
+        for sides in [vec![3u32, 4, 2], vec![5], vec![2, 2, 2, 2], vec![70, 3]] {
+            let frame = Frame::new(&sides);
+            let rim = frame.rim();
+            for index in 0..frame.len() {
+                assert_eq!(rim.get(index), frame.on_rim(index), "{sides:?} {index}");
+            }
+            for axis in 0..frame.dim() {
+                let (low, high) = (frame.layer(axis, false), frame.layer(axis, true));
+                for index in 0..frame.len() {
+                    let c = frame.coord(index, axis);
+                    assert_eq!(low.get(index), c == -1);
+                    assert_eq!(high.get(index), c == i64::from(sides[axis]));
+                }
+            }
+        }
     }
 }

@@ -31,18 +31,12 @@ impl Scene {
         check_point("start", start, sides)?;
         check_point("goal", goal, sides)?;
         let frame = Frame::new(sides);
-        let mut rim = BitSet::new(frame.len());
-        for index in 0..frame.len() {
-            if frame.on_rim(index) {
-                rim.set(index, true);
-            }
-        }
-        let mut blocked = BitSet::new(frame.len());
-        if boundary == Boundary::Walled {
-            for index in rim.ones() {
-                blocked.set(index, true);
-            }
-        }
+        let rim = frame.rim();
+        let blocked = if boundary == Boundary::Walled {
+            rim.clone()
+        } else {
+            BitSet::new(frame.len())
+        };
         let start = frame.index_of_box_point(start);
         let goal = frame.index_of_box_point(goal);
         Ok(Scene {
@@ -107,10 +101,21 @@ impl Scene {
 
     /// Number of blocked cubes inside the box.
     pub fn blocked_cubes(&self) -> u64 {
-        self.frame
-            .box_indices()
-            .filter(|&i| self.blocked.get(i))
-            .count() as u64
+        let rim_blocked = match self.boundary {
+            Boundary::Walled => self.rim.count_ones(),
+            Boundary::Open => 0,
+        };
+        self.blocked.count_ones() - rim_blocked
+    }
+
+    /// Occupancy of the whole frame (in walled mode the outer layer is blocked).
+    pub fn blocked(&self) -> &BitSet {
+        &self.blocked
+    }
+
+    /// The frame's outer layer.
+    pub fn rim(&self) -> &BitSet {
+        &self.rim
     }
 
     /// Box coordinates of a frame cube as unsigned values (for cubes inside the box).

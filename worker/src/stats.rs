@@ -4,11 +4,17 @@
 //! blocked cube: some blocked cube differs from it by ±1 in one or two coordinates. In
 //! open mode the free cubes just outside the box count; in walled mode the room's walls
 //! are blocked cubes like any other.
+//!
+//! Both sets are computed by dilation of the blocked bitset: the face neighbours of the
+//! blocked cubes are the union of its 2n axis shifts `F_a = B ∪ (B ± stride_a)`, and the
+//! edge neighbours add the shifts of each `F_a` along every other axis. No shift wraps
+//! into a free cube: in open mode every blocked cube lies inside the box, so its shifts
+//! stay in the frame; in walled mode a shift that wraps past the end of a row lands on the
+//! frame's outer layer, which is blocked. [`reference`] keeps the cube-by-cube count.
 
 use crate::bitset::BitSet;
 use crate::scene::Scene;
-use crate::search::{breadth_first, BfsTree};
-use std::convert::Infallible;
+use crate::search::start_component;
 use tactbench_schemas::record::SceneStats;
 
 /// Boundary cubes of a scene, by both definitions.
@@ -22,79 +28,135 @@ pub struct Surface {
 /// Marks every boundary cube of the scene.
 pub fn boundary_cubes(scene: &Scene) -> Surface {
     let frame = scene.frame();
-    let mut edge_or_face = BitSet::new(frame.len());
-    let mut face = BitSet::new(frame.len());
-    let near: Vec<_> = frame.around().iter().filter(|o| o.nonzero <= 2).collect();
-    for cube in frame.box_indices() {
-        if !scene.is_blocked(cube) {
-            continue;
+    let blocked = scene.blocked();
+    let mut face = blocked.clone();
+    let mut edge_or_face = blocked.clone();
+    for axis in 0..frame.dim() {
+        let stride = frame.stride(axis) as isize;
+        let mut along = blocked.clone();
+        along.or_shifted(blocked, stride);
+        along.or_shifted(blocked, -stride);
+        for (f, a) in face.words_mut().iter_mut().zip(along.words()) {
+            *f |= a;
         }
-        // Box cubes are never on the frame's rim, so every offset stays inside it.
-        for offset in &near {
-            let neighbour = cube.wrapping_add_signed(offset.step);
-            if !scene.is_blocked(neighbour) {
-                edge_or_face.set(neighbour, true);
-                if offset.nonzero == 1 {
-                    face.set(neighbour, true);
-                }
-            }
+        for other in axis + 1..frame.dim() {
+            let other_stride = frame.stride(other) as isize;
+            edge_or_face.or_shifted(&along, other_stride);
+            edge_or_face.or_shifted(&along, -other_stride);
         }
     }
-    if scene.outside_is_blocked() {
-        mark_cubes_against_walls(scene, &mut edge_or_face, &mut face);
+    for (e, f) in edge_or_face.words_mut().iter_mut().zip(face.words()) {
+        *e |= f;
+    }
+    for set in [&mut face, &mut edge_or_face] {
+        for (word, b) in set.words_mut().iter_mut().zip(blocked.words()) {
+            *word &= !b;
+        }
     }
     Surface { edge_or_face, face }
-}
-
-/// In a room, a free box cube touches a wall cube by an edge or a face exactly when one of
-/// its coordinates is on the box's extreme layer, and then it touches one by a face.
-fn mark_cubes_against_walls(scene: &Scene, edge_or_face: &mut BitSet, face: &mut BitSet) {
-    let frame = scene.frame();
-    let mut coords = vec![0i64; frame.dim()];
-    for cube in frame.box_indices() {
-        if scene.is_blocked(cube) {
-            continue;
-        }
-        frame.write_coords(cube, &mut coords);
-        let on_wall = coords
-            .iter()
-            .zip(frame.sides())
-            .any(|(&c, &side)| c == 0 || c == i64::from(side) - 1);
-        if on_wall {
-            edge_or_face.set(cube, true);
-            face.set(cube, true);
-        }
-    }
-}
-
-/// The start's component (full BFS, not stopped at the goal).
-pub fn start_component(scene: &Scene) -> BfsTree {
-    match breadth_first::<Infallible>(scene, false, || Ok(())) {
-        Ok(tree) => tree,
-        Err(never) => match never {},
-    }
 }
 
 /// Everything the scenes table records about a scene's geometry.
 pub fn scene_stats(scene: &Scene) -> SceneStats {
     let component = start_component(scene);
     let surface = boundary_cubes(scene);
-    let shortest = component
-        .path_to(scene.goal())
-        .map(|path| path.len() as u64 - 1);
-    let surface_start = surface
-        .edge_or_face
-        .ones()
-        .filter(|&cube| component.reached(cube))
-        .count() as u64;
     SceneStats {
         manhattan: scene.manhattan(),
-        shortest,
-        reachable: shortest.is_some(),
+        shortest: component.shortest,
+        reachable: component.shortest.is_some(),
         blocked_cubes: scene.blocked_cubes(),
         surface: surface.edge_or_face.count_ones(),
         surface_face: surface.face.count_ones(),
-        surface_start,
+        surface_start: surface.edge_or_face.count_and(&component.reached),
+    }
+}
+
+/// The first, cube-by-cube statistics, kept as the reference for tests and benchmarks.
+pub mod reference {
+    use super::Surface;
+    use crate::bitset::BitSet;
+    use crate::scene::Scene;
+    use crate::search::reference::{breadth_first, BfsTree};
+    use std::convert::Infallible;
+    use tactbench_schemas::record::SceneStats;
+
+    /// Marks every boundary cube of the scene.
+    pub fn boundary_cubes(scene: &Scene) -> Surface {
+        let frame = scene.frame();
+        let mut edge_or_face = BitSet::new(frame.len());
+        let mut face = BitSet::new(frame.len());
+        let near: Vec<_> = frame.around().iter().filter(|o| o.nonzero <= 2).collect();
+        for cube in frame.box_indices() {
+            if !scene.is_blocked(cube) {
+                continue;
+            }
+            // Box cubes are never on the frame's rim, so every offset stays inside it.
+            for offset in &near {
+                let neighbour = cube.wrapping_add_signed(offset.step);
+                if !scene.is_blocked(neighbour) {
+                    edge_or_face.set(neighbour, true);
+                    if offset.nonzero == 1 {
+                        face.set(neighbour, true);
+                    }
+                }
+            }
+        }
+        if scene.outside_is_blocked() {
+            mark_cubes_against_walls(scene, &mut edge_or_face, &mut face);
+        }
+        Surface { edge_or_face, face }
+    }
+
+    /// In a room, a free box cube touches a wall cube by an edge or a face exactly when one of
+    /// its coordinates is on the box's extreme layer, and then it touches one by a face.
+    fn mark_cubes_against_walls(scene: &Scene, edge_or_face: &mut BitSet, face: &mut BitSet) {
+        let frame = scene.frame();
+        let mut coords = vec![0i64; frame.dim()];
+        for cube in frame.box_indices() {
+            if scene.is_blocked(cube) {
+                continue;
+            }
+            frame.write_coords(cube, &mut coords);
+            let on_wall = coords
+                .iter()
+                .zip(frame.sides())
+                .any(|(&c, &side)| c == 0 || c == i64::from(side) - 1);
+            if on_wall {
+                edge_or_face.set(cube, true);
+                face.set(cube, true);
+            }
+        }
+    }
+
+    /// The start's component (full BFS, not stopped at the goal).
+    pub fn start_component(scene: &Scene) -> BfsTree {
+        match breadth_first::<Infallible>(scene, false, || Ok(())) {
+            Ok(tree) => tree,
+            Err(never) => match never {},
+        }
+    }
+
+    /// Everything the scenes table records about a scene's geometry.
+    pub fn scene_stats(scene: &Scene) -> SceneStats {
+        let component = start_component(scene);
+        let surface = boundary_cubes(scene);
+        let shortest = component
+            .path_to(scene.goal())
+            .map(|path| path.len() as u64 - 1);
+        let surface_start = surface
+            .edge_or_face
+            .ones()
+            .filter(|&cube| component.reached(cube))
+            .count() as u64;
+        SceneStats {
+            manhattan: scene.manhattan(),
+            shortest,
+            reachable: shortest.is_some(),
+            blocked_cubes: scene.blocked_cubes(),
+            surface: surface.edge_or_face.count_ones(),
+            surface_face: surface.face.count_ones(),
+            surface_start,
+        }
     }
 }
 

@@ -1,10 +1,13 @@
 //! `bfs`: breadth-first search with full knowledge of the scene (Donald's "Bumble
 //! strategy" run globally). It computes the shortest path, then walks it with the robot,
-//! so its `moves` is the shortest path length.
+//! so its `moves` is the shortest path length. The search is level-synchronous
+//! ([`crate::search`]): `expanded` counts the cubes closer to the start than the goal (the
+//! whole component when the goal is unreachable), and the path is the canonical one that
+//! [`crate::search::Reach::path_to_goal`] traces back.
 
 use super::{Finish, Knowledge, Planner, RunContext};
 use crate::robot::{Halt, Phase};
-use crate::search::breadth_first;
+use crate::search::{reach, Until};
 
 pub struct Bfs;
 
@@ -34,10 +37,10 @@ impl Planner for Bfs {
             .full_scene()
             .ok_or_else(|| Halt::Bug("bfs was not given the scene".into()))?;
         let robot = &*run.robot;
-        let tree = breadth_first(scene, true, || robot.check_clock())?;
-        run.report.expanded = Some(tree.expanded);
-        run.report.memory_cubes = tree.expanded;
-        let Some(path) = tree.path_to(scene.goal()) else {
+        let found = reach(scene, Until::Goal, true, || robot.check_clock())?;
+        run.report.expanded = Some(found.expanded());
+        run.report.memory_cubes = found.expanded();
+        let Some(path) = found.path_to_goal(scene.frame()) else {
             return Ok(Finish::NoPath);
         };
         for &cube in &path[1..] {

@@ -1,7 +1,6 @@
-//! Breadth-first search over the whole scene with face moves: the global oracle.
-//!
-//! Used by the `bfs` planner (with full knowledge) and by the scene statistics, which
-//! every sensor-based run is checked against.
+//! The first BFS of tactbench, kept as the reference that the faster searches of
+//! [`super`] are checked against (property tests) and measured against (benchmarks): a
+//! queue of cube indices with a parent per frame cube.
 
 use crate::scene::Scene;
 
