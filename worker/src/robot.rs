@@ -63,10 +63,19 @@ pub struct Odometer {
     pub sensed_cubes: u64,
 }
 
+/// Largest dimension a robot handles (the frame's limit, `check_dim`).
+const MAX_DIM: usize = 8;
+
 /// The sensing gate of one run.
 pub struct Robot<'s> {
     scene: &'s Scene,
     position: usize,
+    /// Box coordinates of `position`, kept up to date by `step_to`.
+    coords: [i64; MAX_DIM],
+    /// Where the robot stood before its last step.
+    previous: usize,
+    /// Positions the robot has sensed from: their whole neighbourhood is in `sensed`.
+    sensed_from: BitSet,
     odometer: Odometer,
     entered: BitSet,
     sensed: BitSet,
@@ -83,11 +92,18 @@ impl<'s> Robot<'s> {
     /// A robot standing on the scene's start. With `record_path` it keeps every cube it
     /// occupies, start first.
     pub fn new(scene: &'s Scene, limits: Limits, record_path: bool) -> Self {
-        let mut entered = BitSet::new(scene.frame().len());
+        let frame = scene.frame();
+        assert!(frame.dim() <= MAX_DIM, "frames have at most {MAX_DIM} axes");
+        let mut entered = BitSet::new(frame.len());
         entered.set(scene.start(), true);
+        let mut coords = [0i64; MAX_DIM];
+        frame.write_coords(scene.start(), &mut coords[..frame.dim()]);
         Robot {
             scene,
             position: scene.start(),
+            coords,
+            previous: scene.start(),
+            sensed_from: BitSet::new(frame.len()),
             odometer: Odometer::default(),
             entered,
             sensed: BitSet::new(scene.frame().len()),
@@ -129,43 +145,68 @@ impl<'s> Robot<'s> {
     }
 
     /// Senses every cube within one step in every coordinate (the 3^n − 1 cubes that
-    /// intersect the current one) that lies in the frame. Cubes beyond the frame follow
-    /// the boundary rule and are not reported.
+    /// intersect the current one) that lies in the frame, in the order of
+    /// [`Frame::around`]. Cubes beyond the frame follow the boundary rule and are not
+    /// reported.
     pub fn sense(&mut self) -> &[Sensed] {
         self.buffer.clear();
-        let frame = self.scene.frame();
-        let here = self.position;
-        let rim = self.scene.on_rim(here);
-        for offset in frame.around() {
-            let target = if rim {
-                match frame.offset(here, offset) {
-                    Some(t) => t,
-                    None => continue,
-                }
-            } else {
-                here.wrapping_add_signed(offset.step)
-            };
-            if self.sensed.insert(target) {
-                self.odometer.sensed_cubes += 1;
-            }
-            self.buffer.push(Sensed {
+        let (scene, sensed, buffer) = (self.scene, &mut self.sensed, &mut self.buffer);
+        let mut fresh = 0;
+        around(scene.frame(), self.position, &self.coords, None, |target| {
+            fresh += u64::from(sensed.insert(target));
+            buffer.push(Sensed {
                 index: target,
-                blocked: self.scene.is_blocked(target),
+                blocked: scene.is_blocked(target),
             });
+        });
+        self.odometer.sensed_cubes += fresh;
+        self.sensed_from.set(self.position, true);
+        &self.buffer
+    }
+
+    /// Senses like [`Robot::sense`] but reports only the cubes that no earlier sense
+    /// reported (in no fixed order). Counts, and what a planner that keeps every report
+    /// knows, are the same as with `sense`. When the robot has just stepped from a cube it
+    /// sensed from, along axis k, only the 3^(n−1) cubes of the new slab (and the cube it
+    /// left) can be new, so only those are looked at.
+    pub fn sense_new(&mut self) -> &[Sensed] {
+        self.buffer.clear();
+        let (scene, sensed, buffer) = (self.scene, &mut self.sensed, &mut self.buffer);
+        let mut fresh = 0;
+        let mut report = |target: usize| {
+            if sensed.insert(target) {
+                fresh += 1;
+                buffer.push(Sensed {
+                    index: target,
+                    blocked: scene.is_blocked(target),
+                });
+            }
+        };
+        let slab = (self.previous != self.position && self.sensed_from.get(self.previous))
+            .then(|| axis_of_step(self.scene.frame(), self.previous, self.position));
+        let (frame, position, coords) = (self.scene.frame(), self.position, &self.coords);
+        match slab {
+            Some((axis, sign)) => {
+                report(self.previous);
+                around(frame, position, coords, Some((axis, sign)), report);
+            }
+            None => around(frame, position, coords, None, report),
         }
+        self.odometer.sensed_cubes += fresh;
+        self.sensed_from.set(self.position, true);
         &self.buffer
     }
 
     /// Moves to a face neighbour. Refuses (as a planner bug) a target that is not a face
     /// neighbour, leaves the frame or is blocked; stops the run at its limits.
     pub fn step_to(&mut self, target: usize, phase: Phase) -> Result<(), Halt> {
-        if !self.is_face_neighbour(target) {
+        let Some((axis, forward)) = self.face_move_to(target) else {
             return Err(Halt::Bug(format!(
                 "step from {:?} to {:?} is not a face move",
                 self.frame().coords(self.position),
                 self.frame().coords(target.min(self.frame().len() - 1)),
             )));
-        }
+        };
         if self.scene.is_blocked(target) {
             return Err(Halt::Bug(format!(
                 "step into blocked cube {:?}",
@@ -185,7 +226,9 @@ impl<'s> Robot<'s> {
             Phase::Surface => self.odometer.search_moves += 1,
         }
         self.entered.set(target, true);
+        self.previous = self.position;
         self.position = target;
+        self.coords[axis] += if forward { 1 } else { -1 };
         if let Some(path) = &mut self.path {
             path.push(target);
         }
@@ -203,16 +246,82 @@ impl<'s> Robot<'s> {
         }
     }
 
-    fn is_face_neighbour(&self, target: usize) -> bool {
+    /// The axis and direction of a face move from the current cube to `target`, if it is
+    /// one that stays in the frame.
+    fn face_move_to(&self, target: usize) -> Option<(usize, bool)> {
         let frame = self.frame();
         if target >= frame.len() {
-            return false;
+            return None;
         }
-        (0..frame.dim()).any(|axis| {
-            [false, true]
-                .into_iter()
-                .any(|forward| frame.step(self.position, axis, forward) == Some(target))
-        })
+        let diff = target as isize - self.position as isize;
+        let axis = (0..frame.dim()).find(|&a| frame.stride(a) == diff.unsigned_abs())?;
+        let forward = diff > 0;
+        let c = self.coords[axis];
+        let inside = if forward {
+            c < i64::from(frame.sides()[axis])
+        } else {
+            c > -1
+        };
+        inside.then_some((axis, forward))
+    }
+}
+
+/// The axis and direction (±1) of a face step.
+fn axis_of_step(frame: &Frame, from: usize, to: usize) -> (usize, i64) {
+    let diff = to as isize - from as isize;
+    let axis = (0..frame.dim())
+        .find(|&a| frame.stride(a) == diff.unsigned_abs())
+        .expect("the last step was a face move");
+    (axis, diff.signum() as i64)
+}
+
+/// Calls `visit` with every frame cube `position + δ`, δ ∈ {−1, 0, 1}^n \ {0}, in
+/// odometer order (axis 0 fastest), around the cube at `position` with box
+/// coordinates `coords`; with `fix = Some((k, d))` only those with δ_k = d.
+fn around(
+    frame: &Frame,
+    position: usize,
+    coords: &[i64; MAX_DIM],
+    fix: Option<(usize, i64)>,
+    mut visit: impl FnMut(usize),
+) {
+    let dim = frame.dim();
+    let (mut lo, mut hi) = ([0i64; MAX_DIM], [0i64; MAX_DIM]);
+    for axis in 0..dim {
+        let side = i64::from(frame.sides()[axis]);
+        lo[axis] = if coords[axis] == -1 { 0 } else { -1 };
+        hi[axis] = if coords[axis] == side { 0 } else { 1 };
+    }
+    if let Some((k, d)) = fix {
+        if d < lo[k] || d > hi[k] {
+            return;
+        }
+        (lo[k], hi[k]) = (d, d);
+    }
+    let mut delta = lo;
+    let mut index = position as isize;
+    for axis in 0..dim {
+        index += lo[axis] as isize * frame.stride(axis) as isize;
+    }
+    loop {
+        if index as usize != position {
+            visit(index as usize);
+        }
+        let mut axis = 0;
+        loop {
+            if axis == dim {
+                return;
+            }
+            let stride = frame.stride(axis) as isize;
+            if delta[axis] < hi[axis] {
+                delta[axis] += 1;
+                index += stride;
+                break;
+            }
+            index -= (delta[axis] - lo[axis]) as isize * stride;
+            delta[axis] = lo[axis];
+            axis += 1;
+        }
     }
 }
 
@@ -264,5 +373,74 @@ mod tests {
         robot.step_to(next, Phase::Line).unwrap();
         let after = scene.frame().index(&[2]).unwrap();
         assert_eq!(robot.step_to(after, Phase::Line), Err(Halt::StepLimit));
+    }
+
+    /// A walk of face moves through free cubes, picked by a simple deterministic rule.
+    fn walk(scene: &Scene, steps: usize, mut visit: impl FnMut(&mut Robot<'_>, usize)) {
+        let mut robot = Robot::new(scene, Limits::default(), false);
+        let mut state = 0x9E37_79B9u64;
+        for step in 0..steps {
+            visit(&mut robot, step);
+            let options: Vec<usize> = scene
+                .face_neighbours(robot.position())
+                .filter(|&n| !scene.is_blocked(n))
+                .collect();
+            if options.is_empty() {
+                return;
+            }
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let next = options[(state >> 33) as usize % options.len()];
+            robot.step_to(next, Phase::Surface).unwrap();
+        }
+    }
+
+    #[test]
+    fn sensing_only_new_cubes_reports_what_full_sensing_adds() {
+        for dim in 1..=5usize {
+            for boundary in [Boundary::Open, Boundary::Walled] {
+                let sides = vec![4u32; dim];
+                let mut scene =
+                    Scene::empty(&sides, boundary, &vec![0; dim], &vec![3; dim]).unwrap();
+                for cube in scene.frame().box_indices().collect::<Vec<_>>() {
+                    if cube % 5 == 2 && cube != scene.start() {
+                        scene.set_blocked(cube, true);
+                    }
+                }
+                // Sense on every other step, so both the slab and the full case occur.
+                let mut full = Vec::new();
+                let frame = scene.frame();
+                walk(&scene, 200, |robot, step| {
+                    if step % 3 != 1 {
+                        let here = robot.position();
+                        let sensed = robot.sense().to_vec();
+                        let expected: Vec<usize> = frame
+                            .around()
+                            .iter()
+                            .filter_map(|o| frame.offset(here, o))
+                            .collect();
+                        let got: Vec<usize> = sensed.iter().map(|s| s.index).collect();
+                        assert_eq!(got, expected, "sense() keeps the order of Frame::around");
+                        full.push(sensed);
+                    }
+                });
+                let mut new = Vec::new();
+                walk(&scene, 200, |robot, step| {
+                    if step % 3 != 1 {
+                        new.push((robot.sense_new().to_vec(), robot.odometer().sensed_cubes));
+                    }
+                });
+                let mut known = std::collections::BTreeSet::new();
+                for (all, (fresh, count)) in full.iter().zip(&new) {
+                    let before = known.clone();
+                    known.extend(all.iter().copied().map(|s| (s.index, s.blocked)));
+                    let added: std::collections::BTreeSet<_> =
+                        known.difference(&before).copied().collect();
+                    let got: std::collections::BTreeSet<_> =
+                        fresh.iter().map(|s| (s.index, s.blocked)).collect();
+                    assert_eq!(got, added, "dim {dim} {boundary:?}");
+                    assert_eq!(*count, known.len() as u64);
+                }
+            }
+        }
     }
 }

@@ -133,7 +133,12 @@ struct Search<'p, 'r, 's> {
     visited: BitSet,
     line: Vec<usize>,
     line_index: HashMap<usize, usize>,
-    near: Vec<Offset>,
+    near: Vec<Witness>,
+    /// Cubes whose boundaryness the record has settled (`Yes` or `No` never change: the
+    /// record only grows).
+    settled_yes: BitSet,
+    settled_no: BitSet,
+    sides: Vec<i64>,
     goal: Vec<i64>,
     coords: Vec<i64>,
     surface_searches: u64,
@@ -152,8 +157,11 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
                 .around()
                 .iter()
                 .filter(|o| o.nonzero <= 2)
-                .cloned()
+                .map(Witness::new)
                 .collect(),
+            settled_yes: BitSet::new(frame.len()),
+            settled_no: BitSet::new(frame.len()),
+            sides: frame.sides().iter().map(|&s| i64::from(s)).collect(),
             coords: vec![0; frame.dim()],
             robot,
             rng,
@@ -168,7 +176,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     fn run(&mut self) -> Result<Finish, Halt> {
         let start = self.robot.position();
         self.visited.set(start, true);
-        let sensed = self.robot.sense();
+        let sensed = self.robot.sense_new();
         self.record.absorb(sensed);
         let last = self.line.len() - 1;
         let mut at = 0;
@@ -248,24 +256,29 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     fn enter(&mut self, cube: usize, phase: Phase) -> Result<(), Halt> {
         self.robot.step_to(cube, phase)?;
         if self.visited.insert(cube) {
-            let sensed = self.robot.sense();
+            let sensed = self.robot.sense_new();
             self.record.absorb(sensed);
         }
         Ok(())
     }
 
     /// Whether the record shows `cube` sharing an edge or face with a blocked cube.
-    fn boundaryness(&self, cube: usize) -> Boundaryness {
-        let rim = self.frame.on_rim(cube);
+    fn boundaryness(&mut self, cube: usize) -> Boundaryness {
+        if self.settled_yes.get(cube) {
+            return Boundaryness::Yes;
+        }
+        if self.settled_no.get(cube) {
+            return Boundaryness::No;
+        }
+        self.frame.write_coords(cube, &mut self.coords);
         let mut unknown = false;
-        for offset in &self.near {
-            let witness = if rim {
-                self.frame.offset(cube, offset)
-            } else {
-                Some(cube.wrapping_add_signed(offset.step))
-            };
-            match self.record.get_or_outside(witness) {
-                Known::Blocked => return Boundaryness::Yes,
+        for witness in &self.near {
+            let index = witness.at(cube, &self.coords, &self.sides);
+            match self.record.get_or_outside(index) {
+                Known::Blocked => {
+                    self.settled_yes.set(cube, true);
+                    return Boundaryness::Yes;
+                }
                 Known::Unknown => unknown = true,
                 Known::Free => {}
             }
@@ -273,31 +286,40 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         if unknown {
             Boundaryness::Maybe
         } else {
+            self.settled_no.set(cube, true);
             Boundaryness::No
         }
     }
 
     /// Unvisited free face neighbours of a visited boundary cube that are, or may be,
     /// boundary cubes: the known ones if there are any, else the possible ones.
-    fn candidates(&self, here: usize) -> Vec<usize> {
+    fn candidates(&mut self, here: usize) -> Vec<usize> {
         if self.boundaryness(here) != Boundaryness::Yes {
             return Vec::new();
         }
         let mut known = Vec::new();
         let mut possible = Vec::new();
-        for axis in 0..self.frame.dim() {
-            for forward in [false, true] {
-                let Some(next) = self.frame.step(here, axis, forward) else {
-                    continue;
-                };
-                if self.visited.get(next) || self.record.get(next) != Known::Free {
-                    continue;
+        self.frame.write_coords(here, &mut self.coords);
+        let neighbours: Vec<usize> = (0..self.frame.dim())
+            .flat_map(|axis| [false, true].map(|forward| (axis, forward)))
+            .filter_map(|(axis, forward)| {
+                let c = self.coords[axis];
+                let stride = self.frame.stride(axis);
+                match forward {
+                    false if c > -1 => Some(here - stride),
+                    true if c < self.sides[axis] => Some(here + stride),
+                    _ => None,
                 }
-                match self.boundaryness(next) {
-                    Boundaryness::Yes => known.push(next),
-                    Boundaryness::Maybe => possible.push(next),
-                    Boundaryness::No => {}
-                }
+            })
+            .collect();
+        for next in neighbours {
+            if self.visited.get(next) || self.record.get(next) != Known::Free {
+                continue;
+            }
+            match self.boundaryness(next) {
+                Boundaryness::Yes => known.push(next),
+                Boundaryness::Maybe => possible.push(next),
+                Boundaryness::No => {}
             }
         }
         if known.is_empty() {
@@ -344,7 +366,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     /// Internal BFS over visited cubes from the robot's cube to the nearest visited
     /// boundary cube that still has a candidate. Returns the path (without the current
     /// cube), or `None` when there is none.
-    fn path_to_nearest_frontier(&self) -> Result<Option<Vec<usize>>, Halt> {
+    fn path_to_nearest_frontier(&mut self) -> Result<Option<Vec<usize>>, Halt> {
         let here = self.robot.position();
         let mut parent: IndexMap<usize> = IndexMap::default();
         parent.insert(here, here);
@@ -371,6 +393,45 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             }
         }
         Ok(None)
+    }
+}
+
+/// A cube within one edge or face of another: the index step and the (at most two) axes
+/// it moves along, for a bounds check without division.
+struct Witness {
+    step: isize,
+    moves: [(usize, i64); 2],
+    count: usize,
+}
+
+impl Witness {
+    fn new(offset: &Offset) -> Self {
+        let mut moves = [(0usize, 0i64); 2];
+        let mut count = 0;
+        for (axis, &d) in offset.delta.iter().enumerate() {
+            if d != 0 {
+                moves[count] = (axis, i64::from(d));
+                count += 1;
+            }
+        }
+        Witness {
+            step: offset.step,
+            moves,
+            count,
+        }
+    }
+
+    /// The witness of the cube at `index` (box coordinates `coords`), or `None` beyond
+    /// the frame.
+    #[inline]
+    fn at(&self, index: usize, coords: &[i64], sides: &[i64]) -> Option<usize> {
+        self.moves[..self.count]
+            .iter()
+            .all(|&(axis, d)| {
+                let c = coords[axis] + d;
+                c >= -1 && c <= sides[axis]
+            })
+            .then(|| index.wrapping_add_signed(self.step))
     }
 }
 
