@@ -1,6 +1,16 @@
-//! Benchmarks: bfs, makepath and bug2 on fixed scenes for n = 2..6 (about 20,000 cubes
-//! each), and our BFS against the `pathfinding` crate's `bfs` on the same 2-D 1024×1024
-//! and 3-D 128³ scenes. Run with `cargo bench -p tactbench-worker`.
+//! Benchmarks, run with `cargo bench -p tactbench-worker` (a group alone: add its name,
+//! e.g. `-- stats_and_bfs`):
+//! - `planners`: bfs, makepath and bug2 on fixed ~20,000-cube scenes for n = 2..8;
+//! - `makepath_2m`: makepath on the 2M-cell scenes of `examples/dimensions-2m.toml`
+//!   (uniform 0.2), n = 2..8; the moves of each run are printed, for ns/move;
+//! - `stats_and_bfs`: scene statistics plus the bfs planner at n = 8, side 6, against the
+//!   reference implementation (`search::reference`, `stats::reference`) in the same run;
+//! - `bfs_per_frame_cube`: the start's whole component on two frames of 16.8 M cubes
+//!   (n = 2, side 4094 and n = 8, side 6);
+//! - `bfs_methods`: the queue and the wavefront search on the same scenes, the data
+//!   behind `search::Method::for_frame`;
+//! - `bfs_vs_pathfinding`: our BFS against the `pathfinding` crate's on 2-D 1024² and
+//!   3-D 128³.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::convert::Infallible;
@@ -9,32 +19,39 @@ use std::time::Duration;
 use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
 use tactbench_worker::planners::planner_from_spec;
-use tactbench_worker::robot::Limits;
+use tactbench_worker::robot::{Limits, Phase, Robot};
 use tactbench_worker::run::run_planner;
 use tactbench_worker::scene::Scene;
-use tactbench_worker::search::breadth_first;
-use tactbench_worker::stats::scene_stats;
+use tactbench_worker::search::{self, reach, reach_with, reference, Method, Until};
+use tactbench_worker::stats::{self, scene_stats};
 
-fn scene(dim: u32, side: u32, density: f64) -> Scene {
+fn scene_with(dim: u32, side: u32, density: f64, boundary: Boundary, seed: u64) -> Scene {
     generate(&SceneSpec {
         dim,
         sides: vec![side; dim as usize],
-        boundary: Boundary::Walled,
+        boundary,
         placement: Placement::Corners,
         generator: Generator::Uniform { density },
-        seed: 2026,
+        seed,
     })
     .expect("benchmark scene")
+}
+
+fn scene(dim: u32, side: u32, density: f64) -> Scene {
+    scene_with(dim, side, density, Boundary::Walled, 2026)
+}
+
+fn side_for(cells: f64, dim: u32) -> u32 {
+    cells.powf(1.0 / f64::from(dim)).round() as u32
 }
 
 fn planners_by_dimension(c: &mut Criterion) {
     let mut group = c.benchmark_group("planners");
     group
         .sample_size(10)
-        .measurement_time(Duration::from_secs(3));
-    for dim in 2..=6u32 {
-        let side = (20_000f64).powf(1.0 / f64::from(dim)).round() as u32;
-        let scene = scene(dim, side, 0.2);
+        .measurement_time(Duration::from_secs(2));
+    for dim in 2..=8u32 {
+        let scene = scene(dim, side_for(20_000.0, dim), 0.2);
         let stats = scene_stats(&scene);
         for spec in ["bfs", "makepath", "makepath:backtrack=tree", "bug2"] {
             if spec == "bug2" && dim != 2 {
@@ -44,6 +61,124 @@ fn planners_by_dimension(c: &mut Criterion) {
             group.bench_with_input(BenchmarkId::new(spec, dim), &scene, |b, scene| {
                 b.iter(|| run_planner(scene, &stats, planner.as_ref(), Limits::default(), false, 1))
             });
+        }
+    }
+    group.finish();
+}
+
+fn makepath_on_2m_cells(c: &mut Criterion) {
+    let mut group = c.benchmark_group("makepath_2m");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(2));
+    let planner = planner_from_spec("makepath").unwrap();
+    for dim in 2..=8u32 {
+        let scene = scene_with(dim, side_for(2e6, dim), 0.2, Boundary::Open, 3);
+        let stats = scene_stats(&scene);
+        let run = run_planner(
+            &scene,
+            &stats,
+            planner.as_ref(),
+            Limits::default(),
+            false,
+            3,
+        );
+        eprintln!("makepath_2m/{dim}: {} moves", run.record.moves);
+        group.bench_with_input(BenchmarkId::from_parameter(dim), &scene, |b, scene| {
+            b.iter(|| run_planner(scene, &stats, planner.as_ref(), Limits::default(), false, 3))
+        });
+    }
+    group.finish();
+}
+
+/// The bfs planner as it was: the reference BFS with parents, then the walk.
+fn reference_bfs_planner(scene: &Scene) -> u64 {
+    let tree = reference::breadth_first::<Infallible>(scene, true, || Ok(())).unwrap();
+    let mut robot = Robot::new(scene, Limits::default(), false);
+    if let Some(path) = tree.path_to(scene.goal()) {
+        for &cube in &path[1..] {
+            robot.step_to(cube, Phase::Line).unwrap();
+        }
+    }
+    robot.odometer().moves
+}
+
+fn stats_and_bfs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("stats_and_bfs");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
+    let scene = scene_with(8, 6, 0.2, Boundary::Open, 3);
+    let bfs = planner_from_spec("bfs").unwrap();
+    assert_eq!(scene_stats(&scene), stats::reference::scene_stats(&scene));
+    group.bench_function("tactbench/n8_side6", |b| {
+        b.iter(|| {
+            let stats = scene_stats(&scene);
+            black_box(run_planner(
+                &scene,
+                &stats,
+                bfs.as_ref(),
+                Limits::default(),
+                false,
+                3,
+            ))
+        })
+    });
+    group.bench_function("reference/n8_side6", |b| {
+        b.iter(|| {
+            black_box(stats::reference::scene_stats(&scene));
+            black_box(reference_bfs_planner(&scene))
+        })
+    });
+    group.finish();
+}
+
+fn bfs_per_frame_cube(c: &mut Criterion) {
+    let mut group = c.benchmark_group("bfs_per_frame_cube");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8));
+    for (dim, side) in [(2u32, 4094u32), (8, 6)] {
+        let scene = scene_with(dim, side, 0.2, Boundary::Open, 3);
+        eprintln!(
+            "bfs_per_frame_cube/n{dim}: {} frame cubes",
+            scene.frame().len()
+        );
+        group.bench_function(
+            BenchmarkId::new("component", format!("n{dim}_side{side}")),
+            |b| b.iter(|| black_box(search::start_component(&scene).level_sizes.len())),
+        );
+    }
+    group.finish();
+}
+
+fn bfs_methods(c: &mut Criterion) {
+    let mut group = c.benchmark_group("bfs_methods");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(2));
+    for (dim, side) in [
+        (2u32, 1024u32),
+        (3, 128),
+        (3, 30),
+        (3, 14),
+        (4, 30),
+        (5, 12),
+        (8, 6),
+    ] {
+        for boundary in [Boundary::Open, Boundary::Walled] {
+            let scene = scene_with(dim, side, 0.2, boundary, 3);
+            for method in [Method::Queue, Method::Wavefront] {
+                let id = format!("{method:?}/n{dim}_side{side}_{}", boundary.as_str());
+                group.bench_function(id, |b| {
+                    b.iter(|| {
+                        reach_with::<Infallible>(&scene, method, Until::Exhausted, false, || Ok(()))
+                            .unwrap()
+                            .level_sizes
+                            .len()
+                    })
+                });
+            }
         }
     }
     group.finish();
@@ -66,8 +201,8 @@ fn pathfinding_bfs(scene: &Scene) -> Option<usize> {
 }
 
 fn our_bfs(scene: &Scene) -> Option<usize> {
-    let tree = breadth_first::<Infallible>(scene, true, || Ok(())).ok()?;
-    tree.path_to(scene.goal()).map(|path| path.len() - 1)
+    let found = reach::<Infallible>(scene, Until::Goal, true, || Ok(())).ok()?;
+    found.path_to_goal(scene.frame()).map(|path| path.len() - 1)
 }
 
 fn bfs_against_pathfinding(c: &mut Criterion) {
@@ -92,5 +227,13 @@ fn bfs_against_pathfinding(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, planners_by_dimension, bfs_against_pathfinding);
+criterion_group!(
+    benches,
+    planners_by_dimension,
+    makepath_on_2m_cells,
+    stats_and_bfs,
+    bfs_per_frame_cube,
+    bfs_methods,
+    bfs_against_pathfinding
+);
 criterion_main!(benches);

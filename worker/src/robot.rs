@@ -388,7 +388,9 @@ mod tests {
             if options.is_empty() {
                 return;
             }
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let next = options[(state >> 33) as usize % options.len()];
             robot.step_to(next, Phase::Surface).unwrap();
         }

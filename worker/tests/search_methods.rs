@@ -132,7 +132,12 @@ fn disagreements(spec: &SceneSpec) -> Vec<String> {
     let scene = build(spec);
     let frame = scene.frame();
     let dist = reference_distances(&scene);
-    let depth = dist.iter().filter(|&&d| d != u32::MAX).max().copied().unwrap() as usize;
+    let depth = dist
+        .iter()
+        .filter(|&&d| d != u32::MAX)
+        .max()
+        .copied()
+        .unwrap() as usize;
     let mut sizes = vec![0u64; depth + 1];
     for &d in dist.iter().filter(|&&d| d != u32::MAX) {
         sizes[d as usize] += 1;
@@ -151,7 +156,10 @@ fn disagreements(spec: &SceneSpec) -> Vec<String> {
     for method in [Method::Queue, Method::Wavefront] {
         let full = search(&scene, method, Until::Exhausted);
         if full.level_sizes != sizes {
-            out.push(format!("{method:?}: level sizes {:?} != {sizes:?}", full.level_sizes));
+            out.push(format!(
+                "{method:?}: level sizes {:?} != {sizes:?}",
+                full.level_sizes
+            ));
         }
         let wrong = (0..frame.len())
             .filter(|&c| full.reached.get(c) != (dist[c] != u32::MAX))
@@ -167,13 +175,19 @@ fn disagreements(spec: &SceneSpec) -> Vec<String> {
             ));
         }
         if to_goal.expanded() != expanded || full.expanded() != expanded {
-            out.push(format!("{method:?}: expanded {} != {expanded}", to_goal.expanded()));
+            out.push(format!(
+                "{method:?}: expanded {} != {expanded}",
+                to_goal.expanded()
+            ));
         }
         if to_goal.path_to_goal(frame) != path {
             out.push(format!("{method:?}: path differs from the reference trace"));
         }
     }
-    let (new, old) = (stats::boundary_cubes(&scene), stats::reference::boundary_cubes(&scene));
+    let (new, old) = (
+        stats::boundary_cubes(&scene),
+        stats::reference::boundary_cubes(&scene),
+    );
     if new.edge_or_face != old.edge_or_face || new.face != old.face {
         out.push("boundary cubes differ".into());
     }

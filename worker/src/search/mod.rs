@@ -66,18 +66,18 @@ pub(crate) enum LevelRecord {
 }
 
 impl LevelRecord {
-    /// Sets (`on`) or clears the bits of level `k` in `marks`.
-    fn mark(&self, k: usize, marks: &mut BitSet, on: bool) {
+    /// Clears the cubes of level `k` from `marks`.
+    fn clear(&self, k: usize, marks: &mut BitSet) {
         match self {
             LevelRecord::Cubes { cubes, starts } => {
                 for &cube in &cubes[starts[k]..starts[k + 1]] {
-                    marks.set(cube as usize, on);
+                    marks.set(cube as usize, false);
                 }
             }
             LevelRecord::Words(levels) => {
                 let words = marks.words_mut();
                 for &(w, bits) in &levels[k] {
-                    words[w as usize] = if on { bits } else { 0 };
+                    words[w as usize] &= !bits;
                 }
             }
         }
@@ -115,12 +115,16 @@ impl Reach {
     pub fn path_to_goal(&self, frame: &Frame) -> Option<Vec<usize>> {
         let length = self.shortest? as usize;
         let levels = self.levels.as_ref()?;
-        let mut marks = BitSet::new(frame.len());
+        // `within` holds the cubes at distance <= k: a face neighbour of a cube at
+        // distance k + 1 is at distance k, k + 1 or k + 2, so it is at k when in `within`.
+        let mut within = self.reached.clone();
+        let mut removed = self.level_sizes.len();
         Some(trace_back(frame, self.goal, length, |k, cube| {
-            levels.mark(k, &mut marks, true);
-            let hit = marks.get(cube);
-            levels.mark(k, &mut marks, false);
-            hit
+            while removed > k + 1 {
+                removed -= 1;
+                levels.clear(removed, &mut within);
+            }
+            within.get(cube)
         }))
     }
 }

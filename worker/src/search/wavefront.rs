@@ -86,7 +86,14 @@ pub fn search<E>(
         // The new targets cover the old span, so `settle` also clears the old frontier.
         targets.lo = targets.lo.min(span.lo);
         targets.hi = targets.hi.max(span.hi);
-        let level = settle(&mut frontier, &mut next, &mut open, &mut reached, targets, keep_levels);
+        let level = settle(
+            &mut frontier,
+            &mut next,
+            &mut open,
+            &mut reached,
+            targets,
+            keep_levels,
+        );
         if level.size == 0 {
             break;
         }
@@ -120,17 +127,26 @@ fn spread(frontier: &[u64], span: Span, words: usize, next: &mut [u64], dir: &Di
         (span.lo.saturating_sub(q + carry), span.hi.saturating_sub(q))
     };
     if lo > hi || (dir.shift < 0 && span.hi < q) || lo >= words {
-        return Span { lo: span.lo, hi: span.hi };
+        return Span {
+            lo: span.lo,
+            hi: span.hi,
+        };
     }
     let out = &mut next[lo..=hi];
     let n = out.len();
     // Guarded index of word `t - q` (shift up) or `t + q` (shift down).
     let (high, low) = if dir.shift > 0 {
         // word t gets (w[t-q] << r) | (w[t-q-1] >> (64-r))
-        (&frontier[lo - q + 1..lo - q + 1 + n], &frontier[lo - q..lo - q + n])
+        (
+            &frontier[lo - q + 1..lo - q + 1 + n],
+            &frontier[lo - q..lo - q + n],
+        )
     } else {
         // word t gets (w[t+q] >> r) | (w[t+q+1] << (64-r))
-        (&frontier[lo + q + 1..lo + q + 1 + n], &frontier[lo + q + 2..lo + q + 2 + n])
+        (
+            &frontier[lo + q + 1..lo + q + 1 + n],
+            &frontier[lo + q + 2..lo + q + 2 + n],
+        )
     };
     let forbidden = dir.forbidden.as_ref().map(|f| &f.words()[lo..=hi]);
     match (dir.shift > 0, r, forbidden) {
