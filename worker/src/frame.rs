@@ -300,12 +300,12 @@ mod tests {
             for index in 0..frame.len() {
                 assert_eq!(rim.get(index), frame.on_rim(index), "{sides:?} {index}");
             }
-            for axis in 0..frame.dim() {
+            for (axis, &side) in sides.iter().enumerate() {
                 let (low, high) = (frame.layer(axis, false), frame.layer(axis, true));
                 for index in 0..frame.len() {
                     let c = frame.coord(index, axis);
                     assert_eq!(low.get(index), c == -1);
-                    assert_eq!(high.get(index), c == i64::from(sides[axis]));
+                    assert_eq!(high.get(index), c == i64::from(side));
                 }
             }
         }

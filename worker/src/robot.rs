@@ -300,8 +300,8 @@ fn around(
     }
     let mut delta = lo;
     let mut index = position as isize;
-    for axis in 0..dim {
-        index += lo[axis] as isize * frame.stride(axis) as isize;
+    for (axis, &low) in lo[..dim].iter().enumerate() {
+        index += low as isize * frame.stride(axis) as isize;
     }
     loop {
         if index as usize != position {
