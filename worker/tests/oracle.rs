@@ -8,10 +8,10 @@
 
 mod common;
 
-use common::{problems, run_all};
+use common::{generator_for, problems, run_all};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
-use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
+use tactbench_schemas::{Boundary, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
 
 /// Side ranges per dimension: small enough for thousands of runs, large enough for
@@ -31,25 +31,6 @@ fn sides_for(dim: u32, pick: u64) -> Vec<u32> {
 }
 
 const DENSITIES: &[f64] = &[0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.8];
-
-fn generator_for(kind: usize, density: f64, sides: &[u32]) -> Generator {
-    let small = *sides.iter().min().unwrap();
-    match kind {
-        0 => Generator::Uniform { density },
-        1 => Generator::Boxes {
-            density,
-            max_side: (small / 3).max(1),
-        },
-        2 => Generator::Balls {
-            density,
-            max_radius: (small / 4).max(1),
-        },
-        3 => Generator::Maze,
-        4 => Generator::Trap { radius: small / 3 },
-        5 => Generator::Shell { radius: small / 3 },
-        _ => Generator::Empty,
-    }
-}
 
 /// The case list: a deterministic spread over dimension, generator, density, boundary
 /// and placement.

@@ -4,9 +4,12 @@
 //! shortest length, expanded count and canonical path; and the boundary-cube counts by
 //! dilation equal the cube-by-cube reference.
 
+mod common;
+
+use common::generator_for;
 use rayon::prelude::*;
 use std::convert::Infallible;
-use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
+use tactbench_schemas::{Boundary, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
 use tactbench_worker::scene::Scene;
 use tactbench_worker::search::{reach_with, reference, trace_back, Method, Reach, Until};
@@ -58,25 +61,6 @@ fn sides_for(dim: u32, pick: u64, i: usize) -> Vec<u32> {
     (0..dim)
         .map(|axis| low + ((pick >> (4 * axis)) % span as u64) as u32)
         .collect()
-}
-
-fn generator_for(kind: usize, density: f64, sides: &[u32]) -> Generator {
-    let small = *sides.iter().min().unwrap();
-    match kind {
-        0 => Generator::Uniform { density },
-        1 => Generator::Boxes {
-            density,
-            max_side: (small / 3).max(1),
-        },
-        2 => Generator::Balls {
-            density,
-            max_radius: (small / 4).max(1),
-        },
-        3 => Generator::Maze,
-        4 => Generator::Trap { radius: small / 3 },
-        5 => Generator::Shell { radius: small / 3 },
-        _ => Generator::Empty,
-    }
 }
 
 fn cases() -> Vec<SceneSpec> {

@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-use tactbench_schemas::{SceneSpec, Status};
+use tactbench_schemas::{Generator, SceneSpec, Status};
 use tactbench_worker::planners::{planner_from_spec, Planner};
 use tactbench_worker::robot::Limits;
 use tactbench_worker::run::{run_spec, JobKey, RunOutput, SceneRun};
@@ -134,4 +134,25 @@ pub fn path_problems(scene: &Scene, path: &[Vec<i64>], reached: bool) -> Vec<Str
         }
     }
     out
+}
+
+/// A generator of each kind (0..=6) scaled to the box: uniform, boxes, balls, maze,
+/// trap, shell, empty.
+pub fn generator_for(kind: usize, density: f64, sides: &[u32]) -> Generator {
+    let small = *sides.iter().min().unwrap();
+    match kind {
+        0 => Generator::Uniform { density },
+        1 => Generator::Boxes {
+            density,
+            max_side: (small / 3).max(1),
+        },
+        2 => Generator::Balls {
+            density,
+            max_radius: (small / 4).max(1),
+        },
+        3 => Generator::Maze,
+        4 => Generator::Trap { radius: small / 3 },
+        5 => Generator::Shell { radius: small / 3 },
+        _ => Generator::Empty,
+    }
 }
