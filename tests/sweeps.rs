@@ -10,7 +10,6 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use support::*;
-use tactbench_bus::zenoh;
 
 const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
 const E2E_LONG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e-long.toml");
@@ -250,24 +249,22 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
         let targets = [
             keys.jobs_next(),
             keys.results_submit(),
+            keys.sweeps_text(),
             keys.sweeps_submit(),
             keys.sweeps_cancel(),
         ];
-        let garbage: [&[u8]; 4] = [
+        let garbage: [&[u8]; 5] = [
             b"\xff\xfe not json",
             br#"{"v":99,"worker":"x"}"#,
-            br#"{"v":1}"#,
+            br#"{"v":1,"worker":"x","host":"h","capacity":4}"#,
+            br#"{"v":2}"#,
             b"",
         ];
         for key in &targets {
             for payload in garbage {
-                let reply = tactbench_bus::call::request(
-                    &session,
-                    key,
-                    payload.to_vec(),
-                    Duration::from_secs(5),
-                )
-                .await;
+                let reply = session
+                    .request(key, payload.to_vec(), Duration::from_secs(5))
+                    .await;
                 match reply {
                     Err(tactbench_bus::call::CallError::Remote(e)) => {
                         assert!(
@@ -280,13 +277,9 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
             }
         }
         // A bogus liveliness token coming and going must not disturb anything either.
-        let token = session
-            .liveliness()
-            .declare_token(keys.worker_token("ghost"))
-            .await
-            .unwrap();
+        let token = session.announce(&keys.worker_token("ghost")).await.unwrap();
         drop(token);
-        let _ = zenoh::Wait::wait(session.close());
+        session.close(Duration::from_secs(5)).await;
     });
     assert!(
         deployment.status(None).is_some(),

@@ -35,7 +35,7 @@ impl std::fmt::Display for CallError {
 impl std::error::Error for CallError {}
 
 /// Sends `payload` to `key` and returns the first reply's payload.
-pub async fn request(
+pub(crate) async fn request(
     session: &Session,
     key: &str,
     payload: Vec<u8>,

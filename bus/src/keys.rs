@@ -32,6 +32,11 @@ impl Keys {
         self.key("sweeps/submit")
     }
 
+    /// Queryable (coordinator): workers fetch the text of a sweep named by a lease.
+    pub fn sweeps_text(&self) -> String {
+        self.key("sweeps/text")
+    }
+
     pub fn sweeps_status(&self) -> String {
         self.key("sweeps/status")
     }

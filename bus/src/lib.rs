@@ -1,15 +1,20 @@
-//! tactbench-bus: everything that touches Zenoh, behind one small crate.
+//! tactbench-bus: everything that touches Zenoh, behind one small crate. No other crate
+//! names zenoh (a test checks it); they hold a [`Peer`].
 //!
 //! - [`keys`]: the key space of `schemas/PROTOCOL.md` under a configurable prefix;
-//! - [`session`]: router (coordinator) and client (worker, CLI) session configurations;
+//! - [`session`]: router (coordinator) and client (worker, CLI) sessions, and [`Peer`],
+//!   an open session: requests, latest-value subscriptions, liveliness tokens;
 //! - [`call`]: one request, one reply, with timeouts and typed errors;
 //! - [`worker`]: the worker loop, generic over the function that runs jobs, so this crate
-//!   never sees a planner.
+//!   never sees a planner;
+//! - [`coordinator`]: the coordinator's serve loop, the twin of the worker loop, generic
+//!   over the [`coordinator::Coordinate`] state it drives.
 
 pub mod call;
+pub mod coordinator;
 pub mod keys;
 pub mod session;
 pub mod worker;
 
 pub use keys::Keys;
-pub use zenoh;
+pub use session::Peer;

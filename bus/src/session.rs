@@ -1,8 +1,74 @@
-//! Session configurations. The coordinator runs a router that workers and the CLI
-//! connect to; multicast scouting is off everywhere (explicit endpoints only).
+//! Sessions. The coordinator runs a router that workers and the CLI connect to;
+//! multicast scouting is off everywhere (explicit endpoints only). A [`Peer`] is an open
+//! session: what the other crates hold, so that none of them names zenoh.
 
+use crate::call::CallError;
 use anyhow::{anyhow, Result};
+use std::time::Duration;
+use zenoh::handlers::{RingChannel, RingChannelHandler};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Subscriber;
+use zenoh::sample::Sample;
 use zenoh::{Config, Session};
+
+/// An open bus session (cheap to clone).
+#[derive(Clone)]
+pub struct Peer {
+    pub(crate) session: Session,
+}
+
+/// A subscription that keeps only the latest few publications.
+pub struct Latest(Subscriber<RingChannelHandler<Sample>>);
+
+impl Latest {
+    /// The next publication's payload (`None` once the session is closed).
+    pub async fn next(&self) -> Option<Vec<u8>> {
+        let sample = self.0.recv_async().await.ok()?;
+        Some(sample.payload().to_bytes().into_owned())
+    }
+}
+
+/// A liveliness token: announced while held.
+pub struct Presence(#[allow(dead_code)] LivelinessToken);
+
+impl Peer {
+    /// One request to a queryable, one reply (see [`crate::call`]).
+    pub async fn request(
+        &self,
+        key: &str,
+        payload: Vec<u8>,
+        timeout: Duration,
+    ) -> Result<Vec<u8>, CallError> {
+        crate::call::request(&self.session, key, payload, timeout).await
+    }
+
+    /// Subscribes to `key`, keeping the latest `depth` publications.
+    pub async fn subscribe_latest(&self, key: &str, depth: usize) -> Result<Latest> {
+        let subscriber = self
+            .session
+            .declare_subscriber(key.to_string())
+            .with(RingChannel::new(depth))
+            .await
+            .map_err(|e| anyhow!("cannot subscribe to {key}: {e}"))?;
+        Ok(Latest(subscriber))
+    }
+
+    /// Declares a liveliness token on `key` while the returned value is held.
+    pub async fn announce(&self, key: &str) -> Result<Presence> {
+        let token = self
+            .session
+            .liveliness()
+            .declare_token(key.to_string())
+            .await
+            .map_err(|e| anyhow!("cannot declare the liveliness token {key}: {e}"))?;
+        Ok(Presence(token))
+    }
+
+    /// Closes the session, waiting at most `within`.
+    pub async fn close(&self, within: Duration) {
+        let _ = tokio::time::timeout(within, self.session.close()).await;
+    }
+}
 
 fn base(mode: &str) -> Result<Config> {
     let mut config = Config::default();
@@ -63,8 +129,8 @@ fn list_or_error(list: &[String]) -> Result<&[String]> {
 }
 
 /// Opens a session (call from a multi-thread tokio runtime).
-pub async fn open(config: Config) -> Result<Session> {
-    zenoh::open(config).await.map_err(|e| {
+pub async fn open(config: Config) -> Result<Peer> {
+    let session = zenoh::open(config).await.map_err(|e| {
         // zenoh appends the source location of the error; users need only the message.
         let text = e.to_string();
         let message = text.split(" at /").next().unwrap_or(&text).trim_end();
@@ -72,5 +138,6 @@ pub async fn open(config: Config) -> Result<Session> {
             "cannot open the zenoh session: {}",
             message.trim_end_matches('!')
         )
-    })
+    })?;
+    Ok(Peer { session })
 }

@@ -1,32 +1,51 @@
-//! The worker loop: pull jobs, run them, hand results in until acknowledged.
+//! The worker loop: pull leases (ranges of job indices), run them, hand results in until
+//! acknowledged.
 //!
-//! Work follows each worker's pace: a worker asks for `capacity` jobs only when it is
-//! idle. Results stay in memory until the coordinator acknowledges them as durable; when
-//! the coordinator is away the hand-in retries with backoff (the session reconnects and
-//! re-declares the worker's liveliness token by itself). When `stop` is set the loop takes
-//! no new work, hands in what it holds, and returns.
+//! A lease names a sweep by its content hash; the loop fetches the sweep text once
+//! (`<prefix>/sweeps/text`), checks the hash, parses it and expands the jobs itself. Work
+//! follows each worker's pace and never waits on a round trip: while one lease runs, the
+//! next one is already in hand, and hand-ins run concurrently, each retried until the
+//! coordinator acknowledges it as durable (the session reconnects and re-declares the
+//! worker's liveliness token by itself). When `stop` is set the loop takes no new work,
+//! runs the leases it holds, hands them in, and returns.
 
-use crate::call::{request, CallError};
+use crate::call::CallError;
 use crate::keys::Keys;
 use anyhow::{anyhow, Result};
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use tactbench_schemas::messages::{
-    decode, encode, Assignment, JobResult, ResultAck, ResultBatch, WorkReply, WorkRequest,
-    PROTOCOL_VERSION,
+    decode, encode, FailedJob, HandIn, HandInHeader, Lease, ResultAck, SweepText,
+    SweepTextRequest, WorkReply, WorkRequest, PROTOCOL_VERSION,
 };
-use zenoh::Session;
+use tactbench_schemas::sweep::{content_hash, Sweep};
+use tokio::sync::{mpsc, OwnedSemaphorePermit, Semaphore};
+use crate::session::Peer;
 
-/// Runs a batch of jobs (the worker crate supplies it; this crate never sees a planner).
-pub type Executor = Arc<dyn Fn(Vec<Assignment>) -> Vec<JobResult> + Send + Sync>;
+/// The results of one lease, packed by the executor (Arrow IPC streams built by the
+/// worker crate; this crate only frames them).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LeaseOutput {
+    pub busy_ns: u64,
+    pub failed: Vec<FailedJob>,
+    pub runs: Vec<u8>,
+    pub runs_dims: Vec<u32>,
+    pub scenes: Vec<u8>,
+    pub scenes_dims: Vec<u32>,
+}
+
+/// Runs jobs `start..end` of a sweep (the worker crate supplies it; this crate never sees
+/// a planner).
+pub type Executor = Arc<dyn Fn(&Sweep, u64, u64) -> LeaseOutput + Send + Sync>;
 
 #[derive(Clone, Debug)]
 pub struct WorkerOptions {
     pub name: String,
     pub host: String,
-    /// Jobs asked for at a time.
-    pub capacity: u32,
+    /// Threads the executor runs jobs on (the coordinator sizes leases to them).
+    pub threads: u32,
     /// How long to keep trying to hand in results after `stop` before giving up.
     pub drain_timeout: Duration,
     /// Print a line when the coordinator comes and goes.
@@ -40,110 +59,221 @@ pub struct WorkerSummary {
     pub jobs_acked: u64,
 }
 
-const IDLE: Duration = Duration::from_millis(150);
+const IDLE: Duration = Duration::from_millis(100);
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
 const SUBMIT_TIMEOUT: Duration = Duration::from_secs(30);
+/// Leases in hand at once: one running, one ready.
+const HELD_LEASES: usize = 2;
+/// Hand-ins waiting for their ack before the worker stops pulling.
+const MAX_UNACKED: usize = 16;
+
+/// A lease ready to run, with the parsed sweep and the slot it holds.
+struct Ready {
+    sweep: Arc<Sweep>,
+    lease: Lease,
+    _held: OwnedSemaphorePermit,
+}
 
 /// Runs until `stop` is set and everything held is handed in (or `drain_timeout` passes).
-///
-/// Jobs are pulled and run here; result batches go to a hand-in task that submits them in
-/// order and retries each until it is acknowledged, so running never waits for a flush.
-/// At most `MAX_UNACKED` batches wait for their ack before pulling pauses.
 pub async fn serve(
-    session: &Session,
+    session: &Peer,
     keys: &Keys,
     options: &WorkerOptions,
     execute: Executor,
     stop: Arc<AtomicBool>,
 ) -> Result<WorkerSummary> {
-    let _token = session
-        .liveliness()
-        .declare_token(keys.worker_token(&options.name))
-        .await
-        .map_err(|e| anyhow!("cannot declare the worker's liveliness token: {e}"))?;
-    let (to_hand_in, handed) = tokio::sync::mpsc::channel::<ResultBatch>(MAX_UNACKED);
+    let _presence = session.announce(&keys.worker_token(&options.name)).await?;
+    let (to_hand_in, handed) = mpsc::channel::<HandIn>(1);
     let hand_in = tokio::spawn(hand_in_loop(
         session.clone(),
         keys.clone(),
         options.verbose,
         handed,
     ));
-    let mut summary = WorkerSummary::default();
-    let mut backoff = Backoff::new(options.verbose);
-    while !stop.load(Ordering::SeqCst) {
-        let ask = WorkRequest {
-            v: PROTOCOL_VERSION,
-            worker: options.name.clone(),
-            host: options.host.clone(),
-            capacity: options.capacity,
-        };
-        match request(session, &keys.jobs_next(), encode(&ask), REQUEST_TIMEOUT).await {
-            Ok(bytes) => {
-                backoff.reset();
-                let reply: WorkReply = match decode(&bytes) {
-                    Ok(reply) => reply,
-                    Err(e) => {
-                        eprintln!(
-                            "worker {}: dropping a malformed work reply: {e}",
-                            options.name
-                        );
-                        continue;
-                    }
-                };
-                if reply.jobs.is_empty() {
-                    tokio::time::sleep(IDLE).await;
-                    continue;
-                }
-                summary.jobs_run += reply.jobs.len() as u64;
-                let run = execute.clone();
-                let results = tokio::task::spawn_blocking(move || run(reply.jobs)).await?;
-                let batch = ResultBatch {
-                    v: PROTOCOL_VERSION,
-                    worker: options.name.clone(),
-                    results,
-                };
-                to_hand_in
-                    .send(batch)
-                    .await
-                    .map_err(|_| anyhow!("the hand-in task ended early"))?;
-            }
-            Err(CallError::Remote(e)) if e.code == "empty" => tokio::time::sleep(IDLE).await,
-            Err(error) => backoff.wait(&error).await,
-        }
+    let (to_run, runnable) = mpsc::channel::<Ready>(HELD_LEASES);
+    let runner = tokio::spawn(run_loop(
+        runnable,
+        execute,
+        options.clone(),
+        to_hand_in,
+    ));
+    let jobs_run = pull_loop(session, keys, options, &stop, to_run).await;
+    let drained = async {
+        runner.await.map_err(|e| anyhow!("the runner failed: {e}"))??;
+        hand_in.await.map_err(|e| anyhow!("the hand-in task failed: {e}"))
+    };
+    match tokio::time::timeout(options.drain_timeout, drained).await {
+        Ok(acked) => Ok(WorkerSummary {
+            jobs_run,
+            jobs_acked: acked?,
+        }),
+        Err(_) => Err(anyhow!(
+            "gave up handing in results after {:?}",
+            options.drain_timeout
+        )),
     }
-    drop(to_hand_in);
-    match tokio::time::timeout(options.drain_timeout, hand_in).await {
-        Ok(acked) => summary.jobs_acked = acked?,
-        Err(_) => {
-            return Err(anyhow!(
-                "gave up handing in results after {:?}",
-                options.drain_timeout
-            ))
-        }
-    }
-    Ok(summary)
 }
 
-/// Batches waiting for their ack before the worker stops pulling.
-const MAX_UNACKED: usize = 64;
+/// Asks for leases while fewer than [`HELD_LEASES`] are in hand; returns the jobs leased.
+async fn pull_loop(
+    session: &Peer,
+    keys: &Keys,
+    options: &WorkerOptions,
+    stop: &AtomicBool,
+    to_run: mpsc::Sender<Ready>,
+) -> u64 {
+    let held = Arc::new(Semaphore::new(HELD_LEASES));
+    let mut sweeps: HashMap<String, Arc<Sweep>> = HashMap::new();
+    let mut backoff = Backoff::new(options.verbose);
+    let mut jobs = 0;
+    let ask = encode(&WorkRequest {
+        v: PROTOCOL_VERSION,
+        worker: options.name.clone(),
+        host: options.host.clone(),
+        threads: options.threads,
+    });
+    while !stop.load(Ordering::SeqCst) {
+        let slot = held.clone().acquire_owned().await.expect("never closed");
+        let reply = match session.request(&keys.jobs_next(), ask.clone(), REQUEST_TIMEOUT).await {
+            Ok(bytes) => decode::<WorkReply>(&bytes),
+            Err(error) => {
+                backoff.wait(&error).await;
+                continue;
+            }
+        };
+        backoff.reset();
+        let leases = match reply {
+            Ok(reply) => reply.leases,
+            Err(e) => {
+                eprintln!("worker {}: dropping a bad work reply: {e}", options.name);
+                Vec::new()
+            }
+        };
+        if leases.is_empty() {
+            drop(slot);
+            tokio::time::sleep(IDLE).await;
+            continue;
+        }
+        let mut slot = Some(slot);
+        for lease in leases {
+            let held_slot = match slot.take() {
+                Some(s) => s,
+                None => held.clone().acquire_owned().await.expect("never closed"),
+            };
+            let Some(sweep) = sweep_of(session, keys, &mut sweeps, &lease, options).await else {
+                continue;
+            };
+            jobs += lease.jobs();
+            let ready = Ready {
+                sweep,
+                lease,
+                _held: held_slot,
+            };
+            if to_run.send(ready).await.is_err() {
+                return jobs;
+            }
+        }
+    }
+    jobs
+}
 
-/// Submits batches concurrently (each waits for the flush that makes it durable), each
+/// The parsed sweep a lease names: from the cache, else fetched and checked against the
+/// lease's content hash. `None` (logged) when the text cannot be had.
+async fn sweep_of(
+    session: &Peer,
+    keys: &Keys,
+    cache: &mut HashMap<String, Arc<Sweep>>,
+    lease: &Lease,
+    options: &WorkerOptions,
+) -> Option<Arc<Sweep>> {
+    if let Some(sweep) = cache.get(&lease.sweep_hash) {
+        return Some(sweep.clone());
+    }
+    let ask = encode(&SweepTextRequest {
+        v: PROTOCOL_VERSION,
+        sweep: lease.sweep.clone(),
+    });
+    let fetched = match session.request(&keys.sweeps_text(), ask, REQUEST_TIMEOUT).await {
+        Ok(bytes) => decode::<SweepText>(&bytes).map_err(|e| e.to_string()),
+        Err(e) => Err(e.to_string()),
+    };
+    let checked = fetched.and_then(|text| {
+        let hash = content_hash(&text.toml);
+        if hash != lease.sweep_hash {
+            return Err(format!(
+                "its text hashes to {hash}, the lease names {}",
+                lease.sweep_hash
+            ));
+        }
+        Sweep::parse(&text.toml, &|_| Ok(())).map_err(|e| e.to_string())
+    });
+    match checked {
+        Ok(sweep) => {
+            let sweep = Arc::new(sweep);
+            cache.insert(lease.sweep_hash.clone(), sweep.clone());
+            Some(sweep)
+        }
+        Err(e) => {
+            eprintln!(
+                "worker {}: cannot run jobs of sweep {}: {e}",
+                options.name, lease.sweep
+            );
+            None
+        }
+    }
+}
+
+/// Runs leases one after the other (each in parallel inside the executor) and passes
+/// their results to the hand-in task.
+async fn run_loop(
+    mut runnable: mpsc::Receiver<Ready>,
+    execute: Executor,
+    options: WorkerOptions,
+    to_hand_in: mpsc::Sender<HandIn>,
+) -> Result<()> {
+    while let Some(ready) = runnable.recv().await {
+        let run = execute.clone();
+        let (sweep, lease) = (ready.sweep.clone(), ready.lease.clone());
+        let output =
+            tokio::task::spawn_blocking(move || run(&sweep, lease.start, lease.end)).await?;
+        let message = HandIn {
+            header: HandInHeader {
+                v: PROTOCOL_VERSION,
+                worker: options.name.clone(),
+                host: options.host.clone(),
+                lease: ready.lease.clone(),
+                busy_ns: output.busy_ns,
+                failed: output.failed,
+                runs_bytes: output.runs.len() as u64,
+                scenes_bytes: output.scenes.len() as u64,
+                runs_dims: output.runs_dims,
+                scenes_dims: output.scenes_dims,
+            },
+            runs: output.runs,
+            scenes: output.scenes,
+        };
+        drop(ready);
+        to_hand_in
+            .send(message)
+            .await
+            .map_err(|_| anyhow!("the hand-in task ended early"))?;
+    }
+    Ok(())
+}
+
+/// Submits hand-ins concurrently (each waits for the flush that makes it durable), each
 /// retried until acknowledged; returns the jobs acknowledged.
 async fn hand_in_loop(
-    session: Session,
+    session: Peer,
     keys: Keys,
     verbose: bool,
-    mut batches: tokio::sync::mpsc::Receiver<ResultBatch>,
+    mut batches: mpsc::Receiver<HandIn>,
 ) -> u64 {
-    let slots = Arc::new(tokio::sync::Semaphore::new(MAX_UNACKED));
+    let slots = Arc::new(Semaphore::new(MAX_UNACKED));
     let mut in_flight = tokio::task::JoinSet::new();
     let mut acked = 0;
     while let Some(batch) = batches.recv().await {
-        let slot = slots
-            .clone()
-            .acquire_owned()
-            .await
-            .expect("the semaphore is never closed");
+        let slot = slots.clone().acquire_owned().await.expect("never closed");
         let (session, key) = (session.clone(), keys.results_submit());
         in_flight.spawn(async move {
             let count = hand_in(&session, &key, &batch, verbose).await;
@@ -160,16 +290,17 @@ async fn hand_in_loop(
     acked
 }
 
-/// Submits one batch until it is acknowledged; returns the jobs acknowledged.
-async fn hand_in(session: &Session, key: &str, batch: &ResultBatch, verbose: bool) -> u64 {
-    let payload = encode(batch);
+/// Submits one hand-in until it is acknowledged; returns the jobs acknowledged. A hand-in
+/// the coordinator refuses as invalid is reported and dropped (retrying cannot help).
+async fn hand_in(session: &Peer, key: &str, batch: &HandIn, verbose: bool) -> u64 {
+    let payload = batch.encode();
     let mut backoff = Backoff::new(verbose);
     loop {
-        match request(session, key, payload.clone(), SUBMIT_TIMEOUT).await {
+        match session.request(key, payload.clone(), SUBMIT_TIMEOUT).await {
             Ok(bytes) => match decode::<ResultAck>(&bytes) {
                 Ok(ack) => {
                     backoff.reset();
-                    return (ack.stored.len() + ack.duplicates.len()) as u64;
+                    return ack.stored + ack.duplicates;
                 }
                 Err(e) => {
                     backoff
@@ -177,6 +308,18 @@ async fn hand_in(session: &Session, key: &str, batch: &ResultBatch, verbose: boo
                         .await
                 }
             },
+            Err(CallError::Remote(e)) if e.code != "version" => {
+                eprintln!(
+                    "worker {}: the coordinator refused the results of {} jobs {}..{}: {} ({})",
+                    batch.header.worker,
+                    batch.header.lease.sweep,
+                    batch.header.lease.start,
+                    batch.header.lease.end,
+                    e.message,
+                    e.code
+                );
+                return 0;
+            }
             Err(error) => backoff.wait(&error).await,
         }
     }

@@ -1,22 +1,24 @@
-//! Benchmark (not a test): the quick sweep three ways, side by side, interleaved, three
-//! rounds each, on this machine:
+//! Benchmark (not a test): a sweep file (default `examples/quick.toml`) three ways, side
+//! by side, interleaved, `--rounds N` rounds each (default 3), on this machine:
 //! - `distributed`: `tactbench-service` + 2 `tactbench-worker` processes (1 thread each)
 //!   over TCP loopback, timed from `tactbench submit --wait` to its exit;
 //! - `embedded`: `tactbench run` (coordinator and worker in one process, loopback Zenoh,
 //!   Parquet written), 2 threads;
 //! - `direct`: the same jobs run in this process with rayon on 2 threads, no bus, no files.
 //!
-//! Build the binaries first (`cargo build`), then `cargo run -p tactbench --example sweep_bench`.
+//! Build the binaries first (`cargo build`), then
+//! `cargo run -p tactbench --example sweep_bench -- [FILE] [--rounds N] [--json]`.
+//! `--json` prints one object `{"jobs","rows","direct_s","embedded_s","distributed_s"}`
+//! (medians); otherwise a table, plus the bytes per runs row and files per `dim=` folder
+//! that the embedded run stored.
 
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tactbench_schemas::sweep::Sweep;
-use tactbench_worker::job::execute;
+use tactbench_worker::job::{execute, sweep_planners};
 use tactbench_worker::planners::planner_from_spec;
-
-const ROUNDS: usize = 3;
 
 fn binaries() -> PathBuf {
     let exe = std::env::current_exe().expect("own path");
@@ -130,22 +132,11 @@ fn embedded(bin: &Path, sweep: &Path, scratch: &Path) -> Duration {
 
 fn direct(sweep: &Sweep, pool: &rayon::ThreadPool) -> (Duration, usize) {
     let started = Instant::now();
+    let planners = sweep_planners(sweep);
     let rows: usize = pool.install(|| {
         (0..sweep.jobs())
             .into_par_iter()
-            .map(|index| {
-                let job = sweep.job(index).expect("job index");
-                let assignment = tactbench_schemas::messages::Assignment {
-                    sweep: sweep.name.clone(),
-                    job_id: job.job_id,
-                    point: job.point,
-                    trial: job.trial,
-                    scene: job.scene,
-                    planners: sweep.planners.clone(),
-                    limits: sweep.limits,
-                };
-                execute(&assignment, "direct", "localhost").runs.len()
-            })
+            .map(|index| execute(sweep, index, &planners, "direct", "localhost").runs.len())
             .sum()
     });
     (started.elapsed(), rows)
@@ -156,28 +147,95 @@ fn median(mut values: Vec<f64>) -> f64 {
     values[values.len() / 2]
 }
 
+/// Parquet bytes per runs row, and the most files in one `dim=` folder of the runs table.
+fn storage(results: &Path, rows: usize) -> (f64, usize) {
+    let runs = results.join("runs");
+    let (mut bytes, mut most) = (0u64, 0usize);
+    for sweep in std::fs::read_dir(&runs).into_iter().flatten().flatten() {
+        for dim in std::fs::read_dir(sweep.path()).into_iter().flatten().flatten() {
+            let files: Vec<_> = std::fs::read_dir(dim.path())
+                .into_iter()
+                .flatten()
+                .flatten()
+                .filter(|f| f.file_name().to_string_lossy().ends_with(".parquet"))
+                .collect();
+            most = most.max(files.len());
+            bytes += files
+                .iter()
+                .map(|f| f.metadata().map_or(0, |m| m.len()))
+                .sum::<u64>();
+        }
+    }
+    (bytes as f64 / rows.max(1) as f64, most)
+}
+
+struct Options {
+    sweep: PathBuf,
+    rounds: usize,
+    json: bool,
+}
+
+fn options() -> Options {
+    let mut args = std::env::args().skip(1);
+    let mut options = Options {
+        sweep: Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/quick.toml"),
+        rounds: 3,
+        json: false,
+    };
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--json" => options.json = true,
+            "--rounds" => {
+                let value = args.next().unwrap_or_default();
+                options.rounds = value.parse().ok().filter(|&n| n > 0).unwrap_or_else(|| {
+                    eprintln!("error: --rounds needs a positive number, not {value:?}");
+                    std::process::exit(2)
+                });
+            }
+            "-h" | "--help" => {
+                println!("usage: sweep_bench [FILE] [--rounds N] [--json]\n\nRuns the sweep FILE (default examples/quick.toml) direct, embedded and distributed, N rounds (default 3), interleaved; prints medians.");
+                std::process::exit(0)
+            }
+            flag if flag.starts_with('-') => {
+                eprintln!("error: unknown option {flag:?} (see --help)");
+                std::process::exit(2)
+            }
+            file => options.sweep = PathBuf::from(file),
+        }
+    }
+    options
+}
+
 fn main() {
+    let options = options();
     let bin = binaries();
-    let sweep_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/quick.toml");
-    let text = std::fs::read_to_string(&sweep_path).unwrap();
+    let sweep_path = &options.sweep;
+    let text = std::fs::read_to_string(sweep_path).unwrap_or_else(|e| {
+        eprintln!("error: cannot read {}: {e}", sweep_path.display());
+        std::process::exit(1)
+    });
     let check = |s: &str| planner_from_spec(s).map(|_| ()).map_err(|e| e.reason);
-    let sweep = Sweep::parse(&text, &check).unwrap();
+    let sweep = Sweep::parse(&text, &check).unwrap_or_else(|e| {
+        eprintln!("error: {}: {e}", sweep_path.display());
+        std::process::exit(1)
+    });
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap();
     let (mut d, mut e, mut x) = (Vec::new(), Vec::new(), Vec::new());
-    let mut rows = 0;
-    for round in 0..ROUNDS {
+    let (mut rows, mut stored) = (0, (0.0, 0));
+    for round in 0..options.rounds {
         let scratch =
             std::env::temp_dir().join(format!("tactbench-bench-{}-{round}", std::process::id()));
         let _ = std::fs::remove_dir_all(&scratch);
         std::fs::create_dir_all(&scratch).unwrap();
-        d.push(distributed(&bin, &sweep_path, &scratch).as_secs_f64());
-        e.push(embedded(&bin, &sweep_path, &scratch).as_secs_f64());
+        d.push(distributed(&bin, sweep_path, &scratch).as_secs_f64());
+        e.push(embedded(&bin, sweep_path, &scratch).as_secs_f64());
         let (t, r) = direct(&sweep, &pool);
         x.push(t.as_secs_f64());
         rows = r;
+        stored = storage(&scratch.join("embedded"), rows);
         let _ = std::fs::remove_dir_all(&scratch);
         eprintln!(
             "round {round}: distributed {:.2} s, embedded {:.2} s, direct {:.2} s",
@@ -185,9 +243,24 @@ fn main() {
         );
     }
     let (d, e, x) = (median(d), median(e), median(x));
+    if options.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "jobs": sweep.jobs(),
+                "rows": rows,
+                "direct_s": x,
+                "embedded_s": e,
+                "distributed_s": d,
+            })
+        );
+        return;
+    }
     println!(
-        "quick sweep: {} jobs, {rows} result rows, median of {ROUNDS} interleaved rounds",
-        sweep.jobs()
+        "{}: {} jobs, {rows} result rows, median of {} interleaved rounds",
+        sweep_path.display(),
+        sweep.jobs(),
+        options.rounds
     );
     println!(
         "{:<12} {:>8} {:>10} {:>12} {:>12}",
@@ -201,4 +274,8 @@ fn main() {
             t / e
         );
     }
+    println!(
+        "stored: {:.1} bytes per runs row, at most {} files per dim= folder of runs",
+        stored.0, stored.1
+    );
 }

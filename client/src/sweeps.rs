@@ -10,10 +10,9 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tactbench_bus::call::{request, CallError};
+use tactbench_bus::call::CallError;
 use tactbench_bus::worker::{serve as serve_worker, WorkerOptions};
-use tactbench_bus::zenoh::Session;
-use tactbench_bus::{session, Keys};
+use tactbench_bus::{session, Keys, Peer};
 use tactbench_schemas::messages::{
     decode, encode, CancelRequest, StatusReply, SubmitRequest, SweepState, SweepStatus,
     WorkersReply, PROTOCOL_VERSION,
@@ -111,7 +110,7 @@ pub fn load_sweep(path: &PathBuf) -> Result<(String, Sweep)> {
     Ok((text, sweep))
 }
 
-async fn connect(connection: &Connection) -> Result<Session> {
+async fn connect(connection: &Connection) -> Result<Peer> {
     let config = session::client(std::slice::from_ref(&connection.connect), false, 3000)?;
     session::open(config)
         .await
@@ -120,10 +119,10 @@ async fn connect(connection: &Connection) -> Result<Session> {
 
 /// One call, retried briefly while nothing answers yet (a fresh connection may not see
 /// the coordinator's queryables for a moment).
-async fn call(session: &Session, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
+async fn call(session: &Peer, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
     let started = Instant::now();
     loop {
-        match request(session, key, payload.clone(), CALL_TIMEOUT).await {
+        match session.request(key, payload.clone(), CALL_TIMEOUT).await {
             Err(CallError::NoResponder) if started.elapsed() < Duration::from_secs(3) => {
                 tokio::time::sleep(Duration::from_millis(100)).await
             }
@@ -133,7 +132,7 @@ async fn call(session: &Session, key: &str, payload: Vec<u8>) -> Result<Vec<u8>>
 }
 
 async fn status_of(
-    session: &Session,
+    session: &Peer,
     keys: &Keys,
     sweep: Option<&str>,
 ) -> Result<Vec<SweepStatus>> {
@@ -146,7 +145,7 @@ async fn status_of(
     Ok(reply.sweeps)
 }
 
-async fn submit_text(session: &Session, keys: &Keys, toml: &str) -> Result<SweepStatus> {
+async fn submit_text(session: &Peer, keys: &Keys, toml: &str) -> Result<SweepStatus> {
     let request = SubmitRequest {
         v: PROTOCOL_VERSION,
         toml: toml.to_string(),
@@ -195,23 +194,19 @@ pub fn watch(args: &WatchArgs) -> Result<()> {
 /// Follows a sweep's progress (publications, plus a status poll every second) until it
 /// is no longer running. With `show`, draws a bar on a terminal or prints plain lines.
 async fn watch_until_done(
-    session: &Session,
+    session: &Peer,
     keys: &Keys,
     sweep: &str,
     show: bool,
 ) -> Result<SweepStatus> {
-    let subscriber = session
-        .declare_subscriber(keys.progress(sweep))
-        .with(tactbench_bus::zenoh::handlers::RingChannel::new(16))
-        .await
-        .map_err(|e| anyhow!("{e}"))?;
+    let subscriber = session.subscribe_latest(&keys.progress(sweep), 16).await?;
     let mut status = status_of(session, keys, Some(sweep)).await?.remove(0);
     let display = Display::new(show, &status);
     let mut poll = tokio::time::interval(Duration::from_secs(1));
     while status.state == SweepState::Running {
         tokio::select! {
-            Ok(sample) = subscriber.recv_async() => {
-                if let Ok(update) = decode::<SweepStatus>(&sample.payload().to_bytes()) {
+            Some(payload) = subscriber.next() => {
+                if let Ok(update) = decode::<SweepStatus>(&payload) {
                     status = update;
                 }
             }
@@ -406,7 +401,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
         let options = WorkerOptions {
             name: name.clone(),
             host: host.clone(),
-            capacity: (threads * 8) as u32,
+            threads: threads as u32,
             drain_timeout: Duration::from_secs(30),
             verbose: false,
         };

@@ -2,33 +2,61 @@
 //! field, the protocol version; a peer answers a version it does not know with an error
 //! and drops the message.
 
-use crate::record::{RunRecord, SceneRecord};
-use crate::sweep::SweepLimits;
-use crate::SceneSpec;
 use serde::{Deserialize, Serialize};
 
 /// The protocol version this build speaks.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
+
+/// Why a message was refused before it was used.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DecodeError {
+    /// A `v` this peer does not speak.
+    Version(u32),
+    /// Not JSON, or not the expected message.
+    Malformed(String),
+}
+
+impl DecodeError {
+    /// The `code` of the error reply that answers it.
+    pub fn code(&self) -> &'static str {
+        match self {
+            DecodeError::Version(_) => "version",
+            DecodeError::Malformed(_) => "malformed",
+        }
+    }
+}
+
+impl std::fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DecodeError::Version(v) => write!(
+                f,
+                "protocol version {v} is not known here (this peer speaks {PROTOCOL_VERSION})"
+            ),
+            DecodeError::Malformed(e) => write!(f, "malformed message: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for DecodeError {}
 
 /// Checks the `v` field of a raw message before it is decoded as a whole.
-pub fn check_version(payload: &[u8]) -> Result<(), String> {
+pub fn check_version(payload: &[u8]) -> Result<(), DecodeError> {
     #[derive(Deserialize)]
     struct Versioned {
         v: u32,
     }
     match serde_json::from_slice::<Versioned>(payload) {
         Ok(Versioned { v }) if v == PROTOCOL_VERSION => Ok(()),
-        Ok(Versioned { v }) => Err(format!(
-            "protocol version {v} is not known here (this peer speaks {PROTOCOL_VERSION})"
-        )),
-        Err(e) => Err(format!("malformed message: {e}")),
+        Ok(Versioned { v }) => Err(DecodeError::Version(v)),
+        Err(e) => Err(DecodeError::Malformed(e.to_string())),
     }
 }
 
 /// Decodes a message after checking its version.
-pub fn decode<T: for<'de> Deserialize<'de>>(payload: &[u8]) -> Result<T, String> {
+pub fn decode<T: for<'de> Deserialize<'de>>(payload: &[u8]) -> Result<T, DecodeError> {
     check_version(payload)?;
-    serde_json::from_slice(payload).map_err(|e| format!("malformed message: {e}"))
+    serde_json::from_slice(payload).map_err(|e| DecodeError::Malformed(e.to_string()))
 }
 
 /// Encodes a message (the `v` field is part of every message struct).
@@ -36,61 +64,154 @@ pub fn encode<T: Serialize>(message: &T) -> Vec<u8> {
     serde_json::to_vec(message).expect("messages always serialise")
 }
 
-/// Worker → coordinator (`<prefix>/jobs/next`): give me up to `capacity` jobs.
+/// Worker → coordinator (`<prefix>/jobs/next`): give me work for `threads` threads.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct WorkRequest {
     pub v: u32,
     pub worker: String,
     pub host: String,
-    pub capacity: u32,
+    /// Threads the worker runs jobs on; the coordinator sizes the lease to them.
+    pub threads: u32,
 }
 
-/// One job as handed to a worker.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct Assignment {
+/// A lease: the jobs `start..end` (job indices, `end` exclusive) of a sweep. The worker
+/// expands them itself from the sweep text whose content hash is `sweep_hash`
+/// (fetched once from `<prefix>/sweeps/text`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Lease {
     pub sweep: String,
-    pub job_id: String,
-    pub point: u32,
-    pub trial: u32,
-    pub scene: SceneSpec,
-    pub planners: Vec<String>,
-    pub limits: SweepLimits,
+    pub sweep_hash: String,
+    pub start: u64,
+    pub end: u64,
 }
 
-/// Coordinator → worker: the jobs leased to it, and for how long.
+impl Lease {
+    /// Number of jobs in the lease.
+    pub fn jobs(&self) -> u64 {
+        self.end.saturating_sub(self.start)
+    }
+}
+
+/// Coordinator → worker: the leases granted (empty: no work right now), and for how long.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct WorkReply {
     pub v: u32,
-    pub jobs: Vec<Assignment>,
+    pub leases: Vec<Lease>,
     pub lease_ms: u64,
 }
 
-/// The outcome of one job.
+/// Worker → coordinator (`<prefix>/sweeps/text`): the text of a sweep.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct JobResult {
+pub struct SweepTextRequest {
+    pub v: u32,
     pub sweep: String,
-    pub job_id: String,
-    /// The scene row; absent when the scene could not be built.
-    pub scene: Option<SceneRecord>,
-    pub runs: Vec<RunRecord>,
-    /// Why the job failed as a whole (scene generation), if it did.
-    pub error: Option<String>,
 }
 
-/// Worker → coordinator (`<prefix>/results/submit`): finished jobs.
+/// Coordinator → worker: a sweep file as submitted, and its content hash.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct ResultBatch {
+pub struct SweepText {
+    pub v: u32,
+    pub sweep: String,
+    pub sweep_hash: String,
+    pub toml: String,
+}
+
+/// A job of a lease that failed as a whole (its scene could not be built): no rows.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+pub struct FailedJob {
+    pub job: u64,
+    pub error: String,
+}
+
+/// The header of a hand-in (see [`HandIn`]).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct HandInHeader {
     pub v: u32,
     pub worker: String,
-    pub results: Vec<JobResult>,
+    pub host: String,
+    /// The lease these results are for.
+    pub lease: Lease,
+    /// Thread-nanoseconds spent running the lease's jobs (sizes later leases).
+    pub busy_ns: u64,
+    pub failed: Vec<FailedJob>,
+    /// Byte lengths of the two Arrow IPC streams that follow the header.
+    pub runs_bytes: u64,
+    pub scenes_bytes: u64,
+    /// The `dim` of each record batch of the runs stream, in order.
+    pub runs_dims: Vec<u32>,
+    /// The `dim` of each record batch of the scenes stream, in order.
+    pub scenes_dims: Vec<u32>,
 }
 
-/// Coordinator → worker: these jobs are durable (or were already, and were dropped).
+/// Worker → coordinator (`<prefix>/results/submit`): the results of one lease, binary.
+///
+/// Layout: a little-endian `u32` n, n bytes of `HandInHeader` JSON, then `runs_bytes` of
+/// an Arrow IPC stream of runs rows, then `scenes_bytes` of an Arrow IPC stream of scenes
+/// rows (both without the partition columns `sweep` and `dim`; one record batch per dim).
+#[derive(Clone, Debug, PartialEq)]
+pub struct HandIn {
+    pub header: HandInHeader,
+    pub runs: Vec<u8>,
+    pub scenes: Vec<u8>,
+}
+
+/// The largest hand-in header accepted (the rows follow it as Arrow streams).
+pub const MAX_HEADER_BYTES: usize = 16 << 20;
+
+impl HandIn {
+    /// The wire form.
+    pub fn encode(&self) -> Vec<u8> {
+        let header = encode(&self.header);
+        let mut out = Vec::with_capacity(4 + header.len() + self.runs.len() + self.scenes.len());
+        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
+        out.extend_from_slice(&header);
+        out.extend_from_slice(&self.runs);
+        out.extend_from_slice(&self.scenes);
+        out
+    }
+
+    /// Parses the wire form; checks the version and that the lengths add up.
+    pub fn decode(payload: &[u8]) -> Result<HandIn, DecodeError> {
+        let malformed = |reason: String| DecodeError::Malformed(reason);
+        let Some((length, rest)) = payload.split_first_chunk::<4>() else {
+            return Err(malformed(
+                "a hand-in starts with a 4-byte header length".into(),
+            ));
+        };
+        let length = u32::from_le_bytes(*length) as usize;
+        if length > MAX_HEADER_BYTES || length > rest.len() {
+            return Err(malformed(format!(
+                "header length {length} does not fit the {} bytes that follow",
+                rest.len()
+            )));
+        }
+        let (header, streams) = rest.split_at(length);
+        let header: HandInHeader = decode(header)?;
+        let runs = usize::try_from(header.runs_bytes).unwrap_or(usize::MAX);
+        let scenes = usize::try_from(header.scenes_bytes).unwrap_or(usize::MAX);
+        if runs.checked_add(scenes) != Some(streams.len()) {
+            return Err(malformed(format!(
+                "runs_bytes {runs} + scenes_bytes {scenes} is not the {} bytes after the header",
+                streams.len()
+            )));
+        }
+        let (runs, scenes) = streams.split_at(runs);
+        Ok(HandIn {
+            header,
+            runs: runs.to_vec(),
+            scenes: scenes.to_vec(),
+        })
+    }
+}
+
+/// Coordinator → worker: the lease's results are durable (`stored` jobs new, the other
+/// `duplicates` were already stored or buffered and were dropped).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ResultAck {
     pub v: u32,
-    pub stored: Vec<String>,
-    pub duplicates: Vec<String>,
+    pub lease: Lease,
+    pub stored: u64,
+    pub duplicates: u64,
 }
 
 /// Client → coordinator (`<prefix>/sweeps/submit`): a sweep file as text.
@@ -158,7 +279,7 @@ pub struct WorkersReply {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ErrorReply {
     pub v: u32,
-    /// `empty` (no job now), `version`, `malformed`, `invalid`, `unknown_sweep`.
+    /// `version`, `malformed`, `invalid`, `unknown_sweep`.
     pub code: String,
     pub message: String,
 }
@@ -169,15 +290,61 @@ mod tests {
 
     #[test]
     fn unknown_versions_and_garbage_are_refused() {
-        assert!(check_version(br#"{"v":1}"#).is_ok());
-        assert!(check_version(br#"{"v":2,"x":1}"#)
+        assert!(check_version(br#"{"v":2}"#).is_ok());
+        let old = check_version(br#"{"v":1,"x":1}"#).unwrap_err();
+        assert_eq!((old.code(), old), ("version", DecodeError::Version(1)));
+        assert_eq!(check_version(b"\xff\x00").unwrap_err().code(), "malformed");
+        let partial = decode::<WorkRequest>(br#"{"v":2,"worker":"w"}"#).unwrap_err();
+        assert!(partial.to_string().starts_with("malformed message"), "{partial}");
+    }
+
+    fn hand_in() -> HandIn {
+        HandIn {
+            header: HandInHeader {
+                v: PROTOCOL_VERSION,
+                worker: "w".into(),
+                host: "h".into(),
+                lease: Lease {
+                    sweep: "s".into(),
+                    sweep_hash: "00".into(),
+                    start: 3,
+                    end: 9,
+                },
+                busy_ns: 12,
+                failed: vec![FailedJob {
+                    job: 4,
+                    error: "no scene".into(),
+                }],
+                runs_bytes: 3,
+                scenes_bytes: 2,
+                runs_dims: vec![2],
+                scenes_dims: vec![2],
+            },
+            runs: vec![1, 2, 3],
+            scenes: vec![4, 5],
+        }
+    }
+
+    #[test]
+    fn a_hand_in_round_trips_and_bad_framing_is_refused() {
+        let message = hand_in();
+        let wire = message.encode();
+        assert_eq!(HandIn::decode(&wire).unwrap(), message);
+        for cut in [0, 3, 10, wire.len() - 1] {
+            let err = HandIn::decode(&wire[..cut]).unwrap_err();
+            assert_eq!(err.code(), "malformed", "{cut}: {err}");
+        }
+        let mut longer = wire.clone();
+        longer.push(0);
+        assert!(HandIn::decode(&longer)
             .unwrap_err()
-            .contains("version 2"));
-        assert!(check_version(b"\xff\x00")
+            .to_string()
+            .contains("scenes_bytes"));
+        let mut huge = wire;
+        huge[..4].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(HandIn::decode(&huge)
             .unwrap_err()
-            .contains("malformed"));
-        assert!(decode::<WorkRequest>(br#"{"v":1,"worker":"w"}"#)
-            .unwrap_err()
-            .contains("malformed"));
+            .to_string()
+            .contains("header length"));
     }
 }

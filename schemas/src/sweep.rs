@@ -215,6 +215,17 @@ pub fn job_id(point: u32, trial: u32) -> String {
     format!("p{point}-t{trial}")
 }
 
+/// The content hash of a sweep text (64-bit FNV-1a, 16 hex digits): workers cache parsed
+/// sweeps by it and check that the text they fetched is the one a lease names.
+pub fn content_hash(text: &str) -> String {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in text.bytes() {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{hash:016x}")
+}
+
 /// Whether a name is a valid sweep name: a letter first, then `[A-Za-z0-9_.-]`.
 pub fn valid_name(name: &str) -> bool {
     let mut chars = name.chars();
@@ -764,8 +775,14 @@ boundary = ["open", "walled"]
 
     #[test]
     fn scene_seeds_are_pinned() {
-        assert_eq!(scene_seed(42, 0, 0), scene_seed(42, 0, 0));
         assert_ne!(scene_seed(42, 0, 1), scene_seed(42, 1, 0));
         assert_eq!(format!("{:016x}", scene_seed(1, 2, 3)), "b1f106f42c488000");
+    }
+
+    #[test]
+    fn content_hashes_are_pinned_and_tell_texts_apart() {
+        assert_eq!(content_hash(""), "cbf29ce484222325");
+        assert_eq!(content_hash("a"), "af63dc4c8601ec8c");
+        assert_ne!(content_hash(GOOD), content_hash(&GOOD.replace("seed", "seed ")));
     }
 }

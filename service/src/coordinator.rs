@@ -1,23 +1,34 @@
-//! The coordinator's state: sweeps, leases, deduplication, buffering and flushes. No bus
-//! code here; `server` drives it from Zenoh queries.
+//! The coordinator's state: sweeps, range leases, deduplication, buffering, flushes and
+//! compaction. No bus code here; `server` adapts it to the bus's serve loop.
 //!
-//! Jobs are expanded lazily: each sweep keeps a cursor over job indices plus a requeue of
-//! jobs whose lease ended. Workers get jobs round-robin across running sweeps, so several
-//! sweeps progress together. Results are buffered and flushed to Parquet every
-//! `flush_rows` rows or `flush_interval`; a result counts as stored (and may be
-//! acknowledged) only after the flush that wrote it has committed its manifest.
+//! A lease is a range of job indices of one sweep. Its size follows the sweep's observed
+//! job time (about `lease_target` of work per worker thread, fewer near the end of the
+//! sweep so that the last leases finish together), so tiny and huge jobs both cost the
+//! bus little per job. Fresh ranges come from a cursor; ranges whose lease ended (worker
+//! gone, lease expired) are requeued whole and trimmed of jobs stored meanwhile. Workers
+//! get leases round-robin across running sweeps, so several sweeps progress together.
+//!
+//! Results come in as Arrow record batches (one hand-in per lease), checked against the
+//! table schemas and the lease, and are buffered without decoding rows; only a hand-in
+//! that overlaps jobs already stored has its rows filtered by job. Buffers are flushed to
+//! Parquet every `flush_rows` rows or `flush_interval`; a result counts as stored (and may
+//! be acknowledged) only after the flush that wrote it has committed its manifest. When a
+//! sweep completes, its parts are compacted. Memory per sweep is the done bitset plus what
+//! is leased and buffered, independent of the number of jobs otherwise.
 
-use crate::sink::write_flush;
+use crate::jobset::JobSet;
+use crate::sink::{compact, write_flush, Buffered};
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
 use anyhow::Result;
-use std::collections::{BTreeMap, HashMap, HashSet, VecDeque};
+use arrow_array::{Array, RecordBatch, StringArray};
+use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    Assignment, JobResult, SweepState, SweepStatus, WorkerInfo, PROTOCOL_VERSION,
+    HandIn, Lease, SweepState, SweepStatus, WorkerInfo, PROTOCOL_VERSION,
 };
-use tactbench_schemas::sweep::Sweep;
-use tactbench_schemas::{RunRecord, SceneRecord, Status};
+use tactbench_schemas::sweep::{content_hash, Sweep};
+use tactbench_tables::{ipc, rows, run_schema, scene_schema};
 
 /// How the coordinator runs.
 #[derive(Clone, Debug)]
@@ -26,102 +37,170 @@ pub struct Settings {
     pub flush_rows: usize,
     pub flush_interval: Duration,
     pub lease: Duration,
+    /// Work per worker thread that a lease aims at.
+    pub lease_target: Duration,
+    /// The most jobs in one lease.
+    pub max_lease_jobs: u64,
 }
 
 impl Settings {
     pub fn new(results: PathBuf) -> Self {
         Settings {
             results,
-            flush_rows: 50_000,
+            flush_rows: 200_000,
             flush_interval: Duration::from_millis(250),
             lease: Duration::from_secs(300),
+            lease_target: Duration::from_millis(150),
+            max_lease_jobs: 100_000,
         }
     }
 }
 
-struct Lease {
+/// A lease handed out and not yet handed in.
+struct Granted {
     worker: String,
+    end: u64,
     deadline: Instant,
+}
+
+/// Why a hand-in was refused (nothing of it was kept).
+#[derive(Debug, PartialEq, Eq)]
+pub enum Refusal {
+    /// No sweep of that name here.
+    UnknownSweep(String),
+    /// It does not fit its lease, its sweep or the tables.
+    Invalid(String),
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Refusal::UnknownSweep(e) | Refusal::Invalid(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// What happened to a hand-in.
+#[derive(Debug, Default, PartialEq)]
+pub struct Accepted {
+    /// Jobs buffered now; durable after the next flush.
+    pub stored: u64,
+    /// Jobs already durable or buffered: dropped.
+    pub duplicates: u64,
+    /// Whether some of these jobs are buffered but not yet durable (the ack must wait
+    /// for the next flush).
+    pub wait_for_flush: bool,
 }
 
 /// One sweep under this coordinator.
 struct Active {
     sweep: Sweep,
+    toml: String,
+    hash: String,
     manifest: Manifest,
-    done: Vec<u64>,
-    pending: HashSet<u64>,
-    leased: HashMap<u64, Lease>,
-    requeue: VecDeque<u64>,
+    done: JobSet,
+    /// Buffered (accepted, not yet durable) job ranges.
+    pending: Vec<(u64, u64)>,
+    leases: BTreeMap<u64, Granted>,
+    requeue: VecDeque<(u64, u64)>,
     cursor: u64,
-    runs: Vec<RunRecord>,
-    scenes: Vec<SceneRecord>,
-    buffered_jobs: Vec<u64>,
+    buffer: Buffered,
+    buffered_jobs: u64,
     buffered_since: Option<Instant>,
-    buffered_failed: u64,
+    buffered_failed_runs: u64,
     buffered_failed_jobs: Vec<(String, String)>,
+    /// Observed thread-nanoseconds per job (moving average), once known.
+    job_ns: Option<f64>,
     started: Instant,
     runs_this_session: u64,
     seconds_before: f64,
 }
 
 impl Active {
-    fn new(sweep: Sweep, manifest: Manifest) -> Self {
-        let words = sweep.jobs().div_ceil(64) as usize;
+    fn new(sweep: Sweep, toml: String, manifest: Manifest) -> Self {
         let seconds_before = manifest.running_seconds;
         Active {
+            done: JobSet::new(sweep.jobs()),
+            hash: content_hash(&toml),
             sweep,
+            toml,
             manifest,
-            done: vec![0; words],
-            pending: HashSet::new(),
-            leased: HashMap::new(),
+            pending: Vec::new(),
+            leases: BTreeMap::new(),
             requeue: VecDeque::new(),
             cursor: 0,
-            runs: Vec::new(),
-            scenes: Vec::new(),
-            buffered_jobs: Vec::new(),
+            buffer: Buffered::default(),
+            buffered_jobs: 0,
             buffered_since: None,
-            buffered_failed: 0,
+            buffered_failed_runs: 0,
             buffered_failed_jobs: Vec::new(),
+            job_ns: None,
             started: Instant::now(),
             runs_this_session: 0,
             seconds_before,
         }
     }
 
-    fn is_done(&self, job: u64) -> bool {
-        self.done[(job / 64) as usize] >> (job % 64) & 1 == 1
-    }
-
-    fn mark_done(&mut self, job: u64) {
-        self.done[(job / 64) as usize] |= 1 << (job % 64);
-    }
-
     fn running(&self) -> bool {
         self.manifest.state == SweepState::Running
     }
 
-    /// The next job to hand out: a requeued one, else the next fresh one.
-    fn next_job(&mut self) -> Option<u64> {
-        while let Some(job) = self.requeue.pop_front() {
-            if !self.is_done(job) && !self.pending.contains(&job) && !self.leased.contains_key(&job)
-            {
-                return Some(job);
+    fn is_pending(&self, job: u64) -> bool {
+        self.pending.iter().any(|&(s, e)| (s..e).contains(&job))
+    }
+
+    /// Not stored, not buffered.
+    fn is_open(&self, job: u64) -> bool {
+        !self.done.contains(job) && !self.is_pending(job)
+    }
+
+    /// The end of the run of open jobs from `from`, at most `limit`.
+    fn open_run_end(&self, from: u64, limit: u64) -> u64 {
+        let end = self.done.absent_run_end(from, limit);
+        (from..end).find(|&j| self.is_pending(j)).unwrap_or(end)
+    }
+
+    /// Jobs not yet leased (an upper bound: requeued ranges may hold stored jobs).
+    fn unleased(&self) -> u64 {
+        let requeued: u64 = self.requeue.iter().map(|(s, e)| e - s).sum();
+        self.sweep.jobs().saturating_sub(self.cursor) + requeued
+    }
+
+    /// The next range of at most `size` open jobs: from the requeue first, else fresh.
+    fn next_range(&mut self, size: u64) -> Option<(u64, u64)> {
+        while let Some((start, end)) = self.requeue.pop_front() {
+            let Some(first) = (start..end).find(|&j| self.is_open(j)) else {
+                continue;
+            };
+            let stop = self.open_run_end(first, end.min(first + size));
+            if stop < end {
+                self.requeue.push_front((stop, end));
             }
+            return Some((first, stop));
         }
-        while self.cursor < self.sweep.jobs() {
-            let job = self.cursor;
-            self.cursor += 1;
-            if !self.is_done(job) && !self.pending.contains(&job) && !self.leased.contains_key(&job)
-            {
-                return Some(job);
+        loop {
+            let first = self.done.first_absent(self.cursor)?;
+            if self.is_pending(first) {
+                self.cursor = first + 1;
+                continue;
             }
+            let stop = self.open_run_end(first, first + size);
+            self.cursor = stop;
+            return Some((first, stop));
         }
-        None
+    }
+
+    fn leased_jobs(&self, worker: Option<&str>) -> u64 {
+        self.leases
+            .iter()
+            .filter(|(_, g)| worker.is_none_or(|w| g.worker == w))
+            .map(|(s, g)| g.end - s)
+            .sum()
     }
 
     fn status(&self) -> SweepStatus {
         let elapsed = self.started.elapsed().as_secs_f64();
-        let mut workers: Vec<String> = self.leased.values().map(|l| l.worker.clone()).collect();
+        let mut workers: Vec<String> = self.leases.values().map(|g| g.worker.clone()).collect();
         workers.sort();
         workers.dedup();
         SweepStatus {
@@ -130,7 +209,7 @@ impl Active {
             state: self.manifest.state,
             total_jobs: self.manifest.total_jobs,
             done_jobs: self.manifest.done_jobs,
-            leased_jobs: self.leased.len() as u64,
+            leased_jobs: self.leased_jobs(None),
             failed_runs: self.manifest.failed_runs,
             runs_per_second: if elapsed > 0.0 {
                 self.runs_this_session as f64 / elapsed
@@ -143,23 +222,16 @@ impl Active {
     }
 }
 
-/// What happened to the results of a batch.
-#[derive(Debug, Default, PartialEq)]
-pub struct Accepted {
-    /// Buffered now; durable after the next flush.
-    pub stored: Vec<String>,
-    /// Already durable or buffered, or not part of any known sweep: dropped.
-    pub duplicates: Vec<String>,
-    /// Whether some of these jobs are buffered but not yet durable (the ack must wait
-    /// for the next flush).
-    pub wait_for_flush: bool,
-}
-
 #[derive(Default)]
 struct WorkerStats {
     host: String,
+    threads: u64,
+    last_seen: Option<Instant>,
     done: u64,
 }
+
+/// How recently a worker must have asked for work to count towards lease sizing.
+const ACTIVE_WORKER: Duration = Duration::from_secs(10);
 
 /// The coordinator.
 pub struct Coordinator {
@@ -182,18 +254,17 @@ impl Coordinator {
         for stored in store::load_all(&settings.results)? {
             let sweep = Sweep::parse(&stored.toml, &any_planner)
                 .map_err(|e| anyhow::anyhow!("stored sweep {}: {e}", stored.manifest.name))?;
-            let mut active = Active::new(sweep, stored.manifest);
+            let mut active = Active::new(sweep, stored.toml, stored.manifest);
             let failed: Vec<String> = active.manifest.failed_jobs.keys().cloned().collect();
-            let mut done = 0;
-            for id in stored.done.iter().chain(&failed) {
-                if let Some(job) = active.sweep.job_index(id) {
-                    if !active.is_done(job) {
-                        active.mark_done(job);
-                        done += 1;
-                    }
+            let (sweep, done) = (&active.sweep, &mut active.done);
+            let mut mark = |id: &str| {
+                if let Some(job) = sweep.job_index(id) {
+                    done.insert(job);
                 }
-            }
-            active.manifest.done_jobs = done;
+            };
+            store::committed_job_ids(&settings.results, &active.manifest.name, &mut mark)?;
+            failed.iter().for_each(|id| mark(id));
+            active.manifest.done_jobs = active.done.count();
             sweeps.insert(active.sweep.name.clone(), active);
         }
         Ok(Coordinator {
@@ -226,110 +297,145 @@ impl Coordinator {
         let manifest = Manifest::new(&sweep.name, sweep.jobs());
         save_sweep_text(&self.settings.results, &sweep.name, toml).map_err(|e| format!("{e:#}"))?;
         save_manifest(&self.settings.results, &manifest).map_err(|e| format!("{e:#}"))?;
-        let active = Active::new(sweep, manifest);
+        let active = Active::new(sweep, toml.to_string(), manifest);
         let status = active.status();
         self.sweeps.insert(status.sweep.clone(), active);
         Ok(status)
     }
 
-    /// Leases up to `capacity` jobs to a worker, taking turns across running sweeps.
-    pub fn lease(&mut self, worker: &str, host: &str, capacity: u32) -> Vec<Assignment> {
-        self.workers.entry(worker.to_string()).or_default().host = host.to_string();
+    /// The text and content hash of a sweep (workers expand its jobs themselves).
+    pub fn sweep_text(&self, name: &str) -> Option<(&str, &str)> {
+        self.sweeps
+            .get(name)
+            .map(|a| (a.toml.as_str(), a.hash.as_str()))
+    }
+
+    /// Threads of the workers that asked for work recently.
+    fn active_threads(&self) -> u64 {
+        self.workers
+            .values()
+            .filter(|w| w.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER))
+            .map(|w| w.threads)
+            .sum::<u64>()
+            .max(1)
+    }
+
+    /// Jobs for a lease to a worker with `threads` threads: `lease_target` of work per
+    /// thread at the observed job time (one job per thread until a time is known), at
+    /// most this worker's share of half of what is left.
+    fn lease_size(&self, active: &Active, threads: u64) -> u64 {
+        let target = self.settings.lease_target.as_nanos() as f64;
+        let per_thread = active
+            .job_ns
+            .map_or(1, |ns| (target / ns.max(1.0)).clamp(1.0, 1e9) as u64);
+        let wanted = threads.saturating_mul(per_thread);
+        let share = (active.unleased() * threads).div_ceil(2 * self.active_threads());
+        wanted
+            .min(share.max(threads))
+            .clamp(1, self.settings.max_lease_jobs)
+    }
+
+    /// Leases a range of jobs to a worker, taking turns across running sweeps.
+    pub fn lease(&mut self, worker: &str, host: &str, threads: u32) -> Vec<Lease> {
+        let threads = u64::from(threads.clamp(1, 4096));
+        let stats = self.workers.entry(worker.to_string()).or_default();
+        stats.host = host.to_string();
+        stats.threads = threads;
+        stats.last_seen = Some(Instant::now());
         let names: Vec<String> = self
             .sweeps
             .iter()
             .filter(|(_, a)| a.running())
             .map(|(n, _)| n.clone())
             .collect();
-        let mut out = Vec::new();
-        let mut idle = 0;
-        while out.len() < capacity as usize && idle < names.len() {
+        for _ in 0..names.len() {
             let name = &names[self.turn % names.len()];
             self.turn = self.turn.wrapping_add(1);
+            let size = self.lease_size(&self.sweeps[name], threads);
+            let deadline = Instant::now() + self.settings.lease;
             let active = self.sweeps.get_mut(name).expect("listed");
-            match active.next_job() {
-                Some(job) => {
-                    idle = 0;
-                    let spec = active.sweep.job(job).expect("index below jobs()");
-                    active.leased.insert(
-                        job,
-                        Lease {
-                            worker: worker.to_string(),
-                            deadline: Instant::now() + self.settings.lease,
-                        },
-                    );
-                    out.push(Assignment {
-                        sweep: name.clone(),
-                        job_id: spec.job_id,
-                        point: spec.point,
-                        trial: spec.trial,
-                        scene: spec.scene,
-                        planners: active.sweep.planners.clone(),
-                        limits: active.sweep.limits,
-                    });
-                }
-                None => idle += 1,
+            if let Some((start, end)) = active.next_range(size) {
+                let granted = Granted {
+                    worker: worker.to_string(),
+                    end,
+                    deadline,
+                };
+                active.leases.insert(start, granted);
+                return vec![Lease {
+                    sweep: name.clone(),
+                    sweep_hash: active.hash.clone(),
+                    start,
+                    end,
+                }];
             }
         }
-        out
+        Vec::new()
     }
 
-    /// Takes a batch of results into the buffer, dropping duplicates.
-    pub fn accept(&mut self, worker: &str, results: Vec<JobResult>) -> Accepted {
-        let mut accepted = Accepted::default();
-        for result in results {
-            let Some(active) = self.sweeps.get_mut(&result.sweep) else {
-                accepted.duplicates.push(result.job_id);
-                continue;
-            };
-            let Some(job) = active.sweep.job_index(&result.job_id) else {
-                accepted.duplicates.push(result.job_id);
-                continue;
-            };
-            if active.is_done(job) || active.pending.contains(&job) {
-                accepted.wait_for_flush |= active.pending.contains(&job);
-                accepted.duplicates.push(result.job_id);
-                continue;
-            }
-            accepted.wait_for_flush = true;
-            active.leased.remove(&job);
-            active.pending.insert(job);
-            active.buffered_jobs.push(job);
-            active.buffered_since.get_or_insert_with(Instant::now);
-            active.buffered_failed += result
-                .runs
-                .iter()
-                .filter(|r| r.status == Status::Error)
-                .count() as u64;
-            let stats = self.workers.entry(worker.to_string()).or_default();
-            stats.done += 1;
-            let host = result
-                .runs
-                .first()
-                .map(|r| r.host.clone())
-                .unwrap_or_else(|| stats.host.clone());
-            *active.manifest.hosts.entry(host).or_default() += 1;
-            *active
-                .manifest
-                .workers
-                .entry(worker.to_string())
-                .or_default() += 1;
-            if let (None, Some(error)) = (&result.scene, &result.error) {
-                active
-                    .buffered_failed_jobs
-                    .push((result.job_id.clone(), error.clone()));
-            }
-            active.runs.extend(result.runs);
-            active.scenes.extend(result.scene);
-            accepted.stored.push(result.job_id);
+    /// Checks a hand-in against its lease, its sweep and the table schemas, drops the
+    /// rows of jobs already stored or buffered, and buffers the rest.
+    pub fn accept(&mut self, hand_in: HandIn) -> Result<Accepted, Refusal> {
+        let header = &hand_in.header;
+        let lease = &header.lease;
+        let Some(active) = self.sweeps.get_mut(&lease.sweep) else {
+            return Err(Refusal::UnknownSweep(format!(
+                "no sweep named {:?}",
+                lease.sweep
+            )));
+        };
+        let checked = check(active, &hand_in).map_err(Refusal::Invalid)?;
+        let open: Vec<bool> = (lease.start..lease.end)
+            .map(|j| active.is_open(j))
+            .collect();
+        let fresh = open.iter().filter(|&&o| o).count() as u64;
+        let mut accepted = Accepted {
+            stored: fresh,
+            duplicates: lease.jobs() - fresh,
+            wait_for_flush: (lease.start..lease.end).any(|j| active.is_pending(j)),
+        };
+        active
+            .leases
+            .retain(|&start, g| !(lease.start <= start && g.end <= lease.end));
+        if fresh == 0 {
+            return Ok(accepted);
         }
-        accepted
+        let checked = if fresh == lease.jobs() {
+            checked
+        } else {
+            keep_open_jobs(active, checked, lease, &open).map_err(Refusal::Invalid)?
+        };
+        accepted.wait_for_flush = true;
+        record_job_time(active, header.busy_ns, lease.jobs());
+        for (offset, run) in runs_of(&open) {
+            let start = lease.start + offset;
+            active.pending.push((start, start + run));
+        }
+        active.buffered_jobs += fresh;
+        active.buffered_since.get_or_insert_with(Instant::now);
+        active.buffered_failed_runs += checked.failed_runs;
+        for failed in &header.failed {
+            if open[(failed.job - lease.start) as usize] {
+                let id = active.sweep.job(failed.job).map(|j| j.job_id);
+                let id = id.unwrap_or_else(|| failed.job.to_string());
+                active.buffered_failed_jobs.push((id, failed.error.clone()));
+            }
+        }
+        active.buffer.add_runs(checked.runs);
+        active.buffer.add_scenes(checked.scenes);
+        *active.manifest.hosts.entry(header.host.clone()).or_default() += fresh;
+        *active
+            .manifest
+            .workers
+            .entry(header.worker.clone())
+            .or_default() += fresh;
+        self.workers.entry(header.worker.clone()).or_default().done += fresh;
+        Ok(accepted)
     }
 
     /// Whether buffered results should be flushed now.
     pub fn flush_due(&self) -> bool {
         self.sweeps.values().any(|a| {
-            a.runs.len() >= self.settings.flush_rows
+            a.buffer.run_rows() >= self.settings.flush_rows
                 || a.buffered_since
                     .is_some_and(|t| t.elapsed() >= self.settings.flush_interval)
         })
@@ -337,83 +443,49 @@ impl Coordinator {
 
     /// Whether anything is buffered.
     pub fn has_buffered(&self) -> bool {
-        self.sweeps.values().any(|a| !a.buffered_jobs.is_empty())
+        self.sweeps.values().any(|a| a.buffered_jobs > 0)
     }
 
-    /// Writes every buffered result to Parquet and commits the manifests. After `Ok`,
-    /// everything accepted so far is durable.
+    /// Writes every buffered result to Parquet and commits the manifests; compacts the
+    /// sweeps this completes. After `Ok`, everything accepted so far is durable.
     pub fn flush(&mut self) -> Result<()> {
         for active in self.sweeps.values_mut() {
-            if active.buffered_jobs.is_empty() {
+            if active.buffered_jobs == 0 {
                 continue;
             }
-            let sequence = active.manifest.committed_flush + 1;
-            write_flush(
-                &self.settings.results,
-                &active.sweep.name,
-                sequence,
-                &active.runs,
-                &active.scenes,
-            )?;
-            let mut manifest = active.manifest.clone();
-            manifest.committed_flush = sequence;
-            manifest.done_jobs += active.buffered_jobs.len() as u64;
-            manifest.runs_rows += active.runs.len() as u64;
-            manifest.scenes_rows += active.scenes.len() as u64;
-            manifest.failed_runs += active.buffered_failed;
-            manifest
-                .failed_jobs
-                .extend(active.buffered_failed_jobs.drain(..));
-            manifest.running_seconds =
-                active.seconds_before + active.started.elapsed().as_secs_f64();
-            if manifest.done_jobs >= manifest.total_jobs {
-                manifest.state = SweepState::Completed;
-                manifest.finished_unix = Some(unix_now());
-            }
-            save_manifest(&self.settings.results, &manifest)?;
-            active.manifest = manifest;
-            active.runs_this_session += active.runs.len() as u64;
-            for job in std::mem::take(&mut active.buffered_jobs) {
-                active.pending.remove(&job);
-                active.mark_done(job);
-            }
-            active.runs.clear();
-            active.scenes.clear();
-            active.buffered_since = None;
-            active.buffered_failed = 0;
-            if !active.running() {
-                active.leased.clear();
+            flush_sweep(&self.settings, active)?;
+            if active.manifest.state == SweepState::Completed {
+                active.manifest = compact(&self.settings.results, &active.sweep, &active.manifest)?;
             }
         }
         Ok(())
     }
 
     /// Hands the jobs of a worker that went away to others.
-    pub fn worker_gone(&mut self, worker: &str) -> usize {
-        self.requeue_leases(|lease| lease.worker == worker)
+    pub fn worker_gone(&mut self, worker: &str) -> u64 {
+        self.requeue_leases(|g| g.worker == worker)
     }
 
     /// Hands out again the jobs whose lease has run out.
-    pub fn expire_leases(&mut self) -> usize {
+    pub fn expire_leases(&mut self) -> u64 {
         let now = Instant::now();
-        self.requeue_leases(|lease| lease.deadline <= now)
+        self.requeue_leases(|g| g.deadline <= now)
     }
 
-    /// Ends the leases matching `ends` and queues their jobs first, in job order.
-    fn requeue_leases(&mut self, ends: impl Fn(&Lease) -> bool) -> usize {
+    /// Ends the leases matching `ends` and queues their ranges first, in job order.
+    fn requeue_leases(&mut self, ends: impl Fn(&Granted) -> bool) -> u64 {
         let mut moved = 0;
         for active in self.sweeps.values_mut() {
-            let mut jobs: Vec<u64> = active
-                .leased
+            let ended: Vec<u64> = active
+                .leases
                 .iter()
-                .filter(|(_, l)| ends(l))
-                .map(|(&j, _)| j)
+                .filter(|(_, g)| ends(g))
+                .map(|(&s, _)| s)
                 .collect();
-            jobs.sort_unstable();
-            for job in jobs {
-                active.leased.remove(&job);
-                active.requeue.push_back(job);
-                moved += 1;
+            for start in ended.into_iter().rev() {
+                let granted = active.leases.remove(&start).expect("listed");
+                active.requeue.push_front((start, granted.end));
+                moved += granted.end - start;
             }
         }
         moved
@@ -428,7 +500,7 @@ impl Coordinator {
         if active.running() {
             active.manifest.state = SweepState::Cancelled;
             active.manifest.finished_unix = Some(unix_now());
-            active.leased.clear();
+            active.leases.clear();
             active.requeue.clear();
             save_manifest(&self.settings.results, &active.manifest)
                 .map_err(|e| format!("{e:#}"))?;
@@ -456,11 +528,7 @@ impl Coordinator {
                 WorkerInfo {
                     worker: w.clone(),
                     host: stats.map(|s| s.host.clone()).unwrap_or_default(),
-                    leased_jobs: self
-                        .sweeps
-                        .values()
-                        .map(|a| a.leased.values().filter(|l| &l.worker == w).count() as u64)
-                        .sum(),
+                    leased_jobs: self.sweeps.values().map(|a| a.leased_jobs(Some(w))).sum(),
                     done_jobs: stats.map_or(0, |s| s.done),
                 }
             })
@@ -468,168 +536,188 @@ impl Coordinator {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use tactbench_schemas::messages::JobResult;
+/// A hand-in's record batches, checked.
+struct Checked {
+    runs: Vec<(u32, RecordBatch)>,
+    scenes: Vec<(u32, RecordBatch)>,
+    failed_runs: u64,
+}
 
-    const SWEEP: &str = r#"
-name = "unit"
-seed = 1
-trials = 3
-planners = ["bfs"]
-[[grid]]
-dim = 2
-side = 4
-generator = ["empty", "uniform"]
-"#;
-
-    fn coordinator(tag: &str, lease: Duration) -> (Coordinator, PathBuf) {
-        let dir = std::env::temp_dir().join(format!(
-            "tactbench-coordinator-{tag}-{}",
-            std::process::id()
+/// Checks a hand-in against its lease, its sweep and the table schemas: the lease is
+/// within the sweep and names its current text, both streams decode with exactly the
+/// tables' schemas, one dim per batch, the failed jobs lie in the lease, and the row
+/// counts are those of the lease (one scene per job that did not fail, one run per
+/// planner of each).
+fn check(active: &Active, hand_in: &HandIn) -> Result<Checked, String> {
+    let header = &hand_in.header;
+    let lease = &header.lease;
+    if lease.sweep_hash != active.hash {
+        return Err(format!(
+            "results for sweep text {} of {:?}, whose text here is {}",
+            lease.sweep_hash, lease.sweep, active.hash
         ));
-        let _ = std::fs::remove_dir_all(&dir);
-        let mut settings = Settings::new(dir.clone());
-        settings.lease = lease;
-        (Coordinator::open(settings).unwrap(), dir)
     }
-
-    fn result(job: &Assignment) -> JobResult {
-        JobResult {
-            sweep: job.sweep.clone(),
-            job_id: job.job_id.clone(),
-            scene: None,
-            runs: Vec::new(),
-            error: None,
-        }
+    if lease.start >= lease.end || lease.end > active.sweep.jobs() {
+        return Err(format!(
+            "lease {}..{} is not a range of the sweep's {} jobs",
+            lease.start,
+            lease.end,
+            active.sweep.jobs()
+        ));
     }
-
-    #[test]
-    fn leases_each_job_once_and_drops_duplicate_results() {
-        let (mut c, dir) = coordinator("dedupe", Duration::from_secs(60));
-        c.submit(SWEEP).unwrap();
-        let first = c.lease("a", "h", 4);
-        let second = c.lease("b", "h", 10);
-        assert_eq!((first.len(), second.len()), (4, 2));
-        let mut ids: Vec<&str> = first
-            .iter()
-            .chain(&second)
-            .map(|j| j.job_id.as_str())
-            .collect();
-        ids.sort_unstable();
-        ids.dedup();
-        assert_eq!(ids.len(), 6, "every job leased once");
-        assert!(c.lease("c", "h", 5).is_empty());
-        let accepted = c.accept("a", first.iter().map(result).collect());
-        assert_eq!((accepted.stored.len(), accepted.duplicates.len()), (4, 0));
-        let again = c.accept("b", first.iter().map(result).collect());
-        assert_eq!((again.stored.len(), again.duplicates.len()), (0, 4));
-        assert!(
-            again.wait_for_flush,
-            "buffered copies are acknowledged only after the flush"
-        );
-        c.flush().unwrap();
-        let after = c.accept("b", first.iter().map(result).collect());
-        assert!(!after.wait_for_flush && after.duplicates.len() == 4);
-        assert_eq!(c.status(Some("unit")).unwrap()[0].done_jobs, 4);
-        let _ = std::fs::remove_dir_all(dir);
+    let mut failed: Vec<u64> = header.failed.iter().map(|f| f.job).collect();
+    failed.sort_unstable();
+    failed.dedup();
+    if failed.len() != header.failed.len() || failed.iter().any(|j| !(lease.start..lease.end).contains(j)) {
+        return Err("failed jobs repeat or lie outside the lease".into());
     }
-
-    #[test]
-    fn jobs_of_a_lost_worker_or_an_expired_lease_go_to_others() {
-        let (mut c, dir) = coordinator("requeue", Duration::from_millis(1));
-        c.submit(SWEEP).unwrap();
-        let held = c.lease("lost", "h", 2);
-        assert_eq!(c.worker_gone("lost"), 2);
-        let retaken = c.lease("other", "h", 2);
-        assert_eq!(
-            held.iter().map(|j| &j.job_id).collect::<Vec<_>>(),
-            retaken.iter().map(|j| &j.job_id).collect::<Vec<_>>()
-        );
-        std::thread::sleep(Duration::from_millis(5));
-        assert_eq!(c.expire_leases(), 2);
-        assert_eq!(c.lease("third", "h", 2).len(), 2);
-        let _ = std::fs::remove_dir_all(dir);
+    let runs = with_dims("runs", ipc::decode("runs", &hand_in.runs, &run_schema()), &header.runs_dims)?;
+    let scenes = with_dims("scenes", ipc::decode("scenes", &hand_in.scenes, &scene_schema()), &header.scenes_dims)?;
+    let jobs = lease.jobs() - failed.len() as u64;
+    let planners = active.sweep.planners.len() as u64;
+    let (run_rows, scene_rows) = (total_rows(&runs), total_rows(&scenes));
+    if scene_rows != jobs || run_rows != jobs * planners {
+        return Err(format!(
+            "{scene_rows} scenes rows and {run_rows} runs rows for {jobs} jobs of {planners} planners"
+        ));
     }
+    let failed_runs = runs.iter().map(|(_, b)| error_runs(b)).sum();
+    Ok(Checked {
+        runs,
+        scenes,
+        failed_runs,
+    })
+}
 
-    #[test]
-    fn two_sweeps_take_turns() {
-        let (mut c, dir) = coordinator("fair", Duration::from_secs(60));
-        c.submit(SWEEP).unwrap();
-        c.submit(&SWEEP.replace("name = \"unit\"", "name = \"other\""))
-            .unwrap();
-        let jobs = c.lease("w", "h", 4);
-        let from_unit = jobs.iter().filter(|j| j.sweep == "unit").count();
-        assert_eq!(from_unit, 2, "{jobs:?}");
-        let _ = std::fs::remove_dir_all(dir);
+fn with_dims(
+    table: &str,
+    batches: Result<Vec<RecordBatch>, tactbench_tables::TableError>,
+    dims: &[u32],
+) -> Result<Vec<(u32, RecordBatch)>, String> {
+    let batches = batches.map_err(|e| e.to_string())?;
+    if batches.len() != dims.len() {
+        return Err(format!(
+            "{table}: {} record batches but {} dims",
+            batches.len(),
+            dims.len()
+        ));
     }
-
-    /// A result with a (minimal) scene row, as a worker would send.
-    fn result_with_scene(job: &Assignment) -> JobResult {
-        let scene = SceneRecord {
-            sweep: job.sweep.clone(),
-            dim: 2,
-            scene: tactbench_schemas::record::SceneColumns {
-                job_id: job.job_id.clone(),
-                ..Default::default()
-            },
-            start: vec![1, 1],
-            goal: vec![2, 2],
-            blocked_cubes: 0,
-            reachable: true,
-            shortest: Some(2),
-            manhattan: 2,
-            surface: 0,
-            surface_face: 0,
-            surface_start: 0,
-            gen_ns: 1,
-        };
-        JobResult {
-            scene: Some(scene),
-            ..result(job)
-        }
+    if let Some(dim) = dims.iter().find(|&&d| !(1..=64).contains(&d)) {
+        return Err(format!("{table}: dim {dim} is out of range"));
     }
+    Ok(dims.iter().copied().zip(batches).collect())
+}
 
-    #[test]
-    fn a_restart_resumes_without_handing_out_finished_jobs() {
-        let (mut c, dir) = coordinator("resume", Duration::from_secs(60));
-        c.submit(SWEEP).unwrap();
-        let jobs = c.lease("w", "h", 6);
-        // Three results are flushed (durable), one job failed as a whole, two were never
-        // handed in before the "crash".
-        c.accept("w", jobs[..3].iter().map(result_with_scene).collect());
-        let failed = JobResult {
-            error: Some("scene could not be built".into()),
-            ..result(&jobs[3])
-        };
-        c.accept("w", vec![failed]);
-        c.flush().unwrap();
-        drop(c);
-        let mut resumed = Coordinator::open(Settings::new(dir.clone())).unwrap();
-        assert_eq!(resumed.status(Some("unit")).unwrap()[0].done_jobs, 4);
-        let again: Vec<String> = resumed
-            .lease("w", "h", 10)
+fn total_rows(batches: &[(u32, RecordBatch)]) -> u64 {
+    batches.iter().map(|(_, b)| b.num_rows() as u64).sum()
+}
+
+/// Runs rows whose status is `error`.
+fn error_runs(batch: &RecordBatch) -> u64 {
+    let Some(status) = batch
+        .column_by_name("status")
+        .and_then(|c| c.as_any().downcast_ref::<StringArray>())
+    else {
+        return 0;
+    };
+    (0..status.len()).filter(|&i| status.value(i) == "error").count() as u64
+}
+
+/// Keeps only the rows of the lease's jobs that are open (`open[job - start]`).
+fn keep_open_jobs(
+    active: &Active,
+    checked: Checked,
+    lease: &Lease,
+    open: &[bool],
+) -> Result<Checked, String> {
+    let index_of = |id: &str| active.sweep.job_index(id);
+    let filter = |table: &'static str, batches: Vec<(u32, RecordBatch)>| {
+        batches
             .into_iter()
-            .map(|j| j.job_id)
-            .collect();
-        let expected: Vec<String> = jobs[4..].iter().map(|j| j.job_id.clone()).collect();
-        assert_eq!(
-            again, expected,
-            "only the jobs never stored are handed out again"
-        );
-        let _ = std::fs::remove_dir_all(dir);
-    }
+            .map(|(dim, batch)| {
+                let jobs = rows::job_indices(table, &batch, &index_of).map_err(|e| e.to_string())?;
+                let keep = jobs
+                    .iter()
+                    .map(|&j| {
+                        (lease.start..lease.end)
+                            .contains(&j)
+                            .then(|| open[(j - lease.start) as usize])
+                            .ok_or_else(|| format!("{table}: job {j} is not in the lease"))
+                    })
+                    .collect::<Result<Vec<bool>, String>>()?;
+                let kept = rows::keep_rows(&batch, &keep).map_err(|e| e.to_string())?;
+                Ok((dim, kept))
+            })
+            .collect::<Result<Vec<_>, String>>()
+    };
+    let runs = filter("runs", checked.runs)?;
+    Ok(Checked {
+        failed_runs: runs.iter().map(|(_, b)| error_runs(b)).sum(),
+        runs,
+        scenes: filter("scenes", checked.scenes)?,
+    })
+}
 
-    #[test]
-    fn a_different_sweep_under_a_taken_name_is_refused() {
-        let (mut c, dir) = coordinator("names", Duration::from_secs(60));
-        c.submit(SWEEP).unwrap();
-        assert!(c.submit(SWEEP).is_ok(), "the same text again is a no-op");
-        let err = c
-            .submit(&SWEEP.replace("seed = 1", "seed = 2"))
-            .unwrap_err();
-        assert!(err.contains("already exists"), "{err}");
-        let _ = std::fs::remove_dir_all(dir);
+/// Maximal runs of `true` in `flags`, as (offset, length).
+fn runs_of(flags: &[bool]) -> Vec<(u64, u64)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < flags.len() {
+        if flags[i] {
+            let start = i;
+            while i < flags.len() && flags[i] {
+                i += 1;
+            }
+            out.push((start as u64, (i - start) as u64));
+        } else {
+            i += 1;
+        }
     }
+    out
+}
+
+/// Folds a lease's thread time per job into the sweep's moving average.
+fn record_job_time(active: &mut Active, busy_ns: u64, jobs: u64) {
+    if jobs == 0 || busy_ns == 0 {
+        return;
+    }
+    let sample = busy_ns as f64 / jobs as f64;
+    active.job_ns = Some(active.job_ns.map_or(sample, |old| 0.5 * old + 0.5 * sample));
+}
+
+/// Writes a sweep's buffer as one flush and commits its manifest.
+fn flush_sweep(settings: &Settings, active: &mut Active) -> Result<()> {
+    let sequence = active.manifest.committed_flush + 1;
+    write_flush(&settings.results, &active.sweep.name, sequence, &active.buffer)?;
+    let mut manifest = active.manifest.clone();
+    manifest.committed_flush = sequence;
+    manifest.done_jobs += active.buffered_jobs;
+    manifest.runs_rows += active.buffer.run_rows() as u64;
+    manifest.scenes_rows += active.buffer.scene_rows() as u64;
+    manifest.failed_runs += active.buffered_failed_runs;
+    manifest
+        .failed_jobs
+        .extend(active.buffered_failed_jobs.drain(..));
+    manifest.running_seconds = active.seconds_before + active.started.elapsed().as_secs_f64();
+    if manifest.done_jobs >= manifest.total_jobs {
+        manifest.state = SweepState::Completed;
+        manifest.finished_unix = Some(unix_now());
+    }
+    save_manifest(&settings.results, &manifest)?;
+    active.manifest = manifest;
+    active.runs_this_session += active.buffer.run_rows() as u64;
+    for (start, end) in std::mem::take(&mut active.pending) {
+        (start..end).for_each(|j| {
+            active.done.insert(j);
+        });
+    }
+    active.buffer = Buffered::default();
+    active.buffered_jobs = 0;
+    active.buffered_since = None;
+    active.buffered_failed_runs = 0;
+    if !active.running() {
+        active.leases.clear();
+        active.requeue.clear();
+    }
+    Ok(())
 }

@@ -1,14 +1,18 @@
 //! tactbench-service: the coordinator and the Parquet sink.
 //!
-//! - [`coordinator`]: sweeps, leases, deduplication, buffering, flushes (no bus code);
-//! - [`sink`]: the runs and scenes tables as hive-partitioned, atomically written Parquet;
+//! - [`coordinator`]: sweeps, range leases sized to the job time, deduplication,
+//!   buffering, flushes, compaction (no bus code);
+//! - [`jobset`]: the done bitset of a sweep;
+//! - [`sink`]: the runs and scenes tables as hive-partitioned, atomically written Parquet,
+//!   and their compaction;
 //! - [`store`]: `sweep.toml` and `manifest.json` per sweep, and resuming after a restart;
-//! - [`server`]: the coordinator on a Zenoh router session.
+//! - [`server`]: the coordinator as the state of the bus's serve loop.
 //!
-//! The service never sees a planner: jobs go out as scene specs and planner spec strings,
-//! and come back as rows.
+//! The service never sees a planner: jobs go out as ranges of a sweep that workers expand
+//! themselves, and come back as Arrow record batches.
 
 pub mod coordinator;
+pub mod jobset;
 pub mod server;
 pub mod sink;
 pub mod store;

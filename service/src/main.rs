@@ -27,12 +27,12 @@ struct Args {
     #[arg(long, default_value = "tactbench")]
     prefix: String,
     /// Write a results file after this many buffered run rows...
-    #[arg(long, default_value_t = 50_000)]
+    #[arg(long, default_value_t = 200_000)]
     flush_rows: usize,
     /// ...or after this many milliseconds, whichever comes first.
     #[arg(long, default_value_t = 250)]
     flush_ms: u64,
-    /// Seconds a worker may hold a job before it is handed to another.
+    /// Seconds a worker may hold a lease before its jobs are handed to another.
     #[arg(long, default_value_t = 300)]
     lease_seconds: u64,
 }

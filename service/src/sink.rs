@@ -2,221 +2,82 @@
 //! (DESIGN §9).
 //!
 //! ```text
-//! <results>/runs/sweep=<name>/dim=<n>/part-<k>.parquet
-//! <results>/scenes/sweep=<name>/dim=<n>/part-<k>.parquet
+//! <results>/runs/sweep=<name>/dim=<n>/part-<k>[-<i>].parquet
+//! <results>/scenes/sweep=<name>/dim=<n>/part-<k>[-<i>].parquet
 //! ```
 //! `sweep` and `dim` live only in the path. Every file is written under a `.`-prefixed
 //! temporary name, fsynced, renamed, and its folder fsynced; files are zstd-compressed
 //! and carry `tactbench.schema_version`, `tactbench.version` and `tactbench.sweep` in the
 //! footer. `k` is the flush sequence number of the sweep: a flush writes one file per
 //! (table, dim) it has rows for, and only counts once the manifest records it
-//! (see [`crate::store`]).
+//! (see [`crate::store`]). Rows arrive as Arrow record batches (built by the workers) and
+//! are written as they are.
+//!
+//! When a sweep completes, [`compact`] rewrites each partition as a few large files
+//! (rows in job order, row groups of [`ROW_GROUP_ROWS`]) under a new sequence number, and
+//! commits them through the manifest like a flush: `superseded_below` tells which older
+//! files they replace, so a crash at any point loses nothing and leaves no duplicate.
 
+use crate::store::{part_files, save_manifest, Manifest};
 use anyhow::{Context, Result};
-use arrow_array::types::UInt32Type;
-use arrow_array::{
-    ArrayRef, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array,
-    UInt64Array,
-};
-use arrow_schema::{Field, Schema};
+use arrow_array::RecordBatch;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
-use parquet::basic::{Compression, ZstdLevel};
+use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use tactbench_schemas::record::SceneColumns;
-use tactbench_schemas::{RunRecord, SceneRecord, TACTBENCH_VERSION};
+use tactbench_schemas::sweep::Sweep;
+use tactbench_schemas::TACTBENCH_VERSION;
+use tactbench_tables::rows;
 
 /// Version of the table schemas; bumped when a (nullable) column is added.
 pub const SCHEMA_VERSION: u32 = 1;
 
-fn strings<'a>(values: impl Iterator<Item = &'a str>) -> ArrayRef {
-    Arc::new(StringArray::from_iter_values(values))
+/// Rows per row group of compacted files.
+pub const ROW_GROUP_ROWS: usize = 100_000;
+
+/// The most rows compaction holds in memory for one output file.
+pub const COMPACT_FILE_ROWS: u64 = 1_000_000;
+
+/// Record batches waiting for a flush, per table and dim.
+#[derive(Default)]
+pub struct Buffered {
+    runs: BTreeMap<u32, Vec<RecordBatch>>,
+    scenes: BTreeMap<u32, Vec<RecordBatch>>,
+    run_rows: usize,
+    scene_rows: usize,
 }
 
-fn lists(values: impl Iterator<Item = Vec<u32>>) -> ArrayRef {
-    Arc::new(ListArray::from_iter_primitive::<UInt32Type, _, _>(
-        values.map(|v| Some(v.into_iter().map(Some).collect::<Vec<_>>())),
-    ))
+impl Buffered {
+    pub fn add_runs(&mut self, batches: Vec<(u32, RecordBatch)>) {
+        for (dim, batch) in batches {
+            self.run_rows += batch.num_rows();
+            self.runs.entry(dim).or_default().push(batch);
+        }
+    }
+
+    pub fn add_scenes(&mut self, batches: Vec<(u32, RecordBatch)>) {
+        for (dim, batch) in batches {
+            self.scene_rows += batch.num_rows();
+            self.scenes.entry(dim).or_default().push(batch);
+        }
+    }
+
+    pub fn run_rows(&self) -> usize {
+        self.run_rows
+    }
+
+    pub fn scene_rows(&self) -> usize {
+        self.scene_rows
+    }
 }
 
-/// The scene columns (`job_id` … `placement`) of a table.
-fn scene_columns(rows: &[&SceneColumns]) -> Vec<(&'static str, ArrayRef)> {
-    vec![
-        ("job_id", strings(rows.iter().map(|r| r.job_id.as_str()))),
-        (
-            "point",
-            Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.point))),
-        ),
-        (
-            "trial",
-            Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.trial))),
-        ),
-        (
-            "scene_seed",
-            Arc::new(UInt64Array::from_iter_values(
-                rows.iter().map(|r| r.scene_seed),
-            )),
-        ),
-        (
-            "fingerprint",
-            strings(rows.iter().map(|r| r.fingerprint.as_str())),
-        ),
-        ("sides", lists(rows.iter().map(|r| r.sides.clone()))),
-        (
-            "cells",
-            Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.cells))),
-        ),
-        (
-            "generator",
-            strings(rows.iter().map(|r| r.generator.as_str())),
-        ),
-        (
-            "density",
-            Arc::new(Float64Array::from_iter(rows.iter().map(|r| r.density))),
-        ),
-        (
-            "generator_params",
-            strings(rows.iter().map(|r| r.generator_params.as_str())),
-        ),
-        (
-            "boundary",
-            strings(rows.iter().map(|r| r.boundary.as_str())),
-        ),
-        (
-            "placement",
-            strings(rows.iter().map(|r| r.placement.as_str())),
-        ),
-    ]
-}
-
-fn u64s(values: impl Iterator<Item = u64>) -> ArrayRef {
-    Arc::new(UInt64Array::from_iter_values(values))
-}
-
-fn opt_u64s(values: impl Iterator<Item = Option<u64>>) -> ArrayRef {
-    Arc::new(UInt64Array::from_iter(values))
-}
-
-/// The runs table's columns for some rows (without `sweep` and `dim`).
-pub fn run_batch(rows: &[&RunRecord]) -> Result<RecordBatch> {
-    let scenes: Vec<&SceneColumns> = rows.iter().map(|r| &r.scene).collect();
-    let mut columns = scene_columns(&scenes);
-    columns.extend([
-        ("planner", strings(rows.iter().map(|r| r.planner.as_str()))),
-        (
-            "planner_spec",
-            strings(rows.iter().map(|r| r.planner_spec.as_str())),
-        ),
-        ("status", strings(rows.iter().map(|r| r.status.as_str()))),
-        (
-            "correct",
-            Arc::new(BooleanArray::from_iter(rows.iter().map(|r| r.correct))) as ArrayRef,
-        ),
-        (
-            "error",
-            Arc::new(StringArray::from_iter(
-                rows.iter().map(|r| r.error.as_deref()),
-            )) as ArrayRef,
-        ),
-        ("moves", u64s(rows.iter().map(|r| r.moves))),
-        ("line_moves", opt_u64s(rows.iter().map(|r| r.line_moves))),
-        (
-            "search_moves",
-            opt_u64s(rows.iter().map(|r| r.search_moves)),
-        ),
-        (
-            "backtrack_moves",
-            opt_u64s(rows.iter().map(|r| r.backtrack_moves)),
-        ),
-        (
-            "surface_searches",
-            opt_u64s(rows.iter().map(|r| r.surface_searches)),
-        ),
-        ("sensed_cubes", u64s(rows.iter().map(|r| r.sensed_cubes))),
-        ("memory_cubes", u64s(rows.iter().map(|r| r.memory_cubes))),
-        ("expanded", opt_u64s(rows.iter().map(|r| r.expanded))),
-        ("manhattan", u64s(rows.iter().map(|r| r.manhattan))),
-        ("shortest", opt_u64s(rows.iter().map(|r| r.shortest))),
-        ("surface", u64s(rows.iter().map(|r| r.surface))),
-        ("surface_face", u64s(rows.iter().map(|r| r.surface_face))),
-        ("surface_start", u64s(rows.iter().map(|r| r.surface_start))),
-        ("bound", u64s(rows.iter().map(|r| r.bound))),
-        (
-            "within_bound",
-            Arc::new(BooleanArray::from_iter(rows.iter().map(|r| r.within_bound))) as ArrayRef,
-        ),
-        ("wall_ns", u64s(rows.iter().map(|r| r.wall_ns))),
-        ("worker", strings(rows.iter().map(|r| r.worker.as_str()))),
-        ("host", strings(rows.iter().map(|r| r.host.as_str()))),
-        (
-            "tactbench_version",
-            strings(rows.iter().map(|r| r.tactbench_version.as_str())),
-        ),
-    ]);
-    batch(columns)
-}
-
-/// The scenes table's columns for some rows (without `sweep` and `dim`).
-pub fn scene_batch(rows: &[&SceneRecord]) -> Result<RecordBatch> {
-    let scenes: Vec<&SceneColumns> = rows.iter().map(|r| &r.scene).collect();
-    let mut columns = scene_columns(&scenes);
-    columns.extend([
-        ("start", lists(rows.iter().map(|r| r.start.clone()))),
-        ("goal", lists(rows.iter().map(|r| r.goal.clone()))),
-        ("blocked_cubes", u64s(rows.iter().map(|r| r.blocked_cubes))),
-        (
-            "reachable",
-            Arc::new(BooleanArray::from(
-                rows.iter().map(|r| r.reachable).collect::<Vec<bool>>(),
-            )) as ArrayRef,
-        ),
-        ("shortest", opt_u64s(rows.iter().map(|r| r.shortest))),
-        ("manhattan", u64s(rows.iter().map(|r| r.manhattan))),
-        ("surface", u64s(rows.iter().map(|r| r.surface))),
-        ("surface_face", u64s(rows.iter().map(|r| r.surface_face))),
-        ("surface_start", u64s(rows.iter().map(|r| r.surface_start))),
-        ("gen_ns", u64s(rows.iter().map(|r| r.gen_ns))),
-    ]);
-    batch(columns)
-}
-
-/// Nullable exactly where DESIGN §9 allows nulls (`?` columns).
-const NULLABLE: &[&str] = &[
-    "density",
-    "correct",
-    "error",
-    "line_moves",
-    "search_moves",
-    "backtrack_moves",
-    "surface_searches",
-    "expanded",
-    "shortest",
-    "within_bound",
-];
-
-fn batch(columns: Vec<(&'static str, ArrayRef)>) -> Result<RecordBatch> {
-    let fields: Vec<Field> = columns
-        .iter()
-        .map(|(name, array)| Field::new(*name, array.data_type().clone(), NULLABLE.contains(name)))
-        .collect();
-    let arrays = columns.into_iter().map(|(_, a)| a).collect();
-    Ok(RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)?)
-}
-
-/// Writes one Parquet file atomically: temporary name, fsync, rename, fsync the folder.
-pub fn write_file(path: &Path, batch: &RecordBatch, sweep: &str) -> Result<()> {
-    let folder = path.parent().context("a results file has a folder")?;
-    std::fs::create_dir_all(folder)
-        .with_context(|| format!("cannot create {}", folder.display()))?;
-    let name = path
-        .file_name()
-        .context("a results file has a name")?
-        .to_string_lossy();
-    let temporary = folder.join(format!(".{name}.tmp"));
+/// Writer settings: zstd, dictionaries for the repeated strings, footer metadata.
+fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties> {
     let metadata = vec![
         KeyValue::new(
             "tactbench.schema_version".into(),
@@ -225,14 +86,39 @@ pub fn write_file(path: &Path, batch: &RecordBatch, sweep: &str) -> Result<()> {
         KeyValue::new("tactbench.version".into(), TACTBENCH_VERSION.to_string()),
         KeyValue::new("tactbench.sweep".into(), sweep.to_string()),
     ];
-    let properties = WriterProperties::builder()
+    let mut builder = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))
         .set_key_value_metadata(Some(metadata))
-        .build();
+        .set_max_row_group_row_count(row_group);
+    for column in ["point", "trial"] {
+        builder = builder
+            .set_column_dictionary_enabled(ColumnPath::from(column), false)
+            .set_column_encoding(ColumnPath::from(column), Encoding::DELTA_BINARY_PACKED);
+    }
+    Ok(builder.build())
+}
+
+/// Writes one Parquet file atomically: temporary name, fsync, rename, fsync the folder.
+pub fn write_file(path: &Path, batches: &[RecordBatch], sweep: &str) -> Result<()> {
+    write_file_with(path, batches, properties(sweep, None)?)
+}
+
+fn write_file_with(path: &Path, batches: &[RecordBatch], properties: WriterProperties) -> Result<()> {
+    let schema = batches.first().context("a results file has rows")?.schema();
+    let folder = path.parent().context("a results file has a folder")?;
+    std::fs::create_dir_all(folder)
+        .with_context(|| format!("cannot create {}", folder.display()))?;
+    let name = path
+        .file_name()
+        .context("a results file has a name")?
+        .to_string_lossy();
+    let temporary = folder.join(format!(".{name}.tmp"));
     let file = File::create(&temporary)
         .with_context(|| format!("cannot create {}", temporary.display()))?;
-    let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(properties))?;
-    writer.write(batch)?;
+    let mut writer = ArrowWriter::try_new(file, schema, Some(properties))?;
+    for batch in batches {
+        writer.write(batch)?;
+    }
     let file = writer.into_inner()?;
     file.sync_all()?;
     std::fs::rename(&temporary, path)?;
@@ -259,27 +145,97 @@ pub fn write_flush(
     results: &Path,
     sweep: &str,
     sequence: u64,
-    runs: &[RunRecord],
-    scenes: &[SceneRecord],
+    buffered: &Buffered,
 ) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
-    let mut runs_by_dim: BTreeMap<u32, Vec<&RunRecord>> = BTreeMap::new();
-    for r in runs {
-        runs_by_dim.entry(r.dim).or_default().push(r);
-    }
-    for (dim, rows) in runs_by_dim {
-        let path = partition(results, "runs", sweep, dim).join(part_name(sequence));
-        write_file(&path, &run_batch(&rows)?, sweep)?;
-        written.push(path);
-    }
-    let mut scenes_by_dim: BTreeMap<u32, Vec<&SceneRecord>> = BTreeMap::new();
-    for s in scenes {
-        scenes_by_dim.entry(s.dim).or_default().push(s);
-    }
-    for (dim, rows) in scenes_by_dim {
-        let path = partition(results, "scenes", sweep, dim).join(part_name(sequence));
-        write_file(&path, &scene_batch(&rows)?, sweep)?;
-        written.push(path);
+    for (table, by_dim) in [("runs", &buffered.runs), ("scenes", &buffered.scenes)] {
+        for (&dim, batches) in by_dim {
+            let path = partition(results, table, sweep, dim).join(part_name(sequence));
+            write_file(&path, batches, sweep)?;
+            written.push(path);
+        }
     }
     Ok(written)
+}
+
+/// Compacts a completed sweep: every (table, dim) partition is rewritten as files of at
+/// most [`COMPACT_FILE_ROWS`] rows in job order, under flush number
+/// `committed_flush + 1`; the manifest then commits them and marks every older file
+/// superseded, and the older files are deleted. Returns the committed manifest.
+pub fn compact(results: &Path, sweep: &Sweep, manifest: &Manifest) -> Result<Manifest> {
+    let sequence = manifest.committed_flush + 1;
+    for table in ["runs", "scenes"] {
+        let mut by_dim: BTreeMap<u32, Vec<PathBuf>> = BTreeMap::new();
+        for part in part_files(results, table, &sweep.name)? {
+            by_dim.entry(part.dim).or_default().push(part.path);
+        }
+        for (dim, files) in by_dim {
+            compact_partition(results, table, sweep, dim, sequence, &files)?;
+        }
+    }
+    let mut committed = manifest.clone();
+    committed.committed_flush = sequence;
+    committed.superseded_below = sequence;
+    save_manifest(results, &committed)?;
+    crate::store::remove_superseded(results, &committed)?;
+    Ok(committed)
+}
+
+/// Rewrites one partition's files as chunks of whole files, each sorted by job.
+fn compact_partition(
+    results: &Path,
+    table: &'static str,
+    sweep: &Sweep,
+    dim: u32,
+    sequence: u64,
+    files: &[PathBuf],
+) -> Result<()> {
+    let mut chunk: Vec<RecordBatch> = Vec::new();
+    let mut chunk_rows = 0u64;
+    let mut index = 0;
+    for file in files {
+        let rows_in_file = parquet_rows(file)?;
+        if chunk_rows > 0 && chunk_rows + rows_in_file > COMPACT_FILE_ROWS {
+            write_sorted(results, table, sweep, dim, sequence, index, &chunk)?;
+            (chunk, chunk_rows, index) = (Vec::new(), 0, index + 1);
+        }
+        chunk.extend(read_parquet(file)?);
+        chunk_rows += rows_in_file;
+    }
+    if !chunk.is_empty() {
+        write_sorted(results, table, sweep, dim, sequence, index, &chunk)?;
+    }
+    Ok(())
+}
+
+fn write_sorted(
+    results: &Path,
+    table: &'static str,
+    sweep: &Sweep,
+    dim: u32,
+    sequence: u64,
+    index: usize,
+    batches: &[RecordBatch],
+) -> Result<()> {
+    let schema = batches[0].schema();
+    let all = arrow_select::concat::concat_batches(&schema, batches)?;
+    let jobs = rows::job_indices(table, &all, &|id| sweep.job_index(id))?;
+    let sorted = rows::sorted_by(&all, &jobs)?;
+    let path = partition(results, table, &sweep.name, dim)
+        .join(format!("part-{sequence:06}-{index:03}.parquet"));
+    write_file_with(&path, &[sorted], properties(&sweep.name, Some(ROW_GROUP_ROWS))?)
+}
+
+fn parquet_rows(path: &Path) -> Result<u64> {
+    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)?;
+    Ok(builder.metadata().file_metadata().num_rows().max(0) as u64)
+}
+
+/// Every record batch of a Parquet file.
+pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>> {
+    let reader = ParquetRecordBatchReaderBuilder::try_new(
+        File::open(path).with_context(|| format!("cannot open {}", path.display()))?,
+    )?
+    .build()?;
+    Ok(reader.collect::<Result<Vec<_>, _>>()?)
 }

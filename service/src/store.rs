@@ -11,8 +11,9 @@ use crate::sink::SCHEMA_VERSION;
 use anyhow::{Context, Result};
 use arrow_array::{Array, StringArray};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ProjectionMask;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, HashSet};
+use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -46,6 +47,10 @@ pub struct Manifest {
     /// They have no rows; they count as done.
     #[serde(default)]
     pub failed_jobs: BTreeMap<String, String>,
+    /// Part files of flushes below this number were replaced by a compaction (committed
+    /// with this manifest) and are deleted (0: none).
+    #[serde(default)]
+    pub superseded_below: u64,
 }
 
 impl Manifest {
@@ -68,6 +73,7 @@ impl Manifest {
             finished_unix: None,
             running_seconds: 0.0,
             failed_jobs: BTreeMap::new(),
+            superseded_below: 0,
         }
     }
 }
@@ -117,11 +123,9 @@ pub fn save_sweep_text(results: &Path, name: &str, toml: &str) -> Result<()> {
 pub struct Stored {
     pub manifest: Manifest,
     pub toml: String,
-    /// Job ids present in the committed scenes files.
-    pub done: HashSet<String>,
 }
 
-/// Every sweep in the results folder, after removing uncommitted files.
+/// Every sweep in the results folder, after removing uncommitted and superseded files.
 pub fn load_all(results: &Path) -> Result<Vec<Stored>> {
     let folder = results.join("sweeps");
     let Ok(entries) = std::fs::read_dir(&folder) else {
@@ -138,71 +142,100 @@ pub fn load_all(results: &Path) -> Result<Vec<Stored>> {
             .with_context(|| format!("{} is not a tactbench manifest", manifest_path.display()))?;
         let toml = std::fs::read_to_string(dir.join("sweep.toml"))?;
         remove_uncommitted(results, &manifest)?;
-        let done = committed_job_ids(results, &manifest.name)?;
-        out.push(Stored {
-            manifest,
-            toml,
-            done,
-        });
+        remove_superseded(results, &manifest)?;
+        out.push(Stored { manifest, toml });
     }
     Ok(out)
 }
 
-/// Part files of a table partition folder (`<table>/sweep=<name>/dim=*/part-*.parquet`).
-fn part_files(results: &Path, table: &str, sweep: &str) -> Result<Vec<(u64, PathBuf)>> {
+/// A part file of a table partition.
+pub struct PartFile {
+    /// The flush (or compaction) that wrote it.
+    pub sequence: u64,
+    pub dim: u32,
+    pub path: PathBuf,
+}
+
+/// The flush number in a part file name: `part-<k>.parquet` or `part-<k>-<i>.parquet`.
+fn sequence_of(name: &str) -> Option<u64> {
+    let rest = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+    rest.split('-').next()?.parse().ok()
+}
+
+/// Part files of a sweep's table (`<table>/sweep=<name>/dim=*/part-*.parquet`), in flush
+/// order; stray temporary files are deleted on the way.
+pub fn part_files(results: &Path, table: &str, sweep: &str) -> Result<Vec<PartFile>> {
     let root = results.join(table).join(format!("sweep={sweep}"));
     let mut out = Vec::new();
     let Ok(dims) = std::fs::read_dir(&root) else {
         return Ok(out);
     };
     for dim in dims {
-        for file in std::fs::read_dir(dim?.path())? {
+        let dim_path = dim?.path();
+        let Some(dim) = dim_path
+            .file_name()
+            .and_then(|n| n.to_str()?.strip_prefix("dim=")?.parse().ok())
+        else {
+            continue;
+        };
+        for file in std::fs::read_dir(&dim_path)? {
             let path = file?.path();
             let name = path
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            if let Some(seq) = name
-                .strip_prefix("part-")
-                .and_then(|r| r.strip_suffix(".parquet"))
-            {
-                if let Ok(seq) = seq.parse::<u64>() {
-                    out.push((seq, path));
-                }
+            if let Some(sequence) = sequence_of(&name) {
+                out.push(PartFile {
+                    sequence,
+                    dim,
+                    path,
+                });
             } else if name.starts_with('.') && name.ends_with(".tmp") {
                 std::fs::remove_file(&path)?;
             }
         }
     }
+    out.sort_by(|a, b| (a.sequence, &a.path).cmp(&(b.sequence, &b.path)));
     Ok(out)
 }
 
-fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<()> {
+fn remove_parts(results: &Path, name: &str, doomed: impl Fn(u64) -> bool) -> Result<()> {
     for table in ["runs", "scenes"] {
-        for (seq, path) in part_files(results, table, &manifest.name)? {
-            if seq > manifest.committed_flush {
-                std::fs::remove_file(&path)?;
+        for part in part_files(results, table, name)? {
+            if doomed(part.sequence) {
+                std::fs::remove_file(&part.path)?;
             }
         }
     }
     Ok(())
 }
 
-/// Job ids in the committed scenes files of a sweep.
-fn committed_job_ids(results: &Path, sweep: &str) -> Result<HashSet<String>> {
-    let mut done = HashSet::new();
-    for (_, path) in part_files(results, "scenes", sweep)? {
-        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&path)?)?.build()?;
+/// Deletes files of flushes the manifest has not committed.
+fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<()> {
+    remove_parts(results, &manifest.name, |seq| seq > manifest.committed_flush)
+}
+
+/// Deletes files that a committed compaction replaced.
+pub fn remove_superseded(results: &Path, manifest: &Manifest) -> Result<()> {
+    remove_parts(results, &manifest.name, |seq| seq < manifest.superseded_below)
+}
+
+/// Calls `found` with every job id in the committed scenes files of a sweep.
+pub fn committed_job_ids(results: &Path, sweep: &str, found: &mut dyn FnMut(&str)) -> Result<()> {
+    for part in part_files(results, "scenes", sweep)? {
+        let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(&part.path)?)?;
+        let mask = ProjectionMask::columns(builder.parquet_schema(), ["job_id"]);
+        let reader = builder.with_projection(mask).build()?;
         for batch in reader {
             let batch = batch?;
             let ids = batch
                 .column_by_name("job_id")
                 .and_then(|c| c.as_any().downcast_ref::<StringArray>())
-                .with_context(|| format!("{} has no job_id column", path.display()))?;
+                .with_context(|| format!("{} has no job_id column", part.path.display()))?;
             for i in 0..ids.len() {
-                done.insert(ids.value(i).to_string());
+                found(ids.value(i));
             }
         }
     }
-    Ok(done)
+    Ok(())
 }

@@ -71,7 +71,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         let options = WorkerOptions {
             name: name.clone(),
             host,
-            capacity: (threads * 8) as u32,
+            threads: threads as u32,
             drain_timeout: Duration::from_secs(60),
             verbose: true,
         };
@@ -88,7 +88,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             "tactbench-worker {name}: stopped after {} jobs ({} acknowledged)",
             summary.jobs_run, summary.jobs_acked
         );
-        let _ = tokio::time::timeout(Duration::from_secs(5), session.close()).await;
+        session.close(Duration::from_secs(5)).await;
         Ok::<(), anyhow::Error>(())
     })?;
     if stop.load(Ordering::SeqCst) {

@@ -1,0 +1,250 @@
+//! The coordinator's serve loop, the twin of [`crate::worker::serve`]: a router session
+//! that declares the queryables of `schemas/PROTOCOL.md`, watches worker liveliness,
+//! ticks (flushes, lease expiry) and publishes progress, and drives a [`Coordinate`]
+//! implementation (the service's state, which never sees the bus).
+//!
+//! Messages are decoded here; a malformed or unknown-version message is logged and
+//! answered with an error and never reaches the state. A hand-in whose results are
+//! buffered is answered only after the flush that makes them durable: its query is
+//! parked until a tick reports a committed flush.
+
+use crate::keys::Keys;
+use crate::session::Peer;
+use anyhow::{anyhow, Result};
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+use tactbench_schemas::messages::{
+    decode, encode, CancelRequest, DecodeError, ErrorReply, HandIn, ResultAck, StatusReply,
+    SubmitRequest, SweepState, SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest,
+    WorkersReply, PROTOCOL_VERSION,
+};
+use tokio::sync::watch;
+use zenoh::query::Query;
+use zenoh::sample::SampleKind;
+
+/// When a hand-in may be acknowledged.
+#[derive(Debug, PartialEq)]
+pub enum HandInOutcome {
+    /// Nothing new was buffered (all duplicates already durable): answer now.
+    Now(ResultAck),
+    /// Answer after the next committed flush.
+    AfterFlush(ResultAck),
+}
+
+/// The coordinator's state as the serve loop sees it. Every call is made from the one
+/// loop, in order, so an implementation needs no locking.
+pub trait Coordinate: Send {
+    fn work(&mut self, ask: WorkRequest) -> WorkReply;
+    fn sweep_text(&self, ask: SweepTextRequest) -> Result<SweepText, ErrorReply>;
+    fn hand_in(&mut self, results: HandIn) -> Result<HandInOutcome, ErrorReply>;
+    fn submit(&mut self, ask: SubmitRequest) -> Result<SweepStatus, ErrorReply>;
+    fn cancel(&mut self, ask: CancelRequest) -> Result<SweepStatus, ErrorReply>;
+    /// One sweep's status or all (`None`), `workers` filled from `live`.
+    fn status(&self, sweep: Option<&str>, live: &[String]) -> Result<Vec<SweepStatus>, ErrorReply>;
+    fn workers(&self, live: &[String]) -> WorkersReply;
+    /// A worker's liveliness token went away; returns the jobs handed back to the queue.
+    fn worker_gone(&mut self, worker: &str) -> u64;
+    /// Flushes when due (or whenever anything is buffered, when `force`d); `Ok(true)`
+    /// when a flush committed, so parked acks may go out.
+    fn flush(&mut self, force: bool) -> Result<bool>;
+    /// Requeues the jobs of expired leases; returns how many.
+    fn expire_leases(&mut self) -> u64;
+}
+
+/// An error reply.
+pub fn error(code: &str, message: impl Into<String>) -> ErrorReply {
+    ErrorReply {
+        v: PROTOCOL_VERSION,
+        code: code.to_string(),
+        message: message.into(),
+    }
+}
+
+fn payload(query: &Query) -> Vec<u8> {
+    query
+        .payload()
+        .map(|p| p.to_bytes().into_owned())
+        .unwrap_or_default()
+}
+
+fn refused(query: &Query, e: DecodeError) -> ErrorReply {
+    eprintln!(
+        "tactbench-service: dropping a message on {}: {e}",
+        query.key_expr()
+    );
+    error(e.code(), e.to_string())
+}
+
+fn decode_query<T: for<'de> serde::Deserialize<'de>>(query: &Query) -> Result<T, ErrorReply> {
+    decode(&payload(query)).map_err(|e| refused(query, e))
+}
+
+async fn answer(query: Query, reply: Result<Vec<u8>, ErrorReply>) {
+    let key = query.key_expr().clone();
+    let sent = match reply {
+        Ok(bytes) => query.reply(key, bytes).await,
+        Err(e) => query.reply_err(encode(&e)).await,
+    };
+    if let Err(e) = sent {
+        eprintln!("tactbench-service: could not reply: {e}");
+    }
+}
+
+fn status_reply(sweeps: Vec<SweepStatus>) -> Vec<u8> {
+    encode(&StatusReply {
+        v: PROTOCOL_VERSION,
+        sweeps,
+    })
+}
+
+const TICK: Duration = Duration::from_millis(20);
+const PROGRESS_EVERY: Duration = Duration::from_millis(500);
+const EXPIRE_EVERY: Duration = Duration::from_secs(1);
+
+/// Serves until `shutdown` turns true; then flushes what is buffered, answers the parked
+/// hand-ins, publishes a last progress and returns. A failed flush ends the loop with the
+/// error (nothing unflushed is acknowledged).
+pub async fn serve<C: Coordinate>(
+    peer: &Peer,
+    keys: &Keys,
+    mut state: C,
+    mut shutdown: watch::Receiver<bool>,
+) -> Result<()> {
+    let session = &peer.session;
+    let zerr = |e: zenoh::Error| anyhow!("{e}");
+    let queryable = |key: String| async move {
+        session
+            .declare_queryable(key)
+            .complete(true)
+            .await
+            .map_err(zerr)
+    };
+    let _token = peer.announce(&keys.coordinator_token()).await?;
+    let jobs = queryable(keys.jobs_next()).await?;
+    let results = queryable(keys.results_submit()).await?;
+    let texts = queryable(keys.sweeps_text()).await?;
+    let submit = queryable(keys.sweeps_submit()).await?;
+    let status = queryable(keys.sweeps_status()).await?;
+    let cancel = queryable(keys.sweeps_cancel()).await?;
+    let workers = queryable(keys.workers_list()).await?;
+    let liveliness = session
+        .liveliness()
+        .declare_subscriber(keys.worker_tokens())
+        .history(true)
+        .await
+        .map_err(zerr)?;
+
+    let mut live: BTreeSet<String> = BTreeSet::new();
+    let mut parked: Vec<(Query, ResultAck)> = Vec::new();
+    let mut announced_final: BTreeSet<String> = BTreeSet::new();
+    let mut tick = tokio::time::interval(TICK);
+    let (mut last_progress, mut last_expiry) = (Instant::now(), Instant::now());
+    let live_list = |live: &BTreeSet<String>| live.iter().cloned().collect::<Vec<_>>();
+    loop {
+        tokio::select! {
+            _ = shutdown.changed() => if *shutdown.borrow() { break },
+            Ok(query) = jobs.recv_async() => {
+                let reply = decode_query::<WorkRequest>(&query).map(|ask| encode(&state.work(ask)));
+                answer(query, reply).await;
+            }
+            Ok(query) = results.recv_async() => {
+                let outcome = HandIn::decode(&payload(&query))
+                    .map_err(|e| refused(&query, e))
+                    .and_then(|hand_in| state.hand_in(hand_in));
+                match outcome {
+                    Ok(HandInOutcome::Now(ack)) => answer(query, Ok(encode(&ack))).await,
+                    Ok(HandInOutcome::AfterFlush(ack)) => parked.push((query, ack)),
+                    Err(e) => answer(query, Err(e)).await,
+                }
+            }
+            Ok(query) = texts.recv_async() => {
+                let reply = decode_query::<SweepTextRequest>(&query)
+                    .and_then(|ask| state.sweep_text(ask))
+                    .map(|text| encode(&text));
+                answer(query, reply).await;
+            }
+            Ok(query) = submit.recv_async() => {
+                let reply = decode_query::<SubmitRequest>(&query)
+                    .and_then(|ask| state.submit(ask))
+                    .map(|s| status_reply(vec![s]));
+                answer(query, reply).await;
+            }
+            Ok(query) = status.recv_async() => {
+                let wanted = query.parameters().get("sweep").map(str::to_string);
+                let reply = state.status(wanted.as_deref(), &live_list(&live)).map(status_reply);
+                answer(query, reply).await;
+            }
+            Ok(query) = cancel.recv_async() => {
+                let reply = decode_query::<CancelRequest>(&query)
+                    .and_then(|ask| state.cancel(ask))
+                    .map(|s| status_reply(vec![s]));
+                answer(query, reply).await;
+            }
+            Ok(query) = workers.recv_async() => {
+                let reply = encode(&state.workers(&live_list(&live)));
+                answer(query, Ok(reply)).await;
+            }
+            Ok(sample) = liveliness.recv_async() => {
+                let key = sample.key_expr().as_str().to_string();
+                if let Some(worker) = keys.worker_of_token(&key) {
+                    match sample.kind() {
+                        SampleKind::Put => { live.insert(worker.to_string()); }
+                        SampleKind::Delete => {
+                            live.remove(worker);
+                            let moved = state.worker_gone(worker);
+                            if moved > 0 {
+                                eprintln!("tactbench-service: worker {worker} is gone; {moved} jobs handed to others");
+                            }
+                        }
+                    }
+                }
+            }
+            _ = tick.tick() => {
+                if state.flush(false)? {
+                    release(&mut parked).await;
+                }
+                if last_expiry.elapsed() >= EXPIRE_EVERY {
+                    last_expiry = Instant::now();
+                    let moved = state.expire_leases();
+                    if moved > 0 {
+                        eprintln!("tactbench-service: {moved} leased jobs expired; handed out again");
+                    }
+                }
+                if last_progress.elapsed() >= PROGRESS_EVERY {
+                    last_progress = Instant::now();
+                    publish_progress(peer, keys, &state, &live_list(&live), &mut announced_final).await;
+                }
+            }
+        }
+    }
+    state.flush(true)?;
+    release(&mut parked).await;
+    publish_progress(peer, keys, &state, &live_list(&live), &mut announced_final).await;
+    Ok(())
+}
+
+/// Answers every parked hand-in (their results are durable now).
+async fn release(parked: &mut Vec<(Query, ResultAck)>) {
+    for (query, ack) in parked.drain(..) {
+        answer(query, Ok(encode(&ack))).await;
+    }
+}
+
+/// Publishes the status of every running sweep, and of each finished one once.
+async fn publish_progress<C: Coordinate>(
+    peer: &Peer,
+    keys: &Keys,
+    state: &C,
+    live: &[String],
+    announced_final: &mut BTreeSet<String>,
+) {
+    for status in state.status(None, live).unwrap_or_default() {
+        let running = status.state == SweepState::Running;
+        if running || announced_final.insert(status.sweep.clone()) {
+            let _ = peer
+                .session
+                .put(keys.progress(&status.sweep), encode(&status))
+                .await;
+        }
+    }
+}

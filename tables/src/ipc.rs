@@ -1,0 +1,107 @@
+//! Arrow IPC streams: how a worker hands in record batches, and how the coordinator reads
+//! them back. Reading validates every buffer (arrow's default), so garbage is an error,
+//! never a panic, and the schema must be exactly the table's.
+
+use crate::TableError;
+use arrow_array::RecordBatch;
+use arrow_ipc::reader::StreamReader;
+use arrow_ipc::writer::StreamWriter;
+use arrow_schema::Schema;
+
+/// Encodes batches (all of `schema`) as one IPC stream.
+pub fn encode(schema: &Schema, batches: &[RecordBatch]) -> Result<Vec<u8>, TableError> {
+    let mut writer = StreamWriter::try_new(Vec::new(), schema)?;
+    for batch in batches {
+        writer.write(batch)?;
+    }
+    writer.finish()?;
+    Ok(writer.into_inner()?)
+}
+
+/// Decodes an IPC stream whose schema must equal `expected` (field names, types and
+/// nullability, in order; metadata ignored).
+pub fn decode(
+    table: &'static str,
+    bytes: &[u8],
+    expected: &Schema,
+) -> Result<Vec<RecordBatch>, TableError> {
+    let shape = |reason: String| TableError::Shape { table, reason };
+    let reader = StreamReader::try_new(bytes, None).map_err(|e| shape(e.to_string()))?;
+    let schema = reader.schema();
+    if schema.fields() != expected.fields() {
+        return Err(shape(first_difference(&schema, expected)));
+    }
+    reader
+        .into_iter()
+        .map(|batch| batch.map_err(|e| shape(e.to_string())))
+        .collect()
+}
+
+/// Names the first field where `got` differs from `want`.
+fn first_difference(got: &Schema, want: &Schema) -> String {
+    for (i, want_field) in want.fields().iter().enumerate() {
+        match got.fields().get(i) {
+            None => return format!("column {:?} is missing", want_field.name()),
+            Some(field) if field != want_field => {
+                return format!(
+                    "column {i} is {:?} {} (nullable {}), expected {:?} {} (nullable {})",
+                    field.name(),
+                    field.data_type(),
+                    field.is_nullable(),
+                    want_field.name(),
+                    want_field.data_type(),
+                    want_field.is_nullable()
+                )
+            }
+            Some(_) => {}
+        }
+    }
+    format!(
+        "{} columns, expected {}",
+        got.fields().len(),
+        want.fields().len()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{run_batch, run_schema, scene_schema};
+    use tactbench_schemas::RunRecord;
+
+    fn rows(n: usize) -> Vec<RunRecord> {
+        (0..n)
+            .map(|i| {
+                let mut r = crate::columns::sample_run(&format!("p{i}-t0"));
+                r.moves = i as u64;
+                r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn batches_round_trip_through_a_stream() {
+        let records = rows(5);
+        let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
+        let bytes = encode(&run_schema(), &[batch.clone(), batch.slice(1, 2)]).unwrap();
+        let back = decode("runs", &bytes, &run_schema()).unwrap();
+        assert_eq!(back, vec![batch.clone(), batch.slice(1, 2)]);
+    }
+
+    #[test]
+    fn a_wrong_schema_or_garbage_is_refused_without_panicking() {
+        let records = rows(2);
+        let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
+        let bytes = encode(&run_schema(), &[batch]).unwrap();
+        let err = decode("scenes", &bytes, &scene_schema()).unwrap_err();
+        assert!(err.to_string().starts_with("scenes stream: column"), "{err}");
+        for cut in [0, 7, bytes.len() / 2, bytes.len() - 9] {
+            assert!(decode("runs", &bytes[..cut], &run_schema()).is_err(), "{cut}");
+        }
+        let mut flipped = bytes.clone();
+        for i in (0..flipped.len()).step_by(97) {
+            flipped[i] ^= 0x5a;
+        }
+        let _ = decode("runs", &flipped, &run_schema());
+    }
+}
