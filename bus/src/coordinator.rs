@@ -202,6 +202,7 @@ pub async fn serve<C: Coordinate>(
             _ = tick.tick() => {
                 if state.flush(false)? {
                     release(&mut parked).await;
+                    publish_finished(peer, keys, &state, &live_list(&live), &mut announced_final).await;
                 }
                 if last_expiry.elapsed() >= EXPIRE_EVERY {
                     last_expiry = Instant::now();
@@ -227,6 +228,24 @@ pub async fn serve<C: Coordinate>(
 async fn release(parked: &mut Vec<(Query, ResultAck)>) {
     for (query, ack) in parked.drain(..) {
         answer(query, Ok(encode(&ack))).await;
+    }
+}
+
+/// Publishes at once the status of sweeps that a flush just finished.
+async fn publish_finished<C: Coordinate>(
+    peer: &Peer,
+    keys: &Keys,
+    state: &C,
+    live: &[String],
+    announced_final: &mut BTreeSet<String>,
+) {
+    for status in state.status(None, live).unwrap_or_default() {
+        if status.state != SweepState::Running && announced_final.insert(status.sweep.clone()) {
+            let _ = peer
+                .session
+                .put(keys.progress(&status.sweep), encode(&status))
+                .await;
+        }
     }
 }
 

@@ -11,18 +11,18 @@
 
 use crate::call::CallError;
 use crate::keys::Keys;
+use crate::session::Peer;
 use anyhow::{anyhow, Result};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use tactbench_schemas::messages::{
-    decode, encode, FailedJob, HandIn, HandInHeader, Lease, ResultAck, SweepText,
-    SweepTextRequest, WorkReply, WorkRequest, PROTOCOL_VERSION,
+    decode, encode, FailedJob, HandIn, HandInHeader, Lease, ResultAck, SweepText, SweepTextRequest,
+    WorkReply, WorkRequest, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tokio::sync::{mpsc, OwnedSemaphorePermit, Semaphore};
-use crate::session::Peer;
 
 /// The results of one lease, packed by the executor (Arrow IPC streams built by the
 /// worker crate; this crate only frames them).
@@ -59,7 +59,7 @@ pub struct WorkerSummary {
     pub jobs_acked: u64,
 }
 
-const IDLE: Duration = Duration::from_millis(100);
+const IDLE: Duration = Duration::from_millis(50);
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
 const SUBMIT_TIMEOUT: Duration = Duration::from_secs(30);
 /// Leases in hand at once: one running, one ready.
@@ -91,16 +91,15 @@ pub async fn serve(
         handed,
     ));
     let (to_run, runnable) = mpsc::channel::<Ready>(HELD_LEASES);
-    let runner = tokio::spawn(run_loop(
-        runnable,
-        execute,
-        options.clone(),
-        to_hand_in,
-    ));
+    let runner = tokio::spawn(run_loop(runnable, execute, options.clone(), to_hand_in));
     let jobs_run = pull_loop(session, keys, options, &stop, to_run).await;
     let drained = async {
-        runner.await.map_err(|e| anyhow!("the runner failed: {e}"))??;
-        hand_in.await.map_err(|e| anyhow!("the hand-in task failed: {e}"))
+        runner
+            .await
+            .map_err(|e| anyhow!("the runner failed: {e}"))??;
+        hand_in
+            .await
+            .map_err(|e| anyhow!("the hand-in task failed: {e}"))
     };
     match tokio::time::timeout(options.drain_timeout, drained).await {
         Ok(acked) => Ok(WorkerSummary {
@@ -134,7 +133,10 @@ async fn pull_loop(
     });
     while !stop.load(Ordering::SeqCst) {
         let slot = held.clone().acquire_owned().await.expect("never closed");
-        let reply = match session.request(&keys.jobs_next(), ask.clone(), REQUEST_TIMEOUT).await {
+        let reply = match session
+            .request(&keys.jobs_next(), ask.clone(), REQUEST_TIMEOUT)
+            .await
+        {
             Ok(bytes) => decode::<WorkReply>(&bytes),
             Err(error) => {
                 backoff.wait(&error).await;
@@ -193,7 +195,10 @@ async fn sweep_of(
         v: PROTOCOL_VERSION,
         sweep: lease.sweep.clone(),
     });
-    let fetched = match session.request(&keys.sweeps_text(), ask, REQUEST_TIMEOUT).await {
+    let fetched = match session
+        .request(&keys.sweeps_text(), ask, REQUEST_TIMEOUT)
+        .await
+    {
         Ok(bytes) => decode::<SweepText>(&bytes).map_err(|e| e.to_string()),
         Err(e) => Err(e.to_string()),
     };

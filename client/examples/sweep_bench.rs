@@ -136,7 +136,11 @@ fn direct(sweep: &Sweep, pool: &rayon::ThreadPool) -> (Duration, usize) {
     let rows: usize = pool.install(|| {
         (0..sweep.jobs())
             .into_par_iter()
-            .map(|index| execute(sweep, index, &planners, "direct", "localhost").runs.len())
+            .map(|index| {
+                execute(sweep, index, &planners, "direct", "localhost")
+                    .runs
+                    .len()
+            })
             .sum()
     });
     (started.elapsed(), rows)
@@ -152,7 +156,11 @@ fn storage(results: &Path, rows: usize) -> (f64, usize) {
     let runs = results.join("runs");
     let (mut bytes, mut most) = (0u64, 0usize);
     for sweep in std::fs::read_dir(&runs).into_iter().flatten().flatten() {
-        for dim in std::fs::read_dir(sweep.path()).into_iter().flatten().flatten() {
+        for dim in std::fs::read_dir(sweep.path())
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
             let files: Vec<_> = std::fs::read_dir(dim.path())
                 .into_iter()
                 .flatten()

@@ -131,11 +131,7 @@ async fn call(session: &Peer, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
     }
 }
 
-async fn status_of(
-    session: &Peer,
-    keys: &Keys,
-    sweep: Option<&str>,
-) -> Result<Vec<SweepStatus>> {
+async fn status_of(session: &Peer, keys: &Keys, sweep: Option<&str>) -> Result<Vec<SweepStatus>> {
     let key = match sweep {
         Some(name) => format!("{}?sweep={name}", keys.sweeps_status()),
         None => keys.sweeps_status(),

@@ -295,7 +295,10 @@ mod tests {
         assert_eq!((old.code(), old), ("version", DecodeError::Version(1)));
         assert_eq!(check_version(b"\xff\x00").unwrap_err().code(), "malformed");
         let partial = decode::<WorkRequest>(br#"{"v":2,"worker":"w"}"#).unwrap_err();
-        assert!(partial.to_string().starts_with("malformed message"), "{partial}");
+        assert!(
+            partial.to_string().starts_with("malformed message"),
+            "{partial}"
+        );
     }
 
     fn hand_in() -> HandIn {

@@ -783,6 +783,9 @@ boundary = ["open", "walled"]
     fn content_hashes_are_pinned_and_tell_texts_apart() {
         assert_eq!(content_hash(""), "cbf29ce484222325");
         assert_eq!(content_hash("a"), "af63dc4c8601ec8c");
-        assert_ne!(content_hash(GOOD), content_hash(&GOOD.replace("seed", "seed ")));
+        assert_ne!(
+            content_hash(GOOD),
+            content_hash(&GOOD.replace("seed", "seed "))
+        );
     }
 }

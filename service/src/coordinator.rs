@@ -17,6 +17,8 @@
 //! is leased and buffered, independent of the number of jobs otherwise.
 
 use crate::jobset::JobSet;
+#[cfg(test)]
+use crate::sink::write_compacted;
 use crate::sink::{compact, write_flush, Buffered};
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
 use anyhow::Result;
@@ -48,7 +50,7 @@ impl Settings {
         Settings {
             results,
             flush_rows: 200_000,
-            flush_interval: Duration::from_millis(250),
+            flush_interval: Duration::from_millis(1000),
             lease: Duration::from_secs(300),
             lease_target: Duration::from_millis(150),
             max_lease_jobs: 100_000,
@@ -422,7 +424,11 @@ impl Coordinator {
         }
         active.buffer.add_runs(checked.runs);
         active.buffer.add_scenes(checked.scenes);
-        *active.manifest.hosts.entry(header.host.clone()).or_default() += fresh;
+        *active
+            .manifest
+            .hosts
+            .entry(header.host.clone())
+            .or_default() += fresh;
         *active
             .manifest
             .workers
@@ -432,12 +438,15 @@ impl Coordinator {
         Ok(accepted)
     }
 
-    /// Whether buffered results should be flushed now.
+    /// Whether buffered results should be flushed now: enough rows, old enough, or the
+    /// last jobs of a sweep (nobody waits for a timer at the end).
     pub fn flush_due(&self) -> bool {
         self.sweeps.values().any(|a| {
             a.buffer.run_rows() >= self.settings.flush_rows
                 || a.buffered_since
                     .is_some_and(|t| t.elapsed() >= self.settings.flush_interval)
+                || (a.buffered_jobs > 0
+                    && a.manifest.done_jobs + a.buffered_jobs >= a.manifest.total_jobs)
         })
     }
 
@@ -568,11 +577,21 @@ fn check(active: &Active, hand_in: &HandIn) -> Result<Checked, String> {
     let mut failed: Vec<u64> = header.failed.iter().map(|f| f.job).collect();
     failed.sort_unstable();
     failed.dedup();
-    if failed.len() != header.failed.len() || failed.iter().any(|j| !(lease.start..lease.end).contains(j)) {
+    if failed.len() != header.failed.len()
+        || failed.iter().any(|j| !(lease.start..lease.end).contains(j))
+    {
         return Err("failed jobs repeat or lie outside the lease".into());
     }
-    let runs = with_dims("runs", ipc::decode("runs", &hand_in.runs, &run_schema()), &header.runs_dims)?;
-    let scenes = with_dims("scenes", ipc::decode("scenes", &hand_in.scenes, &scene_schema()), &header.scenes_dims)?;
+    let runs = with_dims(
+        "runs",
+        ipc::decode("runs", &hand_in.runs, &run_schema()),
+        &header.runs_dims,
+    )?;
+    let scenes = with_dims(
+        "scenes",
+        ipc::decode("scenes", &hand_in.scenes, &scene_schema()),
+        &header.scenes_dims,
+    )?;
     let jobs = lease.jobs() - failed.len() as u64;
     let planners = active.sweep.planners.len() as u64;
     let (run_rows, scene_rows) = (total_rows(&runs), total_rows(&scenes));
@@ -620,7 +639,9 @@ fn error_runs(batch: &RecordBatch) -> u64 {
     else {
         return 0;
     };
-    (0..status.len()).filter(|&i| status.value(i) == "error").count() as u64
+    (0..status.len())
+        .filter(|&i| status.value(i) == "error")
+        .count() as u64
 }
 
 /// Keeps only the rows of the lease's jobs that are open (`open[job - start]`).
@@ -635,7 +656,8 @@ fn keep_open_jobs(
         batches
             .into_iter()
             .map(|(dim, batch)| {
-                let jobs = rows::job_indices(table, &batch, &index_of).map_err(|e| e.to_string())?;
+                let jobs =
+                    rows::job_indices(table, &batch, &index_of).map_err(|e| e.to_string())?;
                 let keep = jobs
                     .iter()
                     .map(|&j| {
@@ -688,7 +710,12 @@ fn record_job_time(active: &mut Active, busy_ns: u64, jobs: u64) {
 /// Writes a sweep's buffer as one flush and commits its manifest.
 fn flush_sweep(settings: &Settings, active: &mut Active) -> Result<()> {
     let sequence = active.manifest.committed_flush + 1;
-    write_flush(&settings.results, &active.sweep.name, sequence, &active.buffer)?;
+    write_flush(
+        &settings.results,
+        &active.sweep.name,
+        sequence,
+        &active.buffer,
+    )?;
     let mut manifest = active.manifest.clone();
     manifest.committed_flush = sequence;
     manifest.done_jobs += active.buffered_jobs;
@@ -720,4 +747,370 @@ fn flush_sweep(settings: &Settings, active: &mut Active) -> Result<()> {
         active.requeue.clear();
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tactbench_schemas::messages::{FailedJob, HandInHeader};
+    use tactbench_schemas::record::SceneColumns;
+    use tactbench_schemas::{RunRecord, SceneRecord, Status};
+    use tactbench_tables::{run_batch, scene_batch};
+
+    const SWEEP: &str = r#"
+name = "unit"
+seed = 1
+trials = 3
+planners = ["bfs", "makepath"]
+[[grid]]
+dim = 2
+side = 4
+generator = ["empty", "uniform"]
+"#;
+
+    /// A coordinator on a fresh folder, removed when dropped (also when a test fails).
+    struct Fixture {
+        c: Coordinator,
+        dir: PathBuf,
+    }
+
+    impl Drop for Fixture {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+
+    fn fixture(tag: &str, lease: Duration) -> Fixture {
+        let dir = std::env::temp_dir().join(format!(
+            "tactbench-coordinator-{tag}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut settings = Settings::new(dir.clone());
+        settings.lease = lease;
+        Fixture {
+            c: Coordinator::open(settings).unwrap(),
+            dir,
+        }
+    }
+
+    fn run_row(sweep: &Sweep, job: u64, planner: &str) -> RunRecord {
+        let spec = sweep.job(job).unwrap();
+        RunRecord {
+            sweep: sweep.name.clone(),
+            dim: 2,
+            scene: SceneColumns {
+                job_id: spec.job_id,
+                point: spec.point,
+                trial: spec.trial,
+                ..Default::default()
+            },
+            planner: planner.into(),
+            planner_spec: planner.into(),
+            status: Status::Reached,
+            correct: Some(true),
+            error: None,
+            moves: 1,
+            line_moves: None,
+            search_moves: None,
+            backtrack_moves: None,
+            surface_searches: None,
+            sensed_cubes: 0,
+            memory_cubes: 0,
+            expanded: None,
+            manhattan: 1,
+            shortest: Some(1),
+            surface: 0,
+            surface_face: 0,
+            surface_start: 0,
+            bound: 1,
+            within_bound: Some(true),
+            wall_ns: 1,
+            worker: "w".into(),
+            host: "h".into(),
+            tactbench_version: "t".into(),
+        }
+    }
+
+    fn scene_row(sweep: &Sweep, job: u64) -> SceneRecord {
+        let spec = sweep.job(job).unwrap();
+        SceneRecord {
+            sweep: sweep.name.clone(),
+            dim: 2,
+            scene: SceneColumns {
+                job_id: spec.job_id,
+                point: spec.point,
+                trial: spec.trial,
+                ..Default::default()
+            },
+            start: vec![1, 1],
+            goal: vec![2, 2],
+            blocked_cubes: 0,
+            reachable: true,
+            shortest: Some(2),
+            manhattan: 2,
+            surface: 0,
+            surface_face: 0,
+            surface_start: 0,
+            gen_ns: 1,
+        }
+    }
+
+    /// The hand-in a worker would send for `lease`, with `failed` jobs failed as a whole.
+    fn hand_in(c: &Coordinator, lease: &Lease, failed: &[u64]) -> HandIn {
+        let sweep = &c.sweeps[&lease.sweep].sweep;
+        let jobs: Vec<u64> = (lease.start..lease.end)
+            .filter(|j| !failed.contains(j))
+            .collect();
+        let runs: Vec<RunRecord> = jobs
+            .iter()
+            .flat_map(|&j| sweep.planners.iter().map(move |p| run_row(sweep, j, p)))
+            .collect();
+        let scenes: Vec<SceneRecord> = jobs.iter().map(|&j| scene_row(sweep, j)).collect();
+        let runs = run_batch(&runs.iter().collect::<Vec<_>>()).unwrap();
+        let scenes = scene_batch(&scenes.iter().collect::<Vec<_>>()).unwrap();
+        let runs = ipc::encode(&run_schema(), &[runs]).unwrap();
+        let scenes = ipc::encode(&scene_schema(), &[scenes]).unwrap();
+        HandIn {
+            header: HandInHeader {
+                v: PROTOCOL_VERSION,
+                worker: "w".into(),
+                host: "h".into(),
+                lease: lease.clone(),
+                busy_ns: 1_000 * lease.jobs(),
+                failed: failed
+                    .iter()
+                    .map(|&job| FailedJob {
+                        job,
+                        error: "no scene".into(),
+                    })
+                    .collect(),
+                runs_bytes: runs.len() as u64,
+                scenes_bytes: scenes.len() as u64,
+                runs_dims: vec![2],
+                scenes_dims: vec![2],
+            },
+            runs,
+            scenes,
+        }
+    }
+
+    fn lease_of(c: &Coordinator, start: u64, end: u64) -> Lease {
+        Lease {
+            sweep: "unit".into(),
+            sweep_hash: c.sweeps["unit"].hash.clone(),
+            start,
+            end,
+        }
+    }
+
+    #[test]
+    fn leases_are_disjoint_ranges_that_grow_with_the_job_time() {
+        let mut f = fixture("ranges", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        let first = f.c.lease("a", "h", 2);
+        assert_eq!(
+            (first[0].start, first[0].end),
+            (0, 2),
+            "one job per thread at first"
+        );
+        f.c.accept(hand_in(&f.c, &first[0], &[])).unwrap();
+        // 1 µs per job: a 150 ms lease would be huge, but at most a share of what is left.
+        let second = f.c.lease("a", "h", 2);
+        assert_eq!((second[0].start, second[0].end), (2, 4));
+        let third = f.c.lease("b", "h", 2);
+        assert_eq!((third[0].start, third[0].end), (4, 6));
+        assert!(f.c.lease("c", "h", 2).is_empty());
+        assert_eq!(f.c.status(Some("unit")).unwrap()[0].leased_jobs, 4);
+    }
+
+    #[test]
+    fn duplicate_and_overlapping_hand_ins_keep_each_job_once() {
+        let mut f = fixture("dedupe", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        let whole = lease_of(&f.c, 0, 6);
+        let part =
+            f.c.accept(hand_in(&f.c, &lease_of(&f.c, 2, 4), &[]))
+                .unwrap();
+        assert_eq!(
+            (part.stored, part.duplicates, part.wait_for_flush),
+            (2, 0, true)
+        );
+        // A copy that overlaps: only jobs 0, 1, 4, 5 are new; rows are filtered by job.
+        let overlap = f.c.accept(hand_in(&f.c, &whole, &[])).unwrap();
+        assert_eq!((overlap.stored, overlap.duplicates), (4, 2));
+        f.c.flush().unwrap();
+        let again = f.c.accept(hand_in(&f.c, &whole, &[])).unwrap();
+        assert_eq!(
+            (again.stored, again.duplicates, again.wait_for_flush),
+            (0, 6, false)
+        );
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert_eq!((status.done_jobs, status.state), (6, SweepState::Completed));
+        let manifest = &f.c.sweeps["unit"].manifest;
+        assert_eq!((manifest.runs_rows, manifest.scenes_rows), (12, 6));
+    }
+
+    #[test]
+    fn hand_ins_that_do_not_fit_their_lease_are_refused_and_nothing_is_kept() {
+        let mut f = fixture("invalid", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        let lease = lease_of(&f.c, 0, 3);
+        let mut wrong_hash = hand_in(&f.c, &lease, &[]);
+        wrong_hash.header.lease.sweep_hash = "0".into();
+        let mut missing_rows = hand_in(&f.c, &lease, &[]);
+        missing_rows.header.failed.clear();
+        missing_rows = HandIn {
+            header: hand_in(&f.c, &lease_of(&f.c, 0, 4), &[]).header,
+            ..missing_rows
+        };
+        let mut swapped = hand_in(&f.c, &lease, &[]);
+        std::mem::swap(&mut swapped.runs, &mut swapped.scenes);
+        let mut outside = hand_in(&f.c, &lease, &[]);
+        outside.header.lease.end = 99;
+        let mut garbage = hand_in(&f.c, &lease, &[]);
+        garbage.runs = vec![0xff; garbage.runs.len()];
+        for (what, bad) in [
+            ("hash", wrong_hash),
+            ("rows", missing_rows),
+            ("schema", swapped),
+            ("range", outside),
+            ("garbage", garbage),
+        ] {
+            match f.c.accept(bad) {
+                Err(Refusal::Invalid(reason)) => assert!(!reason.is_empty(), "{what}"),
+                other => panic!("{what}: {other:?}"),
+            }
+        }
+        let mut unknown = hand_in(&f.c, &lease, &[]);
+        unknown.header.lease.sweep = "nope".into();
+        assert!(matches!(f.c.accept(unknown), Err(Refusal::UnknownSweep(_))));
+        assert!(
+            !f.c.has_buffered(),
+            "a refused hand-in leaves nothing behind"
+        );
+        let fine = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap();
+        assert_eq!(fine.stored, 3, "a job failed as a whole counts as done");
+    }
+
+    #[test]
+    fn jobs_of_a_lost_worker_or_an_expired_lease_go_to_others() {
+        let mut f = fixture("requeue", Duration::from_millis(1));
+        f.c.submit(SWEEP).unwrap();
+        let held = f.c.lease("lost", "h", 2);
+        assert_eq!(f.c.worker_gone("lost"), 2);
+        let retaken = f.c.lease("other", "h", 2);
+        assert_eq!(held, retaken, "the same range, first");
+        std::thread::sleep(Duration::from_millis(5));
+        assert_eq!(f.c.expire_leases(), 2);
+        // A requeued range is trimmed of jobs stored meanwhile.
+        f.c.accept(hand_in(&f.c, &lease_of(&f.c, 0, 1), &[]))
+            .unwrap();
+        let trimmed = f.c.lease("third", "h", 2);
+        assert_eq!((trimmed[0].start, trimmed[0].end), (1, 2));
+    }
+
+    #[test]
+    fn two_sweeps_take_turns() {
+        let mut f = fixture("fair", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        f.c.submit(&SWEEP.replace("name = \"unit\"", "name = \"other\""))
+            .unwrap();
+        let names: Vec<String> = (0..4)
+            .flat_map(|_| f.c.lease("w", "h", 1))
+            .map(|l| l.sweep)
+            .collect();
+        assert_eq!(names, ["other", "unit", "other", "unit"]);
+    }
+
+    #[test]
+    fn a_restart_resumes_without_handing_out_finished_jobs() {
+        let mut f = fixture("resume", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        // Jobs 0..3 are stored (job 2 failed as a whole); 3..6 never came back.
+        f.c.accept(hand_in(&f.c, &lease_of(&f.c, 0, 3), &[2]))
+            .unwrap();
+        f.c.flush().unwrap();
+        let settings = f.c.settings.clone();
+        let mut resumed = Coordinator::open(settings).unwrap();
+        assert_eq!(resumed.status(Some("unit")).unwrap()[0].done_jobs, 3);
+        let again = resumed.lease("w", "h", 10);
+        assert_eq!((again[0].start, again[0].end), (3, 6), "{again:?}");
+    }
+
+    #[test]
+    fn a_different_sweep_under_a_taken_name_is_refused() {
+        let mut f = fixture("names", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        assert!(f.c.submit(SWEEP).is_ok(), "the same text again is a no-op");
+        let err =
+            f.c.submit(&SWEEP.replace("seed = 1", "seed = 2"))
+                .unwrap_err();
+        assert!(err.contains("already exists"), "{err}");
+    }
+
+    /// Part files of a table, by name.
+    fn parts(dir: &std::path::Path, table: &str) -> Vec<String> {
+        let mut names: Vec<String> = store::part_files(dir, table, "unit")
+            .unwrap()
+            .into_iter()
+            .map(|p| p.path.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn completion_compacts_many_parts_into_one_sorted_file_and_a_crash_loses_nothing() {
+        let mut f = fixture("compact", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        // Six flushes of one job each, in reverse job order.
+        for job in (1..6).rev() {
+            f.c.accept(hand_in(&f.c, &lease_of(&f.c, job, job + 1), &[]))
+                .unwrap();
+            f.c.flush().unwrap();
+        }
+        assert_eq!(parts(&f.dir, "runs").len(), 5);
+        // A crash after the compacted files were renamed, before the manifest: on open
+        // they are uncommitted and deleted; the parts stay.
+        let (sweep, manifest) = (&f.c.sweeps["unit"].sweep, &f.c.sweeps["unit"].manifest);
+        assert_eq!(write_compacted(&f.dir, sweep, manifest).unwrap(), Some(6));
+        assert_eq!(parts(&f.dir, "runs").len(), 6);
+        let reopened = Coordinator::open(f.c.settings.clone()).unwrap();
+        assert_eq!(reopened.status(Some("unit")).unwrap()[0].done_jobs, 5);
+        assert_eq!(
+            parts(&f.dir, "runs").len(),
+            5,
+            "uncommitted compaction removed"
+        );
+        // A crash after the manifest committed the compaction, before the old parts were
+        // deleted: on open the superseded parts go, the compacted file stays.
+        let (sweep, manifest) = (&f.c.sweeps["unit"].sweep, &f.c.sweeps["unit"].manifest);
+        write_compacted(&f.dir, sweep, manifest).unwrap();
+        let mut committed = manifest.clone();
+        (committed.committed_flush, committed.superseded_below) = (6, 6);
+        save_manifest(&f.dir, &committed).unwrap();
+        let reopened = Coordinator::open(f.c.settings.clone()).unwrap();
+        assert_eq!(reopened.status(Some("unit")).unwrap()[0].done_jobs, 5);
+        assert_eq!(parts(&f.dir, "runs"), ["part-000006-000.parquet"]);
+        drop(reopened);
+        save_manifest(&f.dir, manifest).unwrap();
+        f.c.sweeps.get_mut("unit").unwrap().manifest = committed;
+        f.c.accept(hand_in(&f.c, &lease_of(&f.c, 0, 1), &[]))
+            .unwrap();
+        f.c.flush().unwrap();
+        // Two files now (the compacted one and the last flush): few enough, left alone.
+        assert_eq!(
+            parts(&f.dir, "runs"),
+            ["part-000006-000.parquet", "part-000007.parquet"]
+        );
+        let batches =
+            crate::sink::read_parquet(&f.dir.join("runs/sweep=unit/dim=2/part-000006-000.parquet"))
+                .unwrap();
+        let sweep = &f.c.sweeps["unit"].sweep;
+        let jobs = rows::job_indices("runs", &batches[0], &|id| sweep.job_index(id)).unwrap();
+        assert_eq!(jobs, [1, 1, 2, 2, 3, 3, 4, 4, 5, 5], "rows in job order");
+        let resumed = Coordinator::open(f.c.settings.clone()).unwrap();
+        assert_eq!(resumed.status(Some("unit")).unwrap()[0].done_jobs, 6);
+    }
 }

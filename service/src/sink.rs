@@ -40,6 +40,9 @@ pub const SCHEMA_VERSION: u32 = 1;
 /// Rows per row group of compacted files.
 pub const ROW_GROUP_ROWS: usize = 100_000;
 
+/// A sweep whose every partition has at most this many files is left as it is.
+pub const FEW_FILES: usize = 4;
+
 /// The most rows compaction holds in memory for one output file.
 pub const COMPACT_FILE_ROWS: u64 = 1_000_000;
 
@@ -95,6 +98,10 @@ fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties>
             .set_column_dictionary_enabled(ColumnPath::from(column), false)
             .set_column_encoding(ColumnPath::from(column), Encoding::DELTA_BINARY_PACKED);
     }
+    // One value per job: a dictionary would only cost time.
+    for column in ["job_id", "fingerprint", "scene_seed", "wall_ns", "gen_ns"] {
+        builder = builder.set_column_dictionary_enabled(ColumnPath::from(column), false);
+    }
     Ok(builder.build())
 }
 
@@ -103,7 +110,11 @@ pub fn write_file(path: &Path, batches: &[RecordBatch], sweep: &str) -> Result<(
     write_file_with(path, batches, properties(sweep, None)?)
 }
 
-fn write_file_with(path: &Path, batches: &[RecordBatch], properties: WriterProperties) -> Result<()> {
+fn write_file_with(
+    path: &Path,
+    batches: &[RecordBatch],
+    properties: WriterProperties,
+) -> Result<()> {
     let schema = batches.first().context("a results file has rows")?.schema();
     let folder = path.parent().context("a results file has a folder")?;
     std::fs::create_dir_all(folder)
@@ -158,27 +169,45 @@ pub fn write_flush(
     Ok(written)
 }
 
-/// Compacts a completed sweep: every (table, dim) partition is rewritten as files of at
-/// most [`COMPACT_FILE_ROWS`] rows in job order, under flush number
-/// `committed_flush + 1`; the manifest then commits them and marks every older file
-/// superseded, and the older files are deleted. Returns the committed manifest.
+/// Compacts a completed sweep unless every partition already has at most [`FEW_FILES`]
+/// files: every (table, dim) partition is rewritten as files of at most
+/// [`COMPACT_FILE_ROWS`] rows in job order, under flush number `committed_flush + 1`;
+/// the manifest then commits them and marks every older file superseded, and the older
+/// files are deleted. Returns the committed manifest.
 pub fn compact(results: &Path, sweep: &Sweep, manifest: &Manifest) -> Result<Manifest> {
-    let sequence = manifest.committed_flush + 1;
-    for table in ["runs", "scenes"] {
-        let mut by_dim: BTreeMap<u32, Vec<PathBuf>> = BTreeMap::new();
-        for part in part_files(results, table, &sweep.name)? {
-            by_dim.entry(part.dim).or_default().push(part.path);
-        }
-        for (dim, files) in by_dim {
-            compact_partition(results, table, sweep, dim, sequence, &files)?;
-        }
-    }
+    let Some(sequence) = write_compacted(results, sweep, manifest)? else {
+        return Ok(manifest.clone());
+    };
     let mut committed = manifest.clone();
     committed.committed_flush = sequence;
     committed.superseded_below = sequence;
     save_manifest(results, &committed)?;
     crate::store::remove_superseded(results, &committed)?;
     Ok(committed)
+}
+
+/// The first step of [`compact`]: writes the compacted files (not yet committed) and
+/// returns their flush number, or `None` when the partitions are few enough already.
+pub fn write_compacted(results: &Path, sweep: &Sweep, manifest: &Manifest) -> Result<Option<u64>> {
+    let sequence = manifest.committed_flush + 1;
+    let mut partitions = Vec::new();
+    for table in ["runs", "scenes"] {
+        let mut by_dim: BTreeMap<u32, Vec<PathBuf>> = BTreeMap::new();
+        for part in part_files(results, table, &sweep.name)? {
+            by_dim.entry(part.dim).or_default().push(part.path);
+        }
+        partitions.extend(by_dim.into_iter().map(|(dim, files)| (table, dim, files)));
+    }
+    if partitions
+        .iter()
+        .all(|(_, _, files)| files.len() <= FEW_FILES)
+    {
+        return Ok(None);
+    }
+    for (table, dim, files) in partitions {
+        compact_partition(results, table, sweep, dim, sequence, &files)?;
+    }
+    Ok(Some(sequence))
 }
 
 /// Rewrites one partition's files as chunks of whole files, each sorted by job.
@@ -223,7 +252,11 @@ fn write_sorted(
     let sorted = rows::sorted_by(&all, &jobs)?;
     let path = partition(results, table, &sweep.name, dim)
         .join(format!("part-{sequence:06}-{index:03}.parquet"));
-    write_file_with(&path, &[sorted], properties(&sweep.name, Some(ROW_GROUP_ROWS))?)
+    write_file_with(
+        &path,
+        &[sorted],
+        properties(&sweep.name, Some(ROW_GROUP_ROWS))?,
+    )
 }
 
 fn parquet_rows(path: &Path) -> Result<u64> {

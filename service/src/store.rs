@@ -212,12 +212,16 @@ fn remove_parts(results: &Path, name: &str, doomed: impl Fn(u64) -> bool) -> Res
 
 /// Deletes files of flushes the manifest has not committed.
 fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<()> {
-    remove_parts(results, &manifest.name, |seq| seq > manifest.committed_flush)
+    remove_parts(results, &manifest.name, |seq| {
+        seq > manifest.committed_flush
+    })
 }
 
 /// Deletes files that a committed compaction replaced.
 pub fn remove_superseded(results: &Path, manifest: &Manifest) -> Result<()> {
-    remove_parts(results, &manifest.name, |seq| seq < manifest.superseded_below)
+    remove_parts(results, &manifest.name, |seq| {
+        seq < manifest.superseded_below
+    })
 }
 
 /// Calls `found` with every job id in the committed scenes files of a sweep.

@@ -189,12 +189,16 @@ fn batch(columns: Vec<(&'static str, ArrayRef)>) -> Result<RecordBatch, TableErr
 
 /// The schema of runs batches (what [`run_batch`] builds).
 pub fn run_schema() -> SchemaRef {
-    run_batch(&[]).expect("an empty batch always builds").schema()
+    run_batch(&[])
+        .expect("an empty batch always builds")
+        .schema()
 }
 
 /// The schema of scenes batches (what [`scene_batch`] builds).
 pub fn scene_schema() -> SchemaRef {
-    scene_batch(&[]).expect("an empty batch always builds").schema()
+    scene_batch(&[])
+        .expect("an empty batch always builds")
+        .schema()
 }
 
 /// A runs row for tests: job `job_id`, everything else zero or empty.

@@ -94,9 +94,15 @@ mod tests {
         let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
         let bytes = encode(&run_schema(), &[batch]).unwrap();
         let err = decode("scenes", &bytes, &scene_schema()).unwrap_err();
-        assert!(err.to_string().starts_with("scenes stream: column"), "{err}");
+        assert!(
+            err.to_string().starts_with("scenes stream: column"),
+            "{err}"
+        );
         for cut in [0, 7, bytes.len() / 2, bytes.len() - 9] {
-            assert!(decode("runs", &bytes[..cut], &run_schema()).is_err(), "{cut}");
+            assert!(
+                decode("runs", &bytes[..cut], &run_schema()).is_err(),
+                "{cut}"
+            );
         }
         let mut flipped = bytes.clone();
         for i in (0..flipped.len()).step_by(97) {

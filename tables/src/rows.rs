@@ -8,7 +8,10 @@ use arrow_select::filter::filter_record_batch;
 use arrow_select::take::take_record_batch;
 
 /// The `job_id` column of a batch.
-pub fn job_ids<'b>(table: &'static str, batch: &'b RecordBatch) -> Result<&'b StringArray, TableError> {
+pub fn job_ids<'b>(
+    table: &'static str,
+    batch: &'b RecordBatch,
+) -> Result<&'b StringArray, TableError> {
     batch
         .column_by_name("job_id")
         .and_then(|c| c.as_any().downcast_ref::<StringArray>())
@@ -79,7 +82,10 @@ mod tests {
         let kept = keep_rows(&b, &[true, false, true, false]).unwrap();
         assert_eq!(job_indices("runs", &kept, &index).unwrap(), vec![3, 2]);
         let sorted = sorted_by(&b, &jobs).unwrap();
-        assert_eq!(job_indices("runs", &sorted, &index).unwrap(), vec![1, 1, 2, 3]);
+        assert_eq!(
+            job_indices("runs", &sorted, &index).unwrap(),
+            vec![1, 1, 2, 3]
+        );
         let err = job_indices("runs", &batch(&["x"]), &index).unwrap_err();
         assert!(err.to_string().contains("\"x\""), "{err}");
     }

@@ -6,6 +6,7 @@
 use crate::planners::{planner_from_spec, Planner};
 use crate::robot::Limits;
 use crate::run::{run_spec, JobKey};
+use arrow_array::RecordBatch;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -85,32 +86,55 @@ pub fn execute(
     }
 }
 
-/// Runs jobs `start..end` of a sweep in parallel (on the current rayon pool), in job
-/// order, and packs them for a hand-in.
-pub fn run_lease(sweep: &Sweep, start: u64, end: u64, worker: &str, host: &str) -> LeaseOutput {
-    let planners = sweep_planners(sweep);
-    let timed: Vec<(JobOutput, u64)> = (start..end)
-        .into_par_iter()
-        .map(|index| {
-            let started = Instant::now();
-            let output = execute(sweep, index, &planners, worker, host);
-            (output, started.elapsed().as_nanos() as u64)
-        })
-        .collect();
-    let busy_ns = timed.iter().map(|(_, ns)| ns).sum();
-    let outputs: Vec<JobOutput> = timed.into_iter().map(|(o, _)| o).collect();
-    pack(start, &outputs, busy_ns).expect("batches of valid rows always encode")
+/// Jobs run and packed together by one thread of a lease.
+const CHUNK_JOBS: u64 = 512;
+
+/// Record batches (one per dim and table) of some consecutive jobs.
+#[derive(Default)]
+struct Packed {
+    busy_ns: u64,
+    failed: Vec<FailedJob>,
+    runs: Vec<(u32, RecordBatch)>,
+    scenes: Vec<(u32, RecordBatch)>,
 }
 
-/// Packs the outputs of jobs `start..` into the two IPC streams of a hand-in, one record
-/// batch per dim.
+/// Runs jobs `start..end` of a sweep in parallel (on the current rayon pool), in chunks
+/// that each thread runs and turns into record batches, and packs them in job order for
+/// a hand-in.
+pub fn run_lease(sweep: &Sweep, start: u64, end: u64, worker: &str, host: &str) -> LeaseOutput {
+    let planners = sweep_planners(sweep);
+    let chunks: Vec<u64> = (start..end).step_by(CHUNK_JOBS as usize).collect();
+    let packed: Vec<Packed> = chunks
+        .into_par_iter()
+        .map(|from| {
+            let to = (from + CHUNK_JOBS).min(end);
+            let started = Instant::now();
+            let outputs: Vec<JobOutput> = (from..to)
+                .map(|index| execute(sweep, index, &planners, worker, host))
+                .collect();
+            let mut packed = batches(from, &outputs).expect("valid rows always make batches");
+            packed.busy_ns = started.elapsed().as_nanos() as u64;
+            packed
+        })
+        .collect();
+    encode(packed).expect("batches of the table schemas always encode")
+}
+
+/// Packs the outputs of jobs `start..` into the two IPC streams of a hand-in.
 pub fn pack(start: u64, outputs: &[JobOutput], busy_ns: u64) -> Result<LeaseOutput, TableError> {
-    let mut failed = Vec::new();
+    let mut packed = batches(start, outputs)?;
+    packed.busy_ns = busy_ns;
+    encode(vec![packed])
+}
+
+/// One record batch per dim and table for the outputs of jobs `start..`.
+fn batches(start: u64, outputs: &[JobOutput]) -> Result<Packed, TableError> {
+    let mut packed = Packed::default();
     let mut runs: BTreeMap<u32, Vec<&RunRecord>> = BTreeMap::new();
     let mut scenes: BTreeMap<u32, Vec<&SceneRecord>> = BTreeMap::new();
     for (offset, output) in outputs.iter().enumerate() {
         if let (None, Some(error)) = (&output.scene, &output.error) {
-            failed.push(FailedJob {
+            packed.failed.push(FailedJob {
                 job: start + offset as u64,
                 error: error.clone(),
             });
@@ -122,22 +146,34 @@ pub fn pack(start: u64, outputs: &[JobOutput], busy_ns: u64) -> Result<LeaseOutp
             scenes.entry(scene.dim).or_default().push(scene);
         }
     }
-    let run_batches = runs
-        .values()
-        .map(|rows| run_batch(rows))
-        .collect::<Result<Vec<_>, _>>()?;
-    let scene_batches = scenes
-        .values()
-        .map(|rows| scene_batch(rows))
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(LeaseOutput {
-        busy_ns,
-        failed,
-        runs: ipc::encode(&run_schema(), &run_batches)?,
-        runs_dims: runs.keys().copied().collect(),
-        scenes: ipc::encode(&scene_schema(), &scene_batches)?,
-        scenes_dims: scenes.keys().copied().collect(),
-    })
+    for (dim, rows) in runs {
+        packed.runs.push((dim, run_batch(&rows)?));
+    }
+    for (dim, rows) in scenes {
+        packed.scenes.push((dim, scene_batch(&rows)?));
+    }
+    Ok(packed)
+}
+
+/// The hand-in streams of packed chunks, in order.
+fn encode(chunks: Vec<Packed>) -> Result<LeaseOutput, TableError> {
+    let mut output = LeaseOutput::default();
+    let (mut runs, mut scenes) = (Vec::new(), Vec::new());
+    for chunk in chunks {
+        output.busy_ns += chunk.busy_ns;
+        output.failed.extend(chunk.failed);
+        for (dim, batch) in chunk.runs {
+            output.runs_dims.push(dim);
+            runs.push(batch);
+        }
+        for (dim, batch) in chunk.scenes {
+            output.scenes_dims.push(dim);
+            scenes.push(batch);
+        }
+    }
+    output.runs = ipc::encode(&run_schema(), &runs)?;
+    output.scenes = ipc::encode(&scene_schema(), &scenes)?;
+    Ok(output)
 }
 
 /// The executor a bus worker runs: the jobs of a lease in parallel on a rayon pool of
