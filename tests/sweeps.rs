@@ -436,3 +436,84 @@ fn shipped_examples_are_valid_sweeps() {
     assert_eq!(jobs.get("quick"), Some(&600));
     assert_eq!(jobs.get("dimensions"), Some(&3000));
 }
+
+#[test]
+fn a_200000_job_tiny_sweep_through_two_workers_stores_each_run_once() {
+    let dir = TempDir::new("big");
+    let deployment = Deployment::new("big", dir.join("results"));
+    let _service = deployment.service();
+    let sweep = dir.join("big.toml");
+    let tiny = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../examples/tiny.toml"
+    ))
+    .unwrap();
+    std::fs::write(
+        &sweep,
+        tiny.replace("name = \"tiny\"", "name = \"big\"")
+            .replace("trials = 20_000", "trials = 50_000"),
+    )
+    .unwrap();
+    let _workers: Vec<Process> = (1..=2)
+        .map(|i| deployment.worker(&format!("w{i}")))
+        .collect();
+    let submit = deployment.client(&["submit", sweep.to_str().unwrap(), "--wait"]);
+    assert!(
+        submit.status.success(),
+        "{}",
+        String::from_utf8_lossy(&submit.stderr)
+    );
+    let (jobs, planners) = (200_000, 2);
+    let runs = read_columns(
+        &deployment.results,
+        "runs",
+        "big",
+        &["job_id", "planner_spec"],
+    );
+    assert_eq!(runs.len(), jobs * planners, "runs rows");
+    let pairs: BTreeSet<&Vec<String>> = runs.iter().collect();
+    assert_eq!(pairs.len(), runs.len(), "a (job, planner) appears twice");
+    let scenes = read_columns(&deployment.results, "scenes", "big", &["job_id"]);
+    let ids: BTreeSet<&Vec<String>> = scenes.iter().collect();
+    assert_eq!((scenes.len(), ids.len()), (jobs, jobs), "scenes rows");
+    for dim in ["dim=2", "dim=3"] {
+        let files = std::fs::read_dir(deployment.results.join("runs/sweep=big").join(dim))
+            .unwrap()
+            .count();
+        assert!(files <= 4, "{dim}: {files} files after compaction");
+    }
+}
+
+/// ARCHITECTURE.md: only the `bus` crate names zenoh (in code and in manifests).
+#[test]
+fn only_the_bus_crate_names_zenoh() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut offenders = Vec::new();
+    for folder in ["schemas", "tables", "worker", "service", "client", "tests"] {
+        let mut stack = vec![root.join(folder)];
+        while let Some(path) = stack.pop() {
+            if path.is_dir() {
+                stack.extend(std::fs::read_dir(&path).unwrap().map(|e| e.unwrap().path()));
+                continue;
+            }
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if !(name.ends_with(".rs") || name == "Cargo.toml") || path.ends_with("tests/sweeps.rs")
+            {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            if text.lines().any(|l| {
+                let code = l.split("//").next().unwrap_or("");
+                code.contains("zenoh::")
+                    || code.contains("zenoh =")
+                    || code.contains("tactbench_bus::zenoh")
+            }) {
+                offenders.push(path.display().to_string());
+            }
+        }
+    }
+    assert!(
+        offenders.is_empty(),
+        "zenoh named outside bus: {offenders:?}"
+    );
+}

@@ -298,3 +298,46 @@ pub fn comparable(mut rows: Vec<std::collections::BTreeMap<String, String>>) -> 
     out.sort();
     out
 }
+
+/// The values of some string columns of a table, one tuple per row (fast enough for
+/// hundreds of thousands of rows).
+pub fn read_columns(
+    results: &Path,
+    table: &str,
+    sweep: &str,
+    columns: &[&str],
+) -> Vec<Vec<String>> {
+    let root = results.join(table).join(format!("sweep={sweep}"));
+    let mut rows = Vec::new();
+    for dim in std::fs::read_dir(&root).into_iter().flatten() {
+        for file in std::fs::read_dir(dim.unwrap().path()).unwrap() {
+            let path = file.unwrap().path();
+            if path.file_name().unwrap().to_string_lossy().starts_with('.') {
+                continue;
+            }
+            let reader =
+                ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap())
+                    .unwrap()
+                    .build()
+                    .unwrap();
+            for batch in reader {
+                let batch = batch.unwrap();
+                let arrays: Vec<&StringArray> = columns
+                    .iter()
+                    .map(|c| {
+                        batch
+                            .column_by_name(c)
+                            .and_then(|a| a.as_any().downcast_ref::<StringArray>())
+                            .unwrap_or_else(|| {
+                                panic!("{} has no string column {c}", path.display())
+                            })
+                    })
+                    .collect();
+                for i in 0..batch.num_rows() {
+                    rows.push(arrays.iter().map(|a| a.value(i).to_string()).collect());
+                }
+            }
+        }
+    }
+    rows
+}

@@ -1,0 +1,267 @@
+//! Benchmark (not a test): how many result rows per second the coordinator commits.
+//!
+//! Starts a real `tactbench-service` on TCP loopback, runs every job of a tiny sweep once
+//! in this process (real rows), packs them as hand-ins of fixed-size leases, then lets
+//! `--workers N` synthetic workers (each its own bus session) pull leases and hand in the
+//! precomputed results as fast as the coordinator takes them (up to 16 unacknowledged
+//! each, as real workers do). Reports committed rows per second: rows of the sweep
+//! divided by the time from submit until the sweep's last flush is committed.
+//!
+//! `cargo build && cargo run -p tactbench --example ingest_bench -- [--workers N] [--jobs J]`
+
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tactbench_bus::{session, Keys, Peer};
+use tactbench_schemas::messages::{
+    decode, encode, HandIn, HandInHeader, Lease, StatusReply, SubmitRequest, SweepState, WorkReply,
+    WorkRequest, PROTOCOL_VERSION,
+};
+use tactbench_schemas::sweep::Sweep;
+use tactbench_worker::job::{execute, pack, sweep_planners, JobOutput};
+
+/// Jobs per lease: synthetic workers ask for this many threads and report a job time
+/// long enough that the coordinator gives one job per thread.
+const LEASE_JOBS: u64 = 2_000;
+
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn binaries() -> PathBuf {
+    let exe = std::env::current_exe().expect("own path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/examples");
+    assert!(
+        dir.join("tactbench-service").exists(),
+        "run `cargo build` first"
+    );
+    dir.to_path_buf()
+}
+
+fn arg(name: &str, default: u64) -> u64 {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .map(|i| {
+            args.get(i + 1)
+                .and_then(|v| v.parse().ok())
+                .unwrap_or_else(|| panic!("{name} needs a number"))
+        })
+        .unwrap_or(default)
+}
+
+fn sweep_text(jobs: u64) -> String {
+    format!(
+        "name = \"ingest\"\nseed = 7\ntrials = {}\nplanners = [\"bfs\", \"makepath\"]\n\
+         [[grid]]\ndim = [2, 3]\nside = 6\ngenerator = \"uniform\"\ndensity = [0.1, 0.2]\n\
+         boundary = \"walled\"\nplacement = \"random\"\n",
+        jobs / 4
+    )
+}
+
+/// The hand-in of jobs `start..end` for `lease`.
+fn hand_in(lease: &Lease, packed: &tactbench_bus::worker::LeaseOutput, worker: &str) -> HandIn {
+    HandIn {
+        header: HandInHeader {
+            v: PROTOCOL_VERSION,
+            worker: worker.to_string(),
+            host: "ingest-bench".into(),
+            lease: lease.clone(),
+            busy_ns: lease.jobs() * 1_000_000_000,
+            failed: packed.failed.clone(),
+            runs_bytes: packed.runs.len() as u64,
+            scenes_bytes: packed.scenes.len() as u64,
+            runs_dims: packed.runs_dims.clone(),
+            scenes_dims: packed.scenes_dims.clone(),
+        },
+        runs: packed.runs.clone(),
+        scenes: packed.scenes.clone(),
+    }
+}
+
+async fn synthetic_worker(
+    peer: Peer,
+    keys: Keys,
+    name: String,
+    packed: Arc<HashMap<u64, tactbench_bus::worker::LeaseOutput>>,
+    outputs: Arc<Vec<JobOutput>>,
+) {
+    let ask = encode(&WorkRequest {
+        v: PROTOCOL_VERSION,
+        worker: name.clone(),
+        host: "ingest-bench".into(),
+        threads: LEASE_JOBS as u32,
+    });
+    let slots = Arc::new(tokio::sync::Semaphore::new(16));
+    let started = Instant::now();
+    loop {
+        let slot = slots.clone().acquire_owned().await.unwrap();
+        let reply = peer
+            .request(&keys.jobs_next(), ask.clone(), Duration::from_secs(10))
+            .await;
+        let leases = reply
+            .ok()
+            .and_then(|b| decode::<WorkReply>(&b).ok())
+            .map_or(Vec::new(), |r| r.leases);
+        let Some(lease) = leases.into_iter().next() else {
+            drop(slot);
+            if started.elapsed() > Duration::from_secs(120) {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+            continue;
+        };
+        let message = match packed
+            .get(&lease.start)
+            .filter(|_| lease.jobs() == LEASE_JOBS)
+        {
+            Some(p) => hand_in(&lease, p, &name),
+            None => {
+                let range = &outputs[lease.start as usize..lease.end as usize];
+                let jobs: Vec<_> = range.iter().map(|o| o.clone()).collect();
+                hand_in(&lease, &pack(lease.start, &jobs, 1).unwrap(), &name)
+            }
+        };
+        let (peer, key) = (peer.clone(), keys.results_submit());
+        tokio::spawn(async move {
+            let payload = message.encode();
+            while peer
+                .request(&key, payload.clone(), Duration::from_secs(30))
+                .await
+                .is_err()
+            {}
+            drop(slot);
+        });
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let workers = arg("--workers", 4);
+    let jobs = arg("--jobs", 200_000).max(4) / 4 * 4;
+    let bin = binaries();
+    let text = sweep_text(jobs);
+    let sweep = Sweep::parse(&text, &|_| Ok(())).map_err(|e| anyhow::anyhow!("{e}"))?;
+    eprintln!("running {jobs} jobs once to have real rows ...");
+    let planners = sweep_planners(&sweep);
+    let outputs: Vec<JobOutput> = (0..sweep.jobs())
+        .into_par_iter()
+        .map(|j| execute(&sweep, j, &planners, "ingest", "ingest-bench"))
+        .collect();
+    let rows: usize = outputs.iter().map(|o| o.runs.len()).sum();
+    let packed: HashMap<u64, _> = (0..jobs)
+        .step_by(LEASE_JOBS as usize)
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|start| {
+            let end = (start + LEASE_JOBS).min(jobs);
+            let range: Vec<_> = outputs[start as usize..end as usize]
+                .iter()
+                .map(|o| o.clone())
+                .collect();
+            (start, pack(start, &range, 1).unwrap())
+        })
+        .collect();
+    let scratch = std::env::temp_dir().join(format!("tactbench-ingest-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let prefix = format!("ingest-{port}");
+    let _service = Killed(
+        Command::new(bin.join("tactbench-service"))
+            .args(["--listen", &endpoint, "--prefix", &prefix, "--results"])
+            .arg(&scratch)
+            .stderr(Stdio::null())
+            .spawn()?,
+    );
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let keys = Keys::new(&prefix);
+    let outputs = Arc::new(outputs);
+    let packed = Arc::new(packed);
+    let elapsed = runtime.block_on(async {
+        let connect = |wait| session::client(std::slice::from_ref(&endpoint), wait, 2000);
+        let client = session::open(connect(true)?).await?;
+        for i in 0..workers {
+            let peer = session::open(connect(true)?).await?;
+            let (keys, packed, outputs) = (keys.clone(), packed.clone(), outputs.clone());
+            tokio::spawn(synthetic_worker(
+                peer,
+                keys,
+                format!("synthetic{i}"),
+                packed,
+                outputs,
+            ));
+        }
+        let submit = encode(&SubmitRequest {
+            v: PROTOCOL_VERSION,
+            toml: text.clone(),
+        });
+        let started = Instant::now();
+        loop {
+            if client
+                .request(
+                    &keys.sweeps_submit(),
+                    submit.clone(),
+                    Duration::from_secs(10),
+                )
+                .await
+                .is_ok()
+            {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        let started_ingest = Instant::now();
+        loop {
+            let reply = client
+                .request(&keys.sweeps_status(), Vec::new(), Duration::from_secs(10))
+                .await;
+            if let Some(status) = reply.ok().and_then(|b| decode::<StatusReply>(&b).ok()) {
+                if status
+                    .sweeps
+                    .iter()
+                    .any(|s| s.state == SweepState::Completed)
+                {
+                    break;
+                }
+            }
+            anyhow::ensure!(
+                started.elapsed() < Duration::from_secs(180),
+                "the sweep did not complete"
+            );
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        Ok::<Duration, anyhow::Error>(started_ingest.elapsed())
+    })?;
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(scratch.join("sweeps/ingest/manifest.json"))?)?;
+    anyhow::ensure!(
+        manifest["runs_rows"] == rows as u64,
+        "committed {} of {rows} rows",
+        manifest["runs_rows"]
+    );
+    println!(
+        "{} synthetic workers, {jobs} jobs, {rows} runs rows committed in {:.2} s: {:.0} rows/s",
+        workers,
+        elapsed.as_secs_f64(),
+        rows as f64 / elapsed.as_secs_f64()
+    );
+    runtime.shutdown_timeout(Duration::from_secs(1));
+    let _ = std::fs::remove_dir_all(&scratch);
+    Ok(())
+}
