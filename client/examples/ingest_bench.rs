@@ -129,8 +129,7 @@ async fn synthetic_worker(
             Some(p) => hand_in(&lease, p, &name),
             None => {
                 let range = &outputs[lease.start as usize..lease.end as usize];
-                let jobs: Vec<_> = range.iter().map(|o| o.clone()).collect();
-                hand_in(&lease, &pack(lease.start, &jobs, 1).unwrap(), &name)
+                hand_in(&lease, &pack(lease.start, range, 1).unwrap(), &name)
             }
         };
         let (peer, key) = (peer.clone(), keys.results_submit());
@@ -165,11 +164,8 @@ fn main() -> anyhow::Result<()> {
         .into_par_iter()
         .map(|start| {
             let end = (start + LEASE_JOBS).min(jobs);
-            let range: Vec<_> = outputs[start as usize..end as usize]
-                .iter()
-                .map(|o| o.clone())
-                .collect();
-            (start, pack(start, &range, 1).unwrap())
+            let range = &outputs[start as usize..end as usize];
+            (start, pack(start, range, 1).unwrap())
         })
         .collect();
     let scratch = std::env::temp_dir().join(format!("tactbench-ingest-{}", std::process::id()));
