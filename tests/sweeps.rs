@@ -517,3 +517,81 @@ fn only_the_bus_crate_names_zenoh() {
         "zenoh named outside bus: {offenders:?}"
     );
 }
+
+/// Peak resident memory of a process, in KiB (`VmHWM`).
+fn peak_rss_kib(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .expect("VmHWM in /proc/<pid>/status")
+}
+
+#[test]
+fn a_10_million_job_sweep_is_cheap_to_hold_and_what_runs_is_exact() {
+    let dir = TempDir::new("ten-million");
+    let deployment = Deployment::new("ten-million", dir.join("results"));
+    let service = deployment.service();
+    let sweep = dir.join("huge.toml");
+    let tiny = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../examples/tiny.toml"
+    ))
+    .unwrap();
+    std::fs::write(
+        &sweep,
+        tiny.replace("name = \"tiny\"", "name = \"huge\"")
+            .replace("trials = 20_000", "trials = 2_500_000"),
+    )
+    .unwrap();
+    let mut workers: Vec<Process> = (1..=2)
+        .map(|i| deployment.worker(&format!("w{i}")))
+        .collect();
+    let submitted = Instant::now();
+    assert!(deployment
+        .client(&["submit", sweep.to_str().unwrap()])
+        .status
+        .success());
+    let status = deployment.status(Some("huge")).expect("status answers");
+    assert!(
+        submitted.elapsed() < Duration::from_secs(1),
+        "status took {:?} after submit",
+        submitted.elapsed()
+    );
+    assert_eq!(status[0]["total_jobs"], 10_000_000u64);
+    wait_for(Duration::from_secs(60), "100,000 jobs are done", || {
+        deployment.done_jobs("huge") >= 100_000
+    });
+    let rss = peak_rss_kib(service.child.id());
+    eprintln!("service peak resident memory: {} MiB", rss / 1024);
+    assert!(rss <= 200 * 1024, "service peak RSS {} MiB", rss / 1024);
+    for worker in &mut workers {
+        assert!(worker.terminate(Duration::from_secs(30)).is_some());
+    }
+    let done = deployment.done_jobs("huge") as usize;
+    let scenes = read_columns(&deployment.results, "scenes", "huge", &["job_id"]);
+    let ids: BTreeSet<&Vec<String>> = scenes.iter().collect();
+    assert_eq!(
+        (scenes.len(), ids.len()),
+        (done, done),
+        "scenes of the done jobs, once each"
+    );
+    let runs = read_columns(
+        &deployment.results,
+        "runs",
+        "huge",
+        &["job_id", "planner_spec"],
+    );
+    let pairs: BTreeSet<&Vec<String>> = runs.iter().collect();
+    assert_eq!(
+        (runs.len(), pairs.len()),
+        (2 * done, 2 * done),
+        "runs of the done jobs, once each"
+    );
+    let scene_jobs: BTreeSet<&String> = scenes.iter().map(|s| &s[0]).collect();
+    assert!(
+        runs.iter().all(|r| scene_jobs.contains(&r[0])),
+        "a run without its scene"
+    );
+}
