@@ -6,7 +6,9 @@
 //! Messages are decoded here; a malformed or unknown-version message is logged and
 //! answered with an error and never reaches the state. A hand-in whose results are
 //! buffered is answered only after the flush that makes them durable: its query is
-//! parked until a tick reports a committed flush.
+//! parked, and goes with the next flush that starts; flushes are written on a blocking
+//! thread (one at a time) while the loop goes on leasing and taking hand-ins, and their
+//! parked queries are answered when the flush has committed.
 
 use crate::keys::Keys;
 use crate::session::Peer;
@@ -44,9 +46,19 @@ pub trait Coordinate: Send {
     fn workers(&self, live: &[String]) -> WorkersReply;
     /// A worker's liveliness token went away; returns the jobs handed back to the queue.
     fn worker_gone(&mut self, worker: &str) -> u64;
-    /// Flushes when due (or whenever anything is buffered, when `force`d); `Ok(true)`
-    /// when a flush committed, so parked acks may go out.
-    fn flush(&mut self, force: bool) -> Result<bool>;
+    /// Buffered results taken out to be written.
+    type Flush: Send + 'static;
+    /// A flush written (or the error that stopped it).
+    type Written: Send + 'static;
+    /// Takes what is buffered into a flush when one is due (or whenever anything is
+    /// buffered, when `force`d), unless a flush is still being written.
+    fn start_flush(&mut self, force: bool) -> Option<Self::Flush>;
+    /// Writes a flush (on a blocking thread, while the loop goes on serving).
+    fn write_flush(flush: Self::Flush) -> Self::Written;
+    /// Takes in a written flush; an error ends the loop (nothing of it is acknowledged).
+    fn finish_flush(&mut self, written: Self::Written) -> Result<()>;
+    /// Whether any accepted result is not yet in a flush.
+    fn has_buffered(&self) -> bool;
     /// Requeues the jobs of expired leases; returns how many.
     fn expire_leases(&mut self) -> u64;
 }
@@ -136,6 +148,7 @@ pub async fn serve<C: Coordinate>(
 
     let mut live: BTreeSet<String> = BTreeSet::new();
     let mut parked: Vec<(Query, ResultAck)> = Vec::new();
+    let mut flight: Option<Flight<C::Written>> = None;
     let mut announced_final: BTreeSet<String> = BTreeSet::new();
     let mut tick = tokio::time::interval(TICK);
     let (mut last_progress, mut last_expiry) = (Instant::now(), Instant::now());
@@ -199,11 +212,15 @@ pub async fn serve<C: Coordinate>(
                     }
                 }
             }
+            written = landed(&mut flight) => {
+                let acks = flight.take().map(|f| f.acks).unwrap_or_default();
+                state.finish_flush(written?)?;
+                release(acks).await;
+                publish_finished(peer, keys, &state, &live_list(&live), &mut announced_final).await;
+                start_flush(&mut state, &mut flight, &mut parked, false).await;
+            }
             _ = tick.tick() => {
-                if state.flush(false)? {
-                    release(&mut parked).await;
-                    publish_finished(peer, keys, &state, &live_list(&live), &mut announced_final).await;
-                }
+                start_flush(&mut state, &mut flight, &mut parked, false).await;
                 if last_expiry.elapsed() >= EXPIRE_EVERY {
                     last_expiry = Instant::now();
                     let moved = state.expire_leases();
@@ -218,15 +235,59 @@ pub async fn serve<C: Coordinate>(
             }
         }
     }
-    state.flush(true)?;
-    release(&mut parked).await;
+    if let Some(written) = flight.take() {
+        state.finish_flush(written.task.await?)?;
+        release(written.acks).await;
+    }
+    if let Some(flush) = state.start_flush(true) {
+        state.finish_flush(C::write_flush(flush))?;
+    }
+    release(std::mem::take(&mut parked)).await;
     publish_progress(peer, keys, &state, &live_list(&live), &mut announced_final).await;
     Ok(())
 }
 
-/// Answers every parked hand-in (their results are durable now).
-async fn release(parked: &mut Vec<(Query, ResultAck)>) {
-    for (query, ack) in parked.drain(..) {
+/// A flush being written, with the hand-ins it will make durable.
+struct Flight<W> {
+    task: tokio::task::JoinHandle<W>,
+    acks: Vec<(Query, ResultAck)>,
+}
+
+/// The written flush, once there is one in flight and it has landed.
+async fn landed<W: Send + 'static>(flight: &mut Option<Flight<W>>) -> Result<W> {
+    match flight {
+        Some(f) => (&mut f.task)
+            .await
+            .map_err(|e| anyhow!("the flush task failed: {e}")),
+        None => std::future::pending().await,
+    }
+}
+
+/// Starts a flush when one is due and none is in flight; the parked hand-ins go with it.
+/// With nothing buffered and nothing in flight, parked hand-ins (duplicates of jobs that
+/// were being flushed) are durable already and are answered.
+async fn start_flush<C: Coordinate>(
+    state: &mut C,
+    flight: &mut Option<Flight<C::Written>>,
+    parked: &mut Vec<(Query, ResultAck)>,
+    force: bool,
+) {
+    if flight.is_some() {
+        return;
+    }
+    if let Some(flush) = state.start_flush(force) {
+        *flight = Some(Flight {
+            task: tokio::task::spawn_blocking(move || C::write_flush(flush)),
+            acks: std::mem::take(parked),
+        });
+    } else if !state.has_buffered() && !parked.is_empty() {
+        release(std::mem::take(parked)).await;
+    }
+}
+
+/// Answers hand-ins whose results are durable now.
+async fn release(acks: Vec<(Query, ResultAck)>) {
+    for (query, ack) in acks {
         answer(query, Ok(encode(&ack))).await;
     }
 }

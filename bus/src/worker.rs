@@ -3,8 +3,8 @@
 //!
 //! A lease names a sweep by its content hash; the loop fetches the sweep text once
 //! (`<prefix>/sweeps/text`), checks the hash, parses it and expands the jobs itself. Work
-//! follows each worker's pace and never waits on a round trip: while one lease runs, the
-//! next one is already in hand, and hand-ins run concurrently, each retried until the
+//! follows each worker's pace and never waits on a round trip: two leases run at once on
+//! the executor's pool (the tail of one overlaps the next) while a third is in hand, and hand-ins run concurrently, each retried until the
 //! coordinator acknowledges it as durable (the session reconnects and re-declares the
 //! worker's liveliness token by itself). When `stop` is set the loop takes no new work,
 //! runs the leases it holds, hands them in, and returns.
@@ -62,10 +62,12 @@ pub struct WorkerSummary {
 const IDLE: Duration = Duration::from_millis(50);
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
 const SUBMIT_TIMEOUT: Duration = Duration::from_secs(30);
-/// Leases in hand at once: one running, one ready.
-const HELD_LEASES: usize = 2;
+/// Leases in hand at once: up to [`RUNNING_LEASES`] running, one ready.
+const HELD_LEASES: usize = 3;
+/// Leases run at once (on the one thread pool of the executor).
+const RUNNING_LEASES: usize = 2;
 /// Hand-ins waiting for their ack before the worker stops pulling.
-const MAX_UNACKED: usize = 16;
+const MAX_UNACKED: usize = 64;
 
 /// A lease ready to run, with the parsed sweep and the slot it holds.
 struct Ready {
@@ -228,42 +230,70 @@ async fn sweep_of(
     }
 }
 
-/// Runs leases one after the other (each in parallel inside the executor) and passes
-/// their results to the hand-in task.
+/// Runs up to [`RUNNING_LEASES`] leases at once (each in parallel inside the executor,
+/// on the same thread pool, so the tail of one overlaps the start of the next) and passes
+/// their results to the hand-in task as they finish.
 async fn run_loop(
     mut runnable: mpsc::Receiver<Ready>,
     execute: Executor,
     options: WorkerOptions,
     to_hand_in: mpsc::Sender<HandIn>,
 ) -> Result<()> {
-    while let Some(ready) = runnable.recv().await {
-        let run = execute.clone();
-        let (sweep, lease) = (ready.sweep.clone(), ready.lease.clone());
-        let output =
-            tokio::task::spawn_blocking(move || run(&sweep, lease.start, lease.end)).await?;
-        let message = HandIn {
-            header: HandInHeader {
-                v: PROTOCOL_VERSION,
-                worker: options.name.clone(),
-                host: options.host.clone(),
-                lease: ready.lease.clone(),
-                busy_ns: output.busy_ns,
-                failed: output.failed,
-                runs_bytes: output.runs.len() as u64,
-                scenes_bytes: output.scenes.len() as u64,
-                runs_dims: output.runs_dims,
-                scenes_dims: output.scenes_dims,
+    let mut running = tokio::task::JoinSet::new();
+    loop {
+        let room = running.len() < RUNNING_LEASES;
+        tokio::select! {
+            ready = runnable.recv(), if room => match ready {
+                Some(ready) => {
+                    let run = execute.clone();
+                    running.spawn_blocking(move || {
+                        let output = run(&ready.sweep, ready.lease.start, ready.lease.end);
+                        (ready, output)
+                    });
+                }
+                None => break,
             },
-            runs: output.runs,
-            scenes: output.scenes,
-        };
-        drop(ready);
-        to_hand_in
-            .send(message)
-            .await
-            .map_err(|_| anyhow!("the hand-in task ended early"))?;
+            Some(done) = running.join_next(), if !running.is_empty() => {
+                let (ready, output) = done?;
+                hand_over(&to_hand_in, &options, ready, output).await?;
+            }
+        }
+    }
+    while let Some(done) = running.join_next().await {
+        let (ready, output) = done?;
+        hand_over(&to_hand_in, &options, ready, output).await?;
     }
     Ok(())
+}
+
+/// Frames a lease's output as a hand-in and passes it on; frees the lease's slot.
+async fn hand_over(
+    to_hand_in: &mpsc::Sender<HandIn>,
+    options: &WorkerOptions,
+    ready: Ready,
+    output: LeaseOutput,
+) -> Result<()> {
+    let message = HandIn {
+        header: HandInHeader {
+            v: PROTOCOL_VERSION,
+            worker: options.name.clone(),
+            host: options.host.clone(),
+            lease: ready.lease.clone(),
+            busy_ns: output.busy_ns,
+            failed: output.failed,
+            runs_bytes: output.runs.len() as u64,
+            scenes_bytes: output.scenes.len() as u64,
+            runs_dims: output.runs_dims,
+            scenes_dims: output.scenes_dims,
+        },
+        runs: output.runs,
+        scenes: output.scenes,
+    };
+    drop(ready);
+    to_hand_in
+        .send(message)
+        .await
+        .map_err(|_| anyhow!("the hand-in task ended early"))
 }
 
 /// Submits hand-ins concurrently (each waits for the flush that makes it durable), each

@@ -50,7 +50,7 @@ impl Settings {
         Settings {
             results,
             flush_rows: 200_000,
-            flush_interval: Duration::from_millis(1000),
+            flush_interval: Duration::from_millis(200),
             lease: Duration::from_secs(300),
             lease_target: Duration::from_millis(150),
             max_lease_jobs: 100_000,
@@ -103,6 +103,8 @@ struct Active {
     done: JobSet,
     /// Buffered (accepted, not yet durable) job ranges.
     pending: Vec<(u64, u64)>,
+    /// Job ranges of the flush being written (not yet durable either).
+    flushing: Vec<(u64, u64)>,
     leases: BTreeMap<u64, Granted>,
     requeue: VecDeque<(u64, u64)>,
     cursor: u64,
@@ -128,6 +130,7 @@ impl Active {
             toml,
             manifest,
             pending: Vec::new(),
+            flushing: Vec::new(),
             leases: BTreeMap::new(),
             requeue: VecDeque::new(),
             cursor: 0,
@@ -147,8 +150,13 @@ impl Active {
         self.manifest.state == SweepState::Running
     }
 
+    fn flushing_jobs(&self) -> u64 {
+        self.flushing.iter().map(|(s, e)| e - s).sum()
+    }
+
     fn is_pending(&self, job: u64) -> bool {
-        self.pending.iter().any(|&(s, e)| (s..e).contains(&job))
+        let within = |&(s, e): &(u64, u64)| (s..e).contains(&job);
+        self.pending.iter().any(within) || self.flushing.iter().any(within)
     }
 
     /// Not stored, not buffered.
@@ -239,6 +247,8 @@ const ACTIVE_WORKER: Duration = Duration::from_secs(10);
 pub struct Coordinator {
     settings: Settings,
     sweeps: BTreeMap<String, Active>,
+    /// Whether a flush is being written (at most one at a time).
+    flushing: bool,
     turn: usize,
     workers: BTreeMap<String, WorkerStats>,
 }
@@ -272,6 +282,7 @@ impl Coordinator {
         Ok(Coordinator {
             settings,
             sweeps,
+            flushing: false,
             turn: 0,
             workers: BTreeMap::new(),
         })
@@ -446,7 +457,8 @@ impl Coordinator {
                 || a.buffered_since
                     .is_some_and(|t| t.elapsed() >= self.settings.flush_interval)
                 || (a.buffered_jobs > 0
-                    && a.manifest.done_jobs + a.buffered_jobs >= a.manifest.total_jobs)
+                    && a.manifest.done_jobs + a.buffered_jobs + a.flushing_jobs()
+                        >= a.manifest.total_jobs)
         })
     }
 
@@ -458,13 +470,61 @@ impl Coordinator {
     /// Writes every buffered result to Parquet and commits the manifests; compacts the
     /// sweeps this completes. After `Ok`, everything accepted so far is durable.
     pub fn flush(&mut self) -> Result<()> {
+        if let Some(job) = self.start_flush() {
+            let written = job.run();
+            self.finish_flush(written)?;
+        }
+        Ok(())
+    }
+
+    /// Takes every sweep's buffer into a [`FlushJob`] that can be written on another
+    /// thread while this coordinator goes on serving; `None` when nothing is buffered or a
+    /// flush is already being written. Until [`Coordinator::finish_flush`], the jobs in it
+    /// count as buffered (not handed out, not stored twice, not yet acknowledged).
+    pub fn start_flush(&mut self) -> Option<FlushJob> {
+        if self.flushing || !self.has_buffered() {
+            return None;
+        }
+        let mut sweeps = Vec::new();
         for active in self.sweeps.values_mut() {
-            if active.buffered_jobs == 0 {
-                continue;
+            if active.buffered_jobs > 0 {
+                sweeps.push(take_buffer(active));
             }
-            flush_sweep(&self.settings, active)?;
-            if active.manifest.state == SweepState::Completed {
-                active.manifest = compact(&self.settings.results, &active.sweep, &active.manifest)?;
+        }
+        self.flushing = true;
+        Some(FlushJob {
+            results: self.settings.results.clone(),
+            sweeps,
+        })
+    }
+
+    /// Takes in a written flush: its jobs are stored now. An error (nothing of that flush
+    /// may be acknowledged) is passed on.
+    pub fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<()> {
+        self.flushing = false;
+        for written in written? {
+            let Some(active) = self.sweeps.get_mut(&written.name) else {
+                continue;
+            };
+            let mut manifest = written.manifest;
+            if active.manifest.state == SweepState::Cancelled
+                && manifest.state == SweepState::Running
+            {
+                // Cancelled while the flush was being written: keep it cancelled.
+                manifest.state = SweepState::Cancelled;
+                manifest.finished_unix = active.manifest.finished_unix;
+                save_manifest(&self.settings.results, &manifest)?;
+            }
+            active.manifest = manifest;
+            active.runs_this_session += written.run_rows;
+            for (start, end) in std::mem::take(&mut active.flushing) {
+                (start..end).for_each(|j| {
+                    active.done.insert(j);
+                });
+            }
+            if !active.running() {
+                active.leases.clear();
+                active.requeue.clear();
             }
         }
         Ok(())
@@ -707,46 +767,79 @@ fn record_job_time(active: &mut Active, busy_ns: u64, jobs: u64) {
     active.job_ns = Some(active.job_ns.map_or(sample, |old| 0.5 * old + 0.5 * sample));
 }
 
-/// Writes a sweep's buffer as one flush and commits its manifest.
-fn flush_sweep(settings: &Settings, active: &mut Active) -> Result<()> {
-    let sequence = active.manifest.committed_flush + 1;
-    write_flush(
-        &settings.results,
-        &active.sweep.name,
-        sequence,
-        &active.buffer,
-    )?;
+/// A flush taken from the coordinator, to be written (see [`Coordinator::start_flush`]).
+pub struct FlushJob {
+    results: PathBuf,
+    sweeps: Vec<SweepFlush>,
+}
+
+/// One sweep's part of a flush: its buffer, the manifest that commits it, and the sweep
+/// (for compaction) when this flush completes it.
+struct SweepFlush {
+    buffer: Buffered,
+    manifest: Manifest,
+    completes: Option<Sweep>,
+}
+
+/// A sweep's flush, written and committed.
+pub struct Written {
+    name: String,
+    manifest: Manifest,
+    run_rows: u64,
+}
+
+impl FlushJob {
+    /// Writes the Parquet files, commits each sweep's manifest, and compacts the sweeps
+    /// this flush completes.
+    pub fn run(self) -> Result<Vec<Written>> {
+        let mut out = Vec::new();
+        for part in self.sweeps {
+            let name = part.manifest.name.clone();
+            let sequence = part.manifest.committed_flush;
+            write_flush(&self.results, &name, sequence, &part.buffer)?;
+            save_manifest(&self.results, &part.manifest)?;
+            let manifest = match &part.completes {
+                Some(sweep) => compact(&self.results, sweep, &part.manifest)?,
+                None => part.manifest,
+            };
+            out.push(Written {
+                name,
+                manifest,
+                run_rows: part.buffer.run_rows() as u64,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// Moves a sweep's buffer into a flush, with the manifest that will commit it.
+fn take_buffer(active: &mut Active) -> SweepFlush {
+    let buffer = std::mem::take(&mut active.buffer);
     let mut manifest = active.manifest.clone();
-    manifest.committed_flush = sequence;
+    manifest.committed_flush += 1;
     manifest.done_jobs += active.buffered_jobs;
-    manifest.runs_rows += active.buffer.run_rows() as u64;
-    manifest.scenes_rows += active.buffer.scene_rows() as u64;
+    manifest.runs_rows += buffer.run_rows() as u64;
+    manifest.scenes_rows += buffer.scene_rows() as u64;
     manifest.failed_runs += active.buffered_failed_runs;
     manifest
         .failed_jobs
         .extend(active.buffered_failed_jobs.drain(..));
     manifest.running_seconds = active.seconds_before + active.started.elapsed().as_secs_f64();
-    if manifest.done_jobs >= manifest.total_jobs {
+    let completes =
+        manifest.done_jobs >= manifest.total_jobs && manifest.state == SweepState::Running;
+    if completes {
         manifest.state = SweepState::Completed;
         manifest.finished_unix = Some(unix_now());
     }
-    save_manifest(&settings.results, &manifest)?;
-    active.manifest = manifest;
-    active.runs_this_session += active.buffer.run_rows() as u64;
-    for (start, end) in std::mem::take(&mut active.pending) {
-        (start..end).for_each(|j| {
-            active.done.insert(j);
-        });
-    }
-    active.buffer = Buffered::default();
+    active.flushing = std::mem::take(&mut active.pending);
     active.buffered_jobs = 0;
     active.buffered_since = None;
     active.buffered_failed_runs = 0;
-    if !active.running() {
-        active.leases.clear();
-        active.requeue.clear();
+    SweepFlush {
+        buffer,
+        manifest,
+        completes: completes.then(|| active.sweep.clone()),
     }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -30,7 +30,7 @@ struct Args {
     #[arg(long, default_value_t = 200_000)]
     flush_rows: usize,
     /// ...or after this many milliseconds, whichever comes first.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 200)]
     flush_ms: u64,
     /// Seconds a worker may hold a lease before its jobs are handed to another.
     #[arg(long, default_value_t = 300)]

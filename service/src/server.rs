@@ -2,7 +2,7 @@
 //! loop drives (the loop owns the Zenoh side: queryables, liveliness, ticks, parked acks).
 //! Here each request becomes a coordinator call and each refusal an error code.
 
-use crate::coordinator::{Coordinator, Refusal};
+use crate::coordinator::{Coordinator, FlushJob, Refusal, Written};
 use anyhow::Result;
 use tactbench_bus::coordinator::{error, Coordinate, HandInOutcome};
 use tactbench_bus::{Keys, Peer};
@@ -86,16 +86,31 @@ impl Coordinate for Coordinator {
         Coordinator::worker_gone(self, worker)
     }
 
-    fn flush(&mut self, force: bool) -> Result<bool> {
-        let due = self.flush_due() || (force && self.has_buffered());
-        if !due {
-            return Ok(false);
+    type Flush = FlushJob;
+    type Written = Result<Vec<Written>>;
+
+    fn start_flush(&mut self, force: bool) -> Option<FlushJob> {
+        let due = self.flush_due() || (force && Coordinator::has_buffered(self));
+        if due {
+            Coordinator::start_flush(self)
+        } else {
+            None
         }
-        Coordinator::flush(self).map_err(|e| {
+    }
+
+    fn write_flush(flush: FlushJob) -> Result<Vec<Written>> {
+        flush.run()
+    }
+
+    fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<()> {
+        Coordinator::finish_flush(self, written).map_err(|e| {
             eprintln!("tactbench-service: writing results failed: {e:#}; not acknowledging");
             e
-        })?;
-        Ok(true)
+        })
+    }
+
+    fn has_buffered(&self) -> bool {
+        Coordinator::has_buffered(self)
     }
 
     fn expire_leases(&mut self) -> u64 {

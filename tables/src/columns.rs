@@ -3,12 +3,12 @@
 //! the Parquet files and in no batch.
 
 use crate::TableError;
-use arrow_array::types::UInt32Type;
 use arrow_array::{
     ArrayRef, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array,
     UInt64Array,
 };
-use arrow_schema::{Field, Schema, SchemaRef};
+use arrow_buffer::{OffsetBuffer, ScalarBuffer};
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
 use std::sync::Arc;
 use tactbench_schemas::record::SceneColumns;
 use tactbench_schemas::{RunRecord, SceneRecord};
@@ -17,9 +17,20 @@ fn strings<'a>(values: impl Iterator<Item = &'a str>) -> ArrayRef {
     Arc::new(StringArray::from_iter_values(values))
 }
 
-fn lists(values: impl Iterator<Item = Vec<u32>>) -> ArrayRef {
-    Arc::new(ListArray::from_iter_primitive::<UInt32Type, _, _>(
-        values.map(|v| Some(v.into_iter().map(Some).collect::<Vec<_>>())),
+/// A list column of `u32` (child field `item`, nullable, as arrow names it), built from
+/// slices without a per-row allocation.
+fn lists<'a>(values: impl Iterator<Item = &'a [u32]>) -> ArrayRef {
+    let mut offsets = vec![0i32];
+    let mut flat = Vec::new();
+    for value in values {
+        flat.extend_from_slice(value);
+        offsets.push(i32::try_from(flat.len()).expect("list columns stay under 2^31 values"));
+    }
+    Arc::new(ListArray::new(
+        Arc::new(Field::new_list_field(DataType::UInt32, true)),
+        OffsetBuffer::new(ScalarBuffer::from(offsets)),
+        Arc::new(UInt32Array::from(flat)),
+        None,
     ))
 }
 
@@ -45,7 +56,7 @@ fn scene_columns(rows: &[&SceneColumns]) -> Vec<(&'static str, ArrayRef)> {
             "fingerprint",
             strings(rows.iter().map(|r| r.fingerprint.as_str())),
         ),
-        ("sides", lists(rows.iter().map(|r| r.sides.clone()))),
+        ("sides", lists(rows.iter().map(|r| r.sides.as_slice()))),
         (
             "cells",
             Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.cells))),
@@ -145,8 +156,8 @@ pub fn scene_batch(rows: &[&SceneRecord]) -> Result<RecordBatch, TableError> {
     let scenes: Vec<&SceneColumns> = rows.iter().map(|r| &r.scene).collect();
     let mut columns = scene_columns(&scenes);
     columns.extend([
-        ("start", lists(rows.iter().map(|r| r.start.clone()))),
-        ("goal", lists(rows.iter().map(|r| r.goal.clone()))),
+        ("start", lists(rows.iter().map(|r| r.start.as_slice()))),
+        ("goal", lists(rows.iter().map(|r| r.goal.as_slice()))),
         ("blocked_cubes", u64s(rows.iter().map(|r| r.blocked_cubes))),
         (
             "reachable",
@@ -235,5 +246,22 @@ pub(crate) fn sample_run(job_id: &str) -> RunRecord {
         worker: String::new(),
         host: String::new(),
         tactbench_version: String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::types::UInt32Type;
+
+    #[test]
+    fn list_columns_equal_arrows_own_construction() {
+        let rows: Vec<Vec<u32>> = vec![vec![1, 2], vec![], vec![3, 4, 5]];
+        let ours = lists(rows.iter().map(|r| r.as_slice()));
+        let arrows = ListArray::from_iter_primitive::<UInt32Type, _, _>(
+            rows.iter()
+                .map(|r| Some(r.iter().copied().map(Some).collect::<Vec<_>>())),
+        );
+        assert_eq!(ours.as_ref(), &arrows as &dyn arrow_array::Array);
     }
 }

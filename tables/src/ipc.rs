@@ -10,7 +10,12 @@ use arrow_schema::Schema;
 
 /// Encodes batches (all of `schema`) as one IPC stream.
 pub fn encode(schema: &Schema, batches: &[RecordBatch]) -> Result<Vec<u8>, TableError> {
-    let mut writer = StreamWriter::try_new(Vec::new(), schema)?;
+    // Sized once: a growing buffer of tens of megabytes costs copies and page faults.
+    let estimate: usize = batches
+        .iter()
+        .map(|b| b.get_array_memory_size() + 1024)
+        .sum();
+    let mut writer = StreamWriter::try_new(Vec::with_capacity(estimate + 4096), schema)?;
     for batch in batches {
         writer.write(batch)?;
     }

@@ -86,8 +86,14 @@ pub fn execute(
     }
 }
 
-/// Jobs run and packed together by one thread of a lease.
+/// The most jobs one thread of a lease runs and packs together.
 const CHUNK_JOBS: u64 = 512;
+
+/// Jobs per chunk for a lease of `jobs` on `threads` threads: at least 8 chunks per
+/// thread (so uneven jobs even out), at most [`CHUNK_JOBS`].
+fn chunk_jobs(jobs: u64, threads: usize) -> u64 {
+    (jobs / (8 * threads.max(1) as u64)).clamp(1, CHUNK_JOBS)
+}
 
 /// Record batches (one per dim and table) of some consecutive jobs.
 #[derive(Default)]
@@ -103,11 +109,12 @@ struct Packed {
 /// a hand-in.
 pub fn run_lease(sweep: &Sweep, start: u64, end: u64, worker: &str, host: &str) -> LeaseOutput {
     let planners = sweep_planners(sweep);
-    let chunks: Vec<u64> = (start..end).step_by(CHUNK_JOBS as usize).collect();
+    let chunk = chunk_jobs(end - start, rayon::current_num_threads());
+    let chunks: Vec<u64> = (start..end).step_by(chunk as usize).collect();
     let packed: Vec<Packed> = chunks
         .into_par_iter()
         .map(|from| {
-            let to = (from + CHUNK_JOBS).min(end);
+            let to = (from + chunk).min(end);
             let started = Instant::now();
             let outputs: Vec<JobOutput> = (from..to)
                 .map(|index| execute(sweep, index, &planners, worker, host))
