@@ -25,7 +25,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
+use parquet::file::properties::{EnabledStatistics, WriterProperties};
 use parquet::schema::types::ColumnPath;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -79,7 +79,11 @@ impl Buffered {
     }
 }
 
-/// Writer settings: zstd, dictionaries for the repeated strings, footer metadata.
+/// Writer settings, chosen by measurement on the tiny sweep's rows (160,000 runs rows):
+/// no dictionaries (zstd finds the repeats; 16.4 against 23.0 bytes per row, and 0.84
+/// against 1.21 µs per row to write), zstd level 3 (level 1 is 10% faster and 12%
+/// larger), min/max statistics per column chunk (page-level ones cost 25% more time),
+/// delta encoding for `point` and `trial`, and the footer metadata.
 fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties> {
     let metadata = vec![
         KeyValue::new(
@@ -91,16 +95,13 @@ fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties>
     ];
     let mut builder = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))
+        .set_dictionary_enabled(false)
+        .set_statistics_enabled(EnabledStatistics::Chunk)
         .set_key_value_metadata(Some(metadata))
         .set_max_row_group_row_count(row_group);
     for column in ["point", "trial"] {
-        builder = builder
-            .set_column_dictionary_enabled(ColumnPath::from(column), false)
-            .set_column_encoding(ColumnPath::from(column), Encoding::DELTA_BINARY_PACKED);
-    }
-    // One value per job: a dictionary would only cost time.
-    for column in ["job_id", "fingerprint", "scene_seed", "wall_ns", "gen_ns"] {
-        builder = builder.set_column_dictionary_enabled(ColumnPath::from(column), false);
+        builder =
+            builder.set_column_encoding(ColumnPath::from(column), Encoding::DELTA_BINARY_PACKED);
     }
     Ok(builder.build())
 }
