@@ -81,9 +81,11 @@ impl Buffered {
 
 /// Writer settings, chosen by measurement on the tiny sweep's rows (160,000 runs rows):
 /// no dictionaries (zstd finds the repeats; 16.4 against 23.0 bytes per row, and 0.84
-/// against 1.21 µs per row to write), zstd level 3 (level 1 is 10% faster and 12%
-/// larger), min/max statistics per column chunk (page-level ones cost 25% more time),
-/// delta encoding for `point` and `trial`, and the footer metadata.
+/// against 1.21 µs per row to write), zstd level 1 (level 3 is 12% smaller but 10%
+/// slower, and its per-column compression contexts, about 30 MB for one open file, took
+/// the service's peak memory from 150 to 200 MiB on the 10,000,000-job sweep), min/max
+/// statistics per column chunk (page-level ones cost 25% more time), delta encoding for
+/// `point` and `trial`, and the footer metadata.
 fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties> {
     let metadata = vec![
         KeyValue::new(
@@ -94,7 +96,7 @@ fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties>
         KeyValue::new("tactbench.sweep".into(), sweep.to_string()),
     ];
     let mut builder = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3)?))
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(1)?))
         .set_dictionary_enabled(false)
         .set_statistics_enabled(EnabledStatistics::Chunk)
         .set_key_value_metadata(Some(metadata))

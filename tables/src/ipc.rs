@@ -1,21 +1,30 @@
-//! Arrow IPC streams: how a worker hands in record batches, and how the coordinator reads
-//! them back. Reading validates every buffer (arrow's default), so garbage is an error,
+//! Arrow IPC streams: how a worker hands in record batches (buffers LZ4-compressed), and
+//! how the coordinator reads them back (uncompressed, LZ4 or zstd buffers). Reading validates every buffer (arrow's default), so garbage is an error,
 //! never a panic, and the schema must be exactly the table's.
 
 use crate::TableError;
 use arrow_array::RecordBatch;
 use arrow_ipc::reader::StreamReader;
-use arrow_ipc::writer::StreamWriter;
+use arrow_ipc::writer::{IpcWriteOptions, StreamWriter};
+use arrow_ipc::CompressionType;
 use arrow_schema::Schema;
 
 /// Encodes batches (all of `schema`) as one IPC stream.
 pub fn encode(schema: &Schema, batches: &[RecordBatch]) -> Result<Vec<u8>, TableError> {
-    // Sized once: a growing buffer of tens of megabytes costs copies and page faults.
+    // LZ4-compressed buffers: a fifth of the bytes on the bus and in the coordinator's
+    // memory while a hand-in waits for its flush. Sized once: a growing buffer of
+    // megabytes costs copies and page faults.
     let estimate: usize = batches
         .iter()
         .map(|b| b.get_array_memory_size() + 1024)
         .sum();
-    let mut writer = StreamWriter::try_new(Vec::with_capacity(estimate + 4096), schema)?;
+    let options =
+        IpcWriteOptions::default().try_with_compression(Some(CompressionType::LZ4_FRAME))?;
+    let mut writer = StreamWriter::try_new_with_options(
+        Vec::with_capacity(estimate / 4 + 4096),
+        schema,
+        options,
+    )?;
     for batch in batches {
         writer.write(batch)?;
     }
