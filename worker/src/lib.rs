@@ -12,6 +12,7 @@
 //! Planners are plain synchronous code; nothing here touches the bus.
 
 pub mod bitset;
+pub mod cubeset;
 pub mod frame;
 pub mod generate;
 pub mod job;

@@ -6,7 +6,7 @@
 //! that is not a face move into a free cube. What it knows beyond that is public problem
 //! data: the goal's coordinates, the box extent (the [`Frame`]) and the boundary rule.
 
-use crate::bitset::BitSet;
+use crate::cubeset::CubeSet;
 use crate::frame::Frame;
 use crate::scene::Scene;
 use std::time::{Duration, Instant};
@@ -75,10 +75,10 @@ pub struct Robot<'s> {
     /// Where the robot stood before its last step.
     previous: usize,
     /// Positions the robot has sensed from: their whole neighbourhood is in `sensed`.
-    sensed_from: BitSet,
+    sensed_from: CubeSet,
     odometer: Odometer,
-    entered: BitSet,
-    sensed: BitSet,
+    entered: CubeSet,
+    sensed: CubeSet,
     buffer: Vec<Sensed>,
     path: Option<Vec<usize>>,
     limits: Limits,
@@ -94,8 +94,8 @@ impl<'s> Robot<'s> {
     pub fn new(scene: &'s Scene, limits: Limits, record_path: bool) -> Self {
         let frame = scene.frame();
         assert!(frame.dim() <= MAX_DIM, "frames have at most {MAX_DIM} axes");
-        let mut entered = BitSet::new(frame.len());
-        entered.set(scene.start(), true);
+        let mut entered = CubeSet::new(frame.len(), frame.dim());
+        entered.insert(scene.start());
         let mut coords = [0i64; MAX_DIM];
         frame.write_coords(scene.start(), &mut coords[..frame.dim()]);
         Robot {
@@ -103,10 +103,10 @@ impl<'s> Robot<'s> {
             position: scene.start(),
             coords,
             previous: scene.start(),
-            sensed_from: BitSet::new(frame.len()),
+            sensed_from: CubeSet::new(frame.len(), frame.dim()),
             odometer: Odometer::default(),
             entered,
-            sensed: BitSet::new(scene.frame().len()),
+            sensed: CubeSet::new(scene.frame().len(), scene.frame().dim()),
             buffer: Vec::new(),
             path: record_path.then(|| vec![scene.start()]),
             limits,
@@ -160,7 +160,7 @@ impl<'s> Robot<'s> {
             });
         });
         self.odometer.sensed_cubes += fresh;
-        self.sensed_from.set(self.position, true);
+        self.sensed_from.insert(self.position);
         &self.buffer
     }
 
@@ -182,7 +182,7 @@ impl<'s> Robot<'s> {
                 });
             }
         };
-        let slab = (self.previous != self.position && self.sensed_from.get(self.previous))
+        let slab = (self.previous != self.position && self.sensed_from.contains(self.previous))
             .then(|| axis_of_step(self.scene.frame(), self.previous, self.position));
         let (frame, position, coords) = (self.scene.frame(), self.position, &self.coords);
         match slab {
@@ -193,7 +193,7 @@ impl<'s> Robot<'s> {
             None => around(frame, position, coords, None, report),
         }
         self.odometer.sensed_cubes += fresh;
-        self.sensed_from.set(self.position, true);
+        self.sensed_from.insert(self.position);
         &self.buffer
     }
 
@@ -222,10 +222,10 @@ impl<'s> Robot<'s> {
         self.odometer.moves += 1;
         match phase {
             Phase::Line => self.odometer.line_moves += 1,
-            Phase::Surface if self.entered.get(target) => self.odometer.backtrack_moves += 1,
+            Phase::Surface if self.entered.contains(target) => self.odometer.backtrack_moves += 1,
             Phase::Surface => self.odometer.search_moves += 1,
         }
-        self.entered.set(target, true);
+        self.entered.insert(target);
         self.previous = self.position;
         self.position = target;
         self.coords[axis] += if forward { 1 } else { -1 };

@@ -27,7 +27,7 @@
 use super::memory::{IndexMap, Known, Record};
 use super::registry::{canonical, param_or_default};
 use super::{Finish, Knowledge, Planner, RunContext};
-use crate::bitset::BitSet;
+use crate::cubeset::CubeSet;
 use crate::frame::{Frame, Offset};
 use crate::line::line_cubes;
 use crate::rng::{self, Rng};
@@ -130,14 +130,14 @@ struct Search<'p, 'r, 's> {
     rng: &'p mut Rng,
     frame: &'s Frame,
     record: Record,
-    visited: BitSet,
+    visited: CubeSet,
     line: Vec<usize>,
     line_index: HashMap<usize, usize>,
     near: Vec<Witness>,
     /// Cubes whose boundaryness the record has settled (`Yes` or `No` never change: the
     /// record only grows).
-    settled_yes: BitSet,
-    settled_no: BitSet,
+    settled_yes: CubeSet,
+    settled_no: CubeSet,
     sides: Vec<i64>,
     goal: Vec<i64>,
     coords: Vec<i64>,
@@ -152,15 +152,15 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         Search {
             planner,
             record: Record::new(frame, robot.outside_is_blocked()),
-            visited: BitSet::new(frame.len()),
+            visited: CubeSet::new(frame.len(), frame.dim()),
             near: frame
                 .around()
                 .iter()
                 .filter(|o| o.nonzero <= 2)
                 .map(Witness::new)
                 .collect(),
-            settled_yes: BitSet::new(frame.len()),
-            settled_no: BitSet::new(frame.len()),
+            settled_yes: CubeSet::new(frame.len(), frame.dim()),
+            settled_no: CubeSet::new(frame.len(), frame.dim()),
             sides: frame.sides().iter().map(|&s| i64::from(s)).collect(),
             coords: vec![0; frame.dim()],
             robot,
@@ -175,7 +175,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
 
     fn run(&mut self) -> Result<Finish, Halt> {
         let start = self.robot.position();
-        self.visited.set(start, true);
+        self.visited.insert(start);
         let sensed = self.robot.sense_new();
         self.record.absorb(sensed);
         let last = self.line.len() - 1;
@@ -264,10 +264,10 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
 
     /// Whether the record shows `cube` sharing an edge or face with a blocked cube.
     fn boundaryness(&mut self, cube: usize) -> Boundaryness {
-        if self.settled_yes.get(cube) {
+        if self.settled_yes.contains(cube) {
             return Boundaryness::Yes;
         }
-        if self.settled_no.get(cube) {
+        if self.settled_no.contains(cube) {
             return Boundaryness::No;
         }
         self.frame.write_coords(cube, &mut self.coords);
@@ -276,7 +276,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             let index = witness.at(cube, &self.coords, &self.sides);
             match self.record.get_or_outside(index) {
                 Known::Blocked => {
-                    self.settled_yes.set(cube, true);
+                    self.settled_yes.insert(cube);
                     return Boundaryness::Yes;
                 }
                 Known::Unknown => unknown = true,
@@ -286,7 +286,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         if unknown {
             Boundaryness::Maybe
         } else {
-            self.settled_no.set(cube, true);
+            self.settled_no.insert(cube);
             Boundaryness::No
         }
     }
@@ -313,7 +313,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             })
             .collect();
         for next in neighbours {
-            if self.visited.get(next) || self.record.get(next) != Known::Free {
+            if self.visited.contains(next) || self.record.get(next) != Known::Free {
                 continue;
             }
             match self.boundaryness(next) {
@@ -385,7 +385,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
                     let Some(next) = self.frame.step(cube, axis, forward) else {
                         continue;
                     };
-                    if self.visited.get(next) && !parent.contains_key(&next) {
+                    if self.visited.contains(next) && !parent.contains_key(&next) {
                         parent.insert(next, cube);
                         queue.push_back(next);
                     }

@@ -1,10 +1,10 @@
-//! Building blocks of sensor-based planners' memory: the record of sensed cubes and a
-//! fast hash map for sparse per-run searches.
+//! Building blocks of sensor-based planners' memory: the record of sensed cubes (dense
+//! or sparse by frame size, see [`crate::cubeset`]) and the hash map for sparse per-run
+//! searches.
 
+use crate::cubeset::CubeBytes;
 use crate::frame::Frame;
 use crate::robot::Sensed;
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 
 /// What the planner knows about one cube.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -17,7 +17,7 @@ pub enum Known {
 /// The paper's record *Cubes*: every cube the robot has sensed and whether it is free.
 /// Cubes beyond the frame follow the boundary rule, which the planner knows.
 pub struct Record {
-    state: Vec<u8>,
+    state: CubeBytes,
     known: u64,
     outside_blocked: bool,
 }
@@ -29,7 +29,7 @@ const BLOCKED: u8 = 2;
 impl Record {
     pub fn new(frame: &Frame, outside_blocked: bool) -> Self {
         Record {
-            state: vec![UNKNOWN; frame.len()],
+            state: CubeBytes::new(frame.len(), frame.dim()),
             known: 0,
             outside_blocked,
         }
@@ -38,18 +38,17 @@ impl Record {
     /// Adds what the robot just sensed.
     pub fn absorb(&mut self, sensed: &[Sensed]) {
         for s in sensed {
-            let cell = &mut self.state[s.index];
-            if *cell == UNKNOWN {
+            let value = if s.blocked { BLOCKED } else { FREE };
+            if self.state.replace(s.index, value) == UNKNOWN {
                 self.known += 1;
             }
-            *cell = if s.blocked { BLOCKED } else { FREE };
         }
     }
 
     /// What is known of a frame cube.
     #[inline]
     pub fn get(&self, index: usize) -> Known {
-        match self.state[index] {
+        match self.state.get(index) {
             FREE => Known::Free,
             BLOCKED => Known::Blocked,
             _ => Known::Unknown,
@@ -72,25 +71,4 @@ impl Record {
     }
 }
 
-/// Multiply-shift hasher for `usize` keys (cube indices): deterministic and fast.
-#[derive(Default)]
-pub struct IndexHasher(u64);
-
-impl Hasher for IndexHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x100_0000_01B3);
-        }
-    }
-
-    fn write_usize(&mut self, value: usize) {
-        self.0 = (value as u64 ^ self.0).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    }
-}
-
-/// A hash map keyed by cube index.
-pub type IndexMap<V> = HashMap<usize, V, BuildHasherDefault<IndexHasher>>;
+pub use crate::cubeset::IndexMap;
