@@ -437,23 +437,27 @@ fn shipped_examples_are_valid_sweeps() {
     assert_eq!(jobs.get("dimensions"), Some(&3000));
 }
 
-#[test]
-fn a_200000_job_tiny_sweep_through_two_workers_stores_each_run_once() {
-    let dir = TempDir::new("big");
-    let deployment = Deployment::new("big", dir.join("results"));
-    let _service = deployment.service();
-    let sweep = dir.join("big.toml");
+/// `examples/tiny.toml` under another name with `trials` trials (4 points per trial).
+fn tiny_variant(dir: &TempDir, name: &str, trials: &str) -> std::path::PathBuf {
     let tiny = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../examples/tiny.toml"
     ))
     .unwrap();
-    std::fs::write(
-        &sweep,
-        tiny.replace("name = \"tiny\"", "name = \"big\"")
-            .replace("trials = 20_000", "trials = 50_000"),
-    )
-    .unwrap();
+    let path = dir.join(&format!("{name}.toml"));
+    let text = tiny
+        .replace("name = \"tiny\"", &format!("name = {name:?}"))
+        .replace("trials = 20_000", &format!("trials = {trials}"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_200000_job_tiny_sweep_through_two_workers_stores_each_run_once() {
+    let dir = TempDir::new("big");
+    let deployment = Deployment::new("big", dir.join("results"));
+    let _service = deployment.service();
+    let sweep = tiny_variant(&dir, "big", "50_000");
     let _workers: Vec<Process> = (1..=2)
         .map(|i| deployment.worker(&format!("w{i}")))
         .collect();
@@ -533,18 +537,7 @@ fn a_10_million_job_sweep_is_cheap_to_hold_and_what_runs_is_exact() {
     let dir = TempDir::new("ten-million");
     let deployment = Deployment::new("ten-million", dir.join("results"));
     let service = deployment.service();
-    let sweep = dir.join("huge.toml");
-    let tiny = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../examples/tiny.toml"
-    ))
-    .unwrap();
-    std::fs::write(
-        &sweep,
-        tiny.replace("name = \"tiny\"", "name = \"huge\"")
-            .replace("trials = 20_000", "trials = 2_500_000"),
-    )
-    .unwrap();
+    let sweep = tiny_variant(&dir, "huge", "2_500_000");
     let mut workers: Vec<Process> = (1..=2)
         .map(|i| deployment.worker(&format!("w{i}")))
         .collect();

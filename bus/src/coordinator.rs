@@ -216,7 +216,7 @@ pub async fn serve<C: Coordinate>(
                 let acks = flight.take().map(|f| f.acks).unwrap_or_default();
                 state.finish_flush(written?)?;
                 release(acks).await;
-                publish_finished(peer, keys, &state, &live_list(&live), &mut announced_final).await;
+                publish(peer, keys, &state, &live_list(&live), &mut announced_final, false).await;
                 start_flush(&mut state, &mut flight, &mut parked, false).await;
             }
             _ = tick.tick() => {
@@ -230,7 +230,7 @@ pub async fn serve<C: Coordinate>(
                 }
                 if last_progress.elapsed() >= PROGRESS_EVERY {
                     last_progress = Instant::now();
-                    publish_progress(peer, keys, &state, &live_list(&live), &mut announced_final).await;
+                    publish(peer, keys, &state, &live_list(&live), &mut announced_final, true).await;
                 }
             }
         }
@@ -243,7 +243,15 @@ pub async fn serve<C: Coordinate>(
         state.finish_flush(C::write_flush(flush))?;
     }
     release(std::mem::take(&mut parked)).await;
-    publish_progress(peer, keys, &state, &live_list(&live), &mut announced_final).await;
+    publish(
+        peer,
+        keys,
+        &state,
+        &live_list(&live),
+        &mut announced_final,
+        true,
+    )
+    .await;
     Ok(())
 }
 
@@ -292,35 +300,20 @@ async fn release(acks: Vec<(Query, ResultAck)>) {
     }
 }
 
-/// Publishes at once the status of sweeps that a flush just finished.
-async fn publish_finished<C: Coordinate>(
+/// Publishes the status of each finished sweep once, and with `running` of every running
+/// sweep too (the periodic progress; without, right after a flush finished some).
+async fn publish<C: Coordinate>(
     peer: &Peer,
     keys: &Keys,
     state: &C,
     live: &[String],
     announced_final: &mut BTreeSet<String>,
+    running: bool,
 ) {
     for status in state.status(None, live).unwrap_or_default() {
-        if status.state != SweepState::Running && announced_final.insert(status.sweep.clone()) {
-            let _ = peer
-                .session
-                .put(keys.progress(&status.sweep), encode(&status))
-                .await;
-        }
-    }
-}
-
-/// Publishes the status of every running sweep, and of each finished one once.
-async fn publish_progress<C: Coordinate>(
-    peer: &Peer,
-    keys: &Keys,
-    state: &C,
-    live: &[String],
-    announced_final: &mut BTreeSet<String>,
-) {
-    for status in state.status(None, live).unwrap_or_default() {
-        let running = status.state == SweepState::Running;
-        if running || announced_final.insert(status.sweep.clone()) {
+        let is_running = status.state == SweepState::Running;
+        if (running && is_running) || (!is_running && announced_final.insert(status.sweep.clone()))
+        {
             let _ = peer
                 .session
                 .put(keys.progress(&status.sweep), encode(&status))
