@@ -1,28 +1,15 @@
-//! Sets of frame cubes for per-run planner and robot state, dense or sparse by frame
-//! size and dimension. A run touches a few thousand cubes; on frames of millions of
-//! cubes a bitset (or byte map) per structure costs its page faults on every run
-//! (measured: makepath at n = 6 and 7 on 2M-cell boxes took 27 and 108 µs per move dense,
-//! 8.5 and 24 µs sparse), so large frames use hash sets keyed by cube index instead,
-//! except at n ≥ 8 where each sense covers so much of the frame that dense wins, and a
-//! sparse structure turns dense once it holds [`PROMOTE_AT`] cubes (long runs). Both
-//! kinds answer exactly alike.
+//! Per-run sets and byte maps of frame cubes for the robot, the planner's record and
+//! makepath, in buffers pooled per thread. A run touches a few thousand cubes of a frame
+//! that may hold millions: a fresh frame-sized bitset or byte map per structure and run
+//! costs a memset (or page faults) of the whole frame every time, which dominated
+//! makepath's time per move in high dimensions. A pooled buffer comes back with only the
+//! entries it wrote zeroed again, so repeated runs on frames of one size (a sweep) pay
+//! neither. (Hash sets instead were slower at n = 8 and on long runs; measured in the
+//! `makepath_2m` benchmark.)
 
-use crate::bitset::BitSet;
-use std::collections::{HashMap, HashSet};
+use std::cell::RefCell;
+use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
-
-/// Frames with at most this many cubes use dense structures.
-pub const DENSE_LIMIT: usize = 1 << 22;
-
-/// From this dimension on, dense structures win whatever the frame size: a sense reports
-/// up to 3^n − 1 cubes, so a run touches a large part of any frame of the sizes allowed
-/// (measured at n = 8, side 6: 100 against 255 µs per makepath move).
-pub const DENSE_FROM_DIM: usize = 8;
-
-/// Whether per-run structures for a frame of `len` cubes in `dim` dimensions are dense.
-pub fn dense(len: usize, dim: usize) -> bool {
-    len <= DENSE_LIMIT || dim >= DENSE_FROM_DIM
-}
 
 /// Multiply-shift hasher for `usize` keys (cube indices): deterministic and fast.
 #[derive(Default)]
@@ -47,94 +34,127 @@ impl Hasher for IndexHasher {
 /// A hash map keyed by cube index.
 pub type IndexMap<V> = HashMap<usize, V, BuildHasherDefault<IndexHasher>>;
 
-/// A hash set of cube indices.
-pub type IndexSet = HashSet<usize, BuildHasherDefault<IndexHasher>>;
+/// Zeroed buffers kept per thread for the next runs: at most this many of each kind...
+const POOLED: usize = 8;
+/// ...and at most this many bytes of each kind (the newest are kept).
+const POOLED_BYTES: usize = 64 << 20;
 
-/// A sparse structure with more entries than this turns dense: a long run touches so
-/// many cubes that hashing costs more than the pages (a 1,000,000-move makepath run at
-/// n = 7 took 26.5 s sparse throughout, 5.8 s dense).
-pub const PROMOTE_AT: usize = 1 << 15;
-
-/// A set of cubes of a frame.
-pub enum CubeSet {
-    Dense(BitSet),
-    Sparse(IndexSet, usize),
+thread_local! {
+    static WORDS: RefCell<Vec<Vec<u64>>> = const { RefCell::new(Vec::new()) };
+    static BYTES: RefCell<Vec<Vec<u8>>> = const { RefCell::new(Vec::new()) };
 }
 
-impl CubeSet {
-    /// An empty set for a frame of `len` cubes in `dim` dimensions.
-    pub fn new(len: usize, dim: usize) -> Self {
-        if dense(len, dim) {
-            CubeSet::Dense(BitSet::new(len))
-        } else {
-            CubeSet::Sparse(IndexSet::default(), len)
+/// Element types with a per-thread pool of zeroed buffers.
+pub trait Poolable: Copy + Default + PartialEq + 'static {
+    fn with_pool<R>(f: impl FnOnce(&mut Vec<Vec<Self>>) -> R) -> R;
+}
+
+impl Poolable for u64 {
+    fn with_pool<R>(f: impl FnOnce(&mut Vec<Vec<u64>>) -> R) -> R {
+        WORDS.with(|pool| f(&mut pool.borrow_mut()))
+    }
+}
+
+impl Poolable for u8 {
+    fn with_pool<R>(f: impl FnOnce(&mut Vec<Vec<u8>>) -> R) -> R {
+        BYTES.with(|pool| f(&mut pool.borrow_mut()))
+    }
+}
+
+/// A zeroed buffer taken from this thread's pool (or allocated), given back when dropped
+/// with only the entries it wrote zeroed again: repeated runs on frames of one size pay
+/// neither an allocation nor a memset of the whole frame (measured: the memset was a
+/// third of makepath's time at n = 8, side 6).
+pub struct Pooled<T: Poolable> {
+    data: Vec<T>,
+    written: Vec<usize>,
+}
+
+impl<T: Poolable> Pooled<T> {
+    pub fn new(len: usize) -> Self {
+        let reused = T::with_pool(|pool| {
+            let at = pool.iter().position(|b| b.len() == len)?;
+            Some(pool.swap_remove(at))
+        });
+        Pooled {
+            data: reused.unwrap_or_else(|| vec![T::default(); len]),
+            written: Vec::new(),
         }
     }
 
     #[inline]
-    pub fn contains(&self, cube: usize) -> bool {
-        match self {
-            CubeSet::Dense(bits) => bits.get(cube),
-            CubeSet::Sparse(set, _) => set.contains(&cube),
+    pub fn get(&self, index: usize) -> T {
+        self.data[index]
+    }
+
+    /// Sets an entry; returns the previous value.
+    #[inline]
+    pub fn replace(&mut self, index: usize, value: T) -> T {
+        let old = std::mem::replace(&mut self.data[index], value);
+        if old == T::default() && value != T::default() {
+            self.written.push(index);
         }
+        old
+    }
+}
+
+impl<T: Poolable> Drop for Pooled<T> {
+    fn drop(&mut self) {
+        for &index in &self.written {
+            self.data[index] = T::default();
+        }
+        let data = std::mem::take(&mut self.data);
+        T::with_pool(|pool| {
+            pool.push(data);
+            let size = |b: &Vec<T>| b.len() * std::mem::size_of::<T>();
+            while pool.len() > POOLED || pool.iter().map(size).sum::<usize>() > POOLED_BYTES {
+                pool.remove(0);
+            }
+        });
+    }
+}
+
+/// A set of cubes of a frame (a bitset in a pooled buffer).
+pub struct CubeSet(Pooled<u64>);
+
+impl CubeSet {
+    /// An empty set for a frame of `len` cubes.
+    pub fn new(len: usize) -> Self {
+        CubeSet(Pooled::new(len.div_ceil(64)))
+    }
+
+    #[inline]
+    pub fn contains(&self, cube: usize) -> bool {
+        self.0.get(cube / 64) >> (cube % 64) & 1 == 1
     }
 
     /// Adds a cube; returns whether it was new.
     #[inline]
     pub fn insert(&mut self, cube: usize) -> bool {
-        match self {
-            CubeSet::Dense(bits) => bits.insert(cube),
-            CubeSet::Sparse(set, len) => {
-                let new = set.insert(cube);
-                if set.len() > PROMOTE_AT {
-                    let mut bits = BitSet::new(*len);
-                    set.iter().for_each(|&c| bits.set(c, true));
-                    *self = CubeSet::Dense(bits);
-                }
-                new
-            }
-        }
+        let (at, bit) = (cube / 64, 1u64 << (cube % 64));
+        let word = self.0.get(at);
+        self.0.replace(at, word | bit);
+        word & bit == 0
     }
 }
 
-/// A byte per frame cube (0 until set), dense or sparse like [`CubeSet`].
-pub enum CubeBytes {
-    Dense(Vec<u8>),
-    Sparse(IndexMap<u8>, usize),
-}
+/// A byte per frame cube, 0 until set (in a pooled buffer).
+pub struct CubeBytes(Pooled<u8>);
 
 impl CubeBytes {
-    pub fn new(len: usize, dim: usize) -> Self {
-        if dense(len, dim) {
-            CubeBytes::Dense(vec![0; len])
-        } else {
-            CubeBytes::Sparse(IndexMap::default(), len)
-        }
+    pub fn new(len: usize) -> Self {
+        CubeBytes(Pooled::new(len))
     }
 
     #[inline]
     pub fn get(&self, cube: usize) -> u8 {
-        match self {
-            CubeBytes::Dense(bytes) => bytes[cube],
-            CubeBytes::Sparse(map, _) => map.get(&cube).copied().unwrap_or(0),
-        }
+        self.0.get(cube)
     }
 
     /// Sets a cube's byte; returns the previous one.
     #[inline]
     pub fn replace(&mut self, cube: usize, value: u8) -> u8 {
-        match self {
-            CubeBytes::Dense(bytes) => std::mem::replace(&mut bytes[cube], value),
-            CubeBytes::Sparse(map, len) => {
-                let old = map.insert(cube, value).unwrap_or(0);
-                if map.len() > PROMOTE_AT {
-                    let mut bytes = vec![0; *len];
-                    map.iter().for_each(|(&c, &v)| bytes[c] = v);
-                    *self = CubeBytes::Dense(bytes);
-                }
-                old
-            }
-        }
+        self.0.replace(cube, value)
     }
 }
 
@@ -143,51 +163,42 @@ mod tests {
     use super::*;
 
     #[test]
-    fn dense_and_sparse_answer_alike() {
-        let mut dense = (
-            CubeSet::Dense(BitSet::new(1000)),
-            CubeBytes::Dense(vec![0; 1000]),
-        );
-        let mut sparse = (
-            CubeSet::Sparse(IndexSet::default(), 1000),
-            CubeBytes::Sparse(IndexMap::default(), 1000),
-        );
-        for (i, cube) in [3usize, 999, 3, 0, 512, 999].into_iter().enumerate() {
-            assert_eq!(dense.0.insert(cube), sparse.0.insert(cube), "{cube}");
-            let value = (i % 3) as u8;
-            assert_eq!(dense.1.replace(cube, value), sparse.1.replace(cube, value));
+    fn sets_and_bytes_answer_like_a_plain_set_and_array() {
+        let mut set = CubeSet::new(1000);
+        let mut bytes = CubeBytes::new(1000);
+        let mut plain = vec![0u8; 1000];
+        for (i, cube) in [3usize, 999, 3, 0, 512, 999, 64, 63]
+            .into_iter()
+            .enumerate()
+        {
+            assert_eq!(set.insert(cube), plain[cube] == 0, "{cube}");
+            let value = (i % 3) as u8 + 1;
+            assert_eq!(bytes.replace(cube, value), plain[cube]);
+            plain[cube] = value;
         }
-        for cube in 0..1000 {
-            assert_eq!(dense.0.contains(cube), sparse.0.contains(cube), "{cube}");
-            assert_eq!(dense.1.get(cube), sparse.1.get(cube), "{cube}");
+        for (cube, &value) in plain.iter().enumerate() {
+            assert_eq!(set.contains(cube), value != 0, "{cube}");
+            assert_eq!(bytes.get(cube), value, "{cube}");
         }
-        assert!(matches!(
-            CubeSet::new(DENSE_LIMIT + 1, 6),
-            CubeSet::Sparse(..)
-        ));
-        assert!(matches!(
-            CubeSet::new(DENSE_LIMIT + 1, 8),
-            CubeSet::Dense(_)
-        ));
-        assert!(matches!(
-            CubeBytes::new(DENSE_LIMIT, 6),
-            CubeBytes::Dense(_)
-        ));
     }
 
     #[test]
-    fn a_sparse_set_turns_dense_when_it_grows_and_keeps_its_contents() {
-        let len = 4 * PROMOTE_AT;
-        let mut set = CubeSet::Sparse(IndexSet::default(), len);
-        let mut bytes = CubeBytes::Sparse(IndexMap::default(), len);
-        for cube in (0..len).step_by(3) {
-            assert!(set.insert(cube));
-            assert_eq!(bytes.replace(cube, 2), 0);
+    fn pooled_buffers_come_back_zeroed() {
+        let len = 12_345;
+        {
+            let mut first = Pooled::<u8>::new(len);
+            for i in (0..len).step_by(7) {
+                first.replace(i, 3);
+            }
         }
-        assert!(matches!(set, CubeSet::Dense(_)) && matches!(bytes, CubeBytes::Dense(_)));
-        for cube in 0..len {
-            assert_eq!(set.contains(cube), cube % 3 == 0, "{cube}");
-            assert_eq!(bytes.get(cube), if cube % 3 == 0 { 2 } else { 0 }, "{cube}");
-        }
+        let again = Pooled::<u8>::new(len);
+        assert!(
+            (0..len).all(|i| again.get(i) == 0),
+            "a reused buffer is all zero"
+        );
+        let mut set = CubeSet::new(640);
+        assert!(set.insert(5) && !set.insert(5) && set.contains(5));
+        drop(set);
+        assert!(!CubeSet::new(640).contains(5), "a reused set starts empty");
     }
 }

@@ -298,28 +298,22 @@ fn limits_end_runs_with_their_own_status() {
     assert_eq!(run.runs[0].record.status, Status::TimeLimit);
 }
 
-/// Frames of millions of cubes at n = 6 and 7 keep the robot's and makepath's per-run
-/// state in hash sets (`cubeset`); makepath still passes every oracle check there, path
-/// cube by cube.
+/// Frames of millions of cubes at n = 6 and 7, run after one another on one thread so
+/// the per-run state comes from pooled buffers (`cubeset`): makepath still passes every
+/// oracle check, path cube by cube.
 #[test]
-fn sparse_run_state_on_large_frames_passes_the_oracle() {
-    use tactbench_worker::cubeset::dense;
+fn pooled_run_state_on_large_frames_passes_the_oracle() {
     use tactbench_worker::run::run_spec;
     let planners: Vec<_> = ["bfs", "makepath"]
         .iter()
         .map(|s| planner_from_spec(s).unwrap())
         .collect();
     for (dim, side) in [(6u32, 11u32), (7, 8)] {
-        for seed in [3, 4] {
+        for seed in [3, 4, 3] {
             let spec = SceneSpec {
                 seed,
                 ..generated(dim, side, Generator::Uniform { density: 0.2 })
             };
-            let frame_cubes = ((side + 2) as usize).pow(dim);
-            assert!(
-                !dense(frame_cubes, dim as usize),
-                "dim {dim}: the sparse path"
-            );
             let run = run_spec(
                 &spec,
                 &planners,

@@ -1,6 +1,5 @@
-//! Building blocks of sensor-based planners' memory: the record of sensed cubes (dense
-//! or sparse by frame size, see [`crate::cubeset`]) and the hash map for sparse per-run
-//! searches.
+//! Building blocks of sensor-based planners' memory: the record of sensed cubes (in a
+//! pooled buffer, see [`crate::cubeset`]) and the hash map for sparse per-run searches.
 
 use crate::cubeset::CubeBytes;
 use crate::frame::Frame;
@@ -29,7 +28,7 @@ const BLOCKED: u8 = 2;
 impl Record {
     pub fn new(frame: &Frame, outside_blocked: bool) -> Self {
         Record {
-            state: CubeBytes::new(frame.len(), frame.dim()),
+            state: CubeBytes::new(frame.len()),
             known: 0,
             outside_blocked,
         }
