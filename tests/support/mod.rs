@@ -204,29 +204,18 @@ pub fn wait_for(limit: Duration, what: &str, mut condition: impl FnMut() -> bool
     }
 }
 
-/// All rows of a table for a sweep, as maps from column name to a printed value.
-pub fn read_table(
-    results: &Path,
-    table: &str,
-    sweep: &str,
-) -> Vec<std::collections::BTreeMap<String, String>> {
+/// The record batches of a table's files for a sweep, each with its `dim` (from the
+/// path); hidden (temporary) files are skipped.
+pub fn table_batches(results: &Path, table: &str, sweep: &str) -> Vec<(String, RecordBatch)> {
     let root = results.join(table).join(format!("sweep={sweep}"));
-    let mut rows = Vec::new();
-    let Ok(dims) = std::fs::read_dir(&root) else {
-        return rows;
-    };
-    for dim in dims {
+    let mut out = Vec::new();
+    for dim in std::fs::read_dir(&root).into_iter().flatten() {
         let dim = dim.unwrap().path();
-        let dim_value = dim
-            .file_name()
-            .unwrap()
-            .to_string_lossy()
-            .trim_start_matches("dim=")
-            .to_string();
+        let dim_value = dim.file_name().unwrap().to_string_lossy();
+        let dim_value = dim_value.trim_start_matches("dim=").to_string();
         for file in std::fs::read_dir(&dim).unwrap() {
             let path = file.unwrap().path();
-            let name = path.file_name().unwrap().to_string_lossy().into_owned();
-            if name.starts_with('.') {
+            if path.file_name().unwrap().to_string_lossy().starts_with('.') {
                 continue;
             }
             let reader =
@@ -234,14 +223,24 @@ pub fn read_table(
                     .unwrap()
                     .build()
                     .unwrap();
-            for batch in reader {
-                let batch = batch.unwrap();
-                for i in 0..batch.num_rows() {
-                    let mut row = row_of(&batch, i);
-                    row.insert("dim".into(), dim_value.clone());
-                    rows.push(row);
-                }
-            }
+            out.extend(reader.map(|batch| (dim_value.clone(), batch.unwrap())));
+        }
+    }
+    out
+}
+
+/// All rows of a table for a sweep, as maps from column name to a printed value.
+pub fn read_table(
+    results: &Path,
+    table: &str,
+    sweep: &str,
+) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut rows = Vec::new();
+    for (dim, batch) in table_batches(results, table, sweep) {
+        for i in 0..batch.num_rows() {
+            let mut row = row_of(&batch, i);
+            row.insert("dim".into(), dim.clone());
+            rows.push(row);
         }
     }
     rows
@@ -307,36 +306,19 @@ pub fn read_columns(
     sweep: &str,
     columns: &[&str],
 ) -> Vec<Vec<String>> {
-    let root = results.join(table).join(format!("sweep={sweep}"));
     let mut rows = Vec::new();
-    for dim in std::fs::read_dir(&root).into_iter().flatten() {
-        for file in std::fs::read_dir(dim.unwrap().path()).unwrap() {
-            let path = file.unwrap().path();
-            if path.file_name().unwrap().to_string_lossy().starts_with('.') {
-                continue;
-            }
-            let reader =
-                ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap())
-                    .unwrap()
-                    .build()
-                    .unwrap();
-            for batch in reader {
-                let batch = batch.unwrap();
-                let arrays: Vec<&StringArray> = columns
-                    .iter()
-                    .map(|c| {
-                        batch
-                            .column_by_name(c)
-                            .and_then(|a| a.as_any().downcast_ref::<StringArray>())
-                            .unwrap_or_else(|| {
-                                panic!("{} has no string column {c}", path.display())
-                            })
-                    })
-                    .collect();
-                for i in 0..batch.num_rows() {
-                    rows.push(arrays.iter().map(|a| a.value(i).to_string()).collect());
-                }
-            }
+    for (_, batch) in table_batches(results, table, sweep) {
+        let arrays: Vec<&StringArray> = columns
+            .iter()
+            .map(|c| {
+                batch
+                    .column_by_name(c)
+                    .and_then(|a| a.as_any().downcast_ref::<StringArray>())
+                    .unwrap_or_else(|| panic!("{table} has no string column {c}"))
+            })
+            .collect();
+        for i in 0..batch.num_rows() {
+            rows.push(arrays.iter().map(|a| a.value(i).to_string()).collect());
         }
     }
     rows
