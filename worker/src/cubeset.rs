@@ -4,12 +4,11 @@
 //! costs a memset (or page faults) of the whole frame every time, which dominated
 //! makepath's time per move in high dimensions. A pooled buffer comes back with only the
 //! entries it wrote zeroed again, so repeated runs on frames of one size (a sweep) pay
-//! neither. A thread with no buffer of the size yet starts a run on a frame of over 4M
-//! cubes (n ≤ 7) with hash sets instead, which turn dense if they grow and, when dropped,
-//! leave a fresh (untouched, so free) buffer in the pool for the next run.
+//! neither. (Hash sets instead were slower at n = 8 and on long runs; measured in the
+//! `makepath_2m` benchmark.)
 
 use std::cell::RefCell;
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 /// Multiply-shift hasher for `usize` keys (cube indices): deterministic and fast.
@@ -34,9 +33,6 @@ impl Hasher for IndexHasher {
 
 /// A hash map keyed by cube index.
 pub type IndexMap<V> = HashMap<usize, V, BuildHasherDefault<IndexHasher>>;
-
-/// A hash set of cube indices.
-pub type IndexSet = HashSet<usize, BuildHasherDefault<IndexHasher>>;
 
 /// Zeroed buffers kept per thread for the next runs: at most this many of each kind...
 const POOLED: usize = 8;
@@ -76,31 +72,14 @@ pub struct Pooled<T: Poolable> {
 
 impl<T: Poolable> Pooled<T> {
     pub fn new(len: usize) -> Self {
-        Self::reused(len).unwrap_or_else(|| Pooled {
-            data: vec![T::default(); len],
-            written: Vec::new(),
-        })
-    }
-
-    /// A buffer of `len` from this thread's pool, if it has one.
-    pub fn reused(len: usize) -> Option<Self> {
-        let data = T::with_pool(|pool| {
+        let reused = T::with_pool(|pool| {
             let at = pool.iter().position(|b| b.len() == len)?;
             Some(pool.swap_remove(at))
-        })?;
-        Some(Pooled {
-            data,
-            written: Vec::new(),
-        })
-    }
-
-    /// Puts a fresh zeroed buffer of `len` in this thread's pool (untouched memory: its
-    /// pages cost nothing until a later run writes them).
-    pub fn donate(len: usize) {
-        drop(Pooled {
-            data: vec![T::default(); len],
-            written: Vec::new(),
         });
+        Pooled {
+            data: reused.unwrap_or_else(|| vec![T::default(); len]),
+            written: Vec::new(),
+        }
     }
 
     #[inline]
@@ -135,128 +114,47 @@ impl<T: Poolable> Drop for Pooled<T> {
     }
 }
 
-/// Frames with more cubes than this, below [`DENSE_FROM_DIM`] dimensions, start a run
-/// with hash sets when this thread has no pooled buffer for them yet: a fresh frame-sized
-/// buffer costs its page faults (cold single runs at n = 6 and 7 took 29 and 108 µs per
-/// makepath move dense, 10 and 25 µs sparse).
-pub const DENSE_LIMIT: usize = 1 << 22;
-/// From this dimension on, dense wins even cold (each sense covers much of the frame).
-pub const DENSE_FROM_DIM: usize = 8;
-/// A sparse structure with more entries than this turns dense (long runs).
-pub const PROMOTE_AT: usize = 1 << 15;
-
-fn start_sparse(len: usize, dim: usize) -> bool {
-    len > DENSE_LIMIT && dim < DENSE_FROM_DIM
-}
-
-/// A set of cubes of a frame: a bitset in a pooled buffer, or (cold, on large frames) a
-/// hash set that gives the pool a buffer for the next run when dropped.
-pub enum CubeSet {
-    Dense(Pooled<u64>),
-    Sparse(IndexSet, usize),
-}
+/// A set of cubes of a frame (a bitset in a pooled buffer).
+pub struct CubeSet(Pooled<u64>);
 
 impl CubeSet {
-    /// An empty set for a frame of `len` cubes in `dim` dimensions.
-    pub fn new(len: usize, dim: usize) -> Self {
-        let words = len.div_ceil(64);
-        match Pooled::reused(words) {
-            Some(buffer) => CubeSet::Dense(buffer),
-            None if start_sparse(len, dim) => CubeSet::Sparse(IndexSet::default(), len),
-            None => CubeSet::Dense(Pooled::new(words)),
-        }
+    /// An empty set for a frame of `len` cubes.
+    pub fn new(len: usize) -> Self {
+        CubeSet(Pooled::new(len.div_ceil(64)))
     }
 
     #[inline]
     pub fn contains(&self, cube: usize) -> bool {
-        match self {
-            CubeSet::Dense(words) => words.get(cube / 64) >> (cube % 64) & 1 == 1,
-            CubeSet::Sparse(set, _) => set.contains(&cube),
-        }
+        self.0.get(cube / 64) >> (cube % 64) & 1 == 1
     }
 
     /// Adds a cube; returns whether it was new.
     #[inline]
     pub fn insert(&mut self, cube: usize) -> bool {
-        match self {
-            CubeSet::Dense(words) => {
-                let (at, bit) = (cube / 64, 1u64 << (cube % 64));
-                let word = words.get(at);
-                words.replace(at, word | bit);
-                word & bit == 0
-            }
-            CubeSet::Sparse(set, len) => {
-                let new = set.insert(cube);
-                if set.len() > PROMOTE_AT {
-                    let cubes: Vec<usize> = set.drain().collect();
-                    let mut dense = CubeSet::Dense(Pooled::new(len.div_ceil(64)));
-                    cubes.into_iter().for_each(|c| {
-                        dense.insert(c);
-                    });
-                    *self = dense;
-                }
-                new
-            }
-        }
+        let (at, bit) = (cube / 64, 1u64 << (cube % 64));
+        let word = self.0.get(at);
+        self.0.replace(at, word | bit);
+        word & bit == 0
     }
 }
 
-impl Drop for CubeSet {
-    fn drop(&mut self) {
-        if let CubeSet::Sparse(_, len) = self {
-            Pooled::<u64>::donate(len.div_ceil(64));
-        }
-    }
-}
-
-/// A byte per frame cube, 0 until set: pooled, or sparse like [`CubeSet`].
-pub enum CubeBytes {
-    Dense(Pooled<u8>),
-    Sparse(IndexMap<u8>, usize),
-}
+/// A byte per frame cube, 0 until set (in a pooled buffer).
+pub struct CubeBytes(Pooled<u8>);
 
 impl CubeBytes {
-    pub fn new(len: usize, dim: usize) -> Self {
-        match Pooled::reused(len) {
-            Some(buffer) => CubeBytes::Dense(buffer),
-            None if start_sparse(len, dim) => CubeBytes::Sparse(IndexMap::default(), len),
-            None => CubeBytes::Dense(Pooled::new(len)),
-        }
+    pub fn new(len: usize) -> Self {
+        CubeBytes(Pooled::new(len))
     }
 
     #[inline]
     pub fn get(&self, cube: usize) -> u8 {
-        match self {
-            CubeBytes::Dense(bytes) => bytes.get(cube),
-            CubeBytes::Sparse(map, _) => map.get(&cube).copied().unwrap_or(0),
-        }
+        self.0.get(cube)
     }
 
     /// Sets a cube's byte; returns the previous one.
     #[inline]
     pub fn replace(&mut self, cube: usize, value: u8) -> u8 {
-        match self {
-            CubeBytes::Dense(bytes) => bytes.replace(cube, value),
-            CubeBytes::Sparse(map, len) => {
-                let old = map.insert(cube, value).unwrap_or(0);
-                if map.len() > PROMOTE_AT {
-                    let mut bytes = Pooled::new(*len);
-                    map.drain().for_each(|(c, v)| {
-                        bytes.replace(c, v);
-                    });
-                    *self = CubeBytes::Dense(bytes);
-                }
-                old
-            }
-        }
-    }
-}
-
-impl Drop for CubeBytes {
-    fn drop(&mut self) {
-        if let CubeBytes::Sparse(_, len) = self {
-            Pooled::<u8>::donate(*len);
-        }
+        self.0.replace(cube, value)
     }
 }
 
@@ -266,8 +164,8 @@ mod tests {
 
     #[test]
     fn sets_and_bytes_answer_like_a_plain_set_and_array() {
-        let mut set = CubeSet::new(1000, 2);
-        let mut bytes = CubeBytes::new(1000, 2);
+        let mut set = CubeSet::new(1000);
+        let mut bytes = CubeBytes::new(1000);
         let mut plain = vec![0u8; 1000];
         for (i, cube) in [3usize, 999, 3, 0, 512, 999, 64, 63]
             .into_iter()
@@ -298,39 +196,9 @@ mod tests {
             (0..len).all(|i| again.get(i) == 0),
             "a reused buffer is all zero"
         );
-        let mut set = CubeSet::new(640, 2);
+        let mut set = CubeSet::new(640);
         assert!(set.insert(5) && !set.insert(5) && set.contains(5));
         drop(set);
-        assert!(
-            !CubeSet::new(640, 2).contains(5),
-            "a reused set starts empty"
-        );
-    }
-
-    #[test]
-    fn a_cold_large_frame_starts_sparse_turns_dense_and_leaves_a_buffer() {
-        let len = DENSE_LIMIT + 64;
-        let mut set = CubeSet::new(len, 6);
-        assert!(matches!(set, CubeSet::Sparse(..)), "no pooled buffer yet");
-        for cube in (0..len).step_by(len / (2 * PROMOTE_AT)) {
-            assert!(set.insert(cube));
-        }
-        assert!(matches!(set, CubeSet::Dense(_)), "promoted when it grew");
-        assert!(set.contains(0) && !set.contains(1));
-        drop(set);
-        let again = CubeSet::new(len, 6);
-        assert!(
-            matches!(again, CubeSet::Dense(_)),
-            "the next run reuses the buffer"
-        );
-        assert!(!again.contains(0), "and starts empty");
-        drop(again);
-        let bytes = CubeBytes::new(len + 1, 7);
-        assert!(matches!(bytes, CubeBytes::Sparse(..)));
-        drop(bytes);
-        assert!(
-            matches!(CubeBytes::new(len + 1, 7), CubeBytes::Dense(_)),
-            "donated"
-        );
+        assert!(!CubeSet::new(640).contains(5), "a reused set starts empty");
     }
 }

@@ -94,7 +94,7 @@ impl<'s> Robot<'s> {
     pub fn new(scene: &'s Scene, limits: Limits, record_path: bool) -> Self {
         let frame = scene.frame();
         assert!(frame.dim() <= MAX_DIM, "frames have at most {MAX_DIM} axes");
-        let mut entered = CubeSet::new(frame.len(), frame.dim());
+        let mut entered = CubeSet::new(frame.len());
         entered.insert(scene.start());
         let mut coords = [0i64; MAX_DIM];
         frame.write_coords(scene.start(), &mut coords[..frame.dim()]);
@@ -103,10 +103,10 @@ impl<'s> Robot<'s> {
             position: scene.start(),
             coords,
             previous: scene.start(),
-            sensed_from: CubeSet::new(frame.len(), frame.dim()),
+            sensed_from: CubeSet::new(frame.len()),
             odometer: Odometer::default(),
             entered,
-            sensed: CubeSet::new(scene.frame().len(), scene.frame().dim()),
+            sensed: CubeSet::new(scene.frame().len()),
             buffer: Vec::new(),
             path: record_path.then(|| vec![scene.start()]),
             limits,

@@ -152,15 +152,15 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         Search {
             planner,
             record: Record::new(frame, robot.outside_is_blocked()),
-            visited: CubeSet::new(frame.len(), frame.dim()),
+            visited: CubeSet::new(frame.len()),
             near: frame
                 .around()
                 .iter()
                 .filter(|o| o.nonzero <= 2)
                 .map(Witness::new)
                 .collect(),
-            settled_yes: CubeSet::new(frame.len(), frame.dim()),
-            settled_no: CubeSet::new(frame.len(), frame.dim()),
+            settled_yes: CubeSet::new(frame.len()),
+            settled_no: CubeSet::new(frame.len()),
             sides: frame.sides().iter().map(|&s| i64::from(s)).collect(),
             coords: vec![0; frame.dim()],
             robot,

@@ -28,7 +28,7 @@ const BLOCKED: u8 = 2;
 impl Record {
     pub fn new(frame: &Frame, outside_blocked: bool) -> Self {
         Record {
-            state: CubeBytes::new(frame.len(), frame.dim()),
+            state: CubeBytes::new(frame.len()),
             known: 0,
             outside_blocked,
         }
