@@ -887,17 +887,22 @@ generator = ["empty", "uniform"]
         }
     }
 
-    fn run_row(sweep: &Sweep, job: u64, planner: &str) -> RunRecord {
+    /// The scene columns of job `job` that the coordinator reads (`job_id` and its parts).
+    fn columns_of(sweep: &Sweep, job: u64) -> SceneColumns {
         let spec = sweep.job(job).unwrap();
+        SceneColumns {
+            job_id: spec.job_id,
+            point: spec.point,
+            trial: spec.trial,
+            ..Default::default()
+        }
+    }
+
+    fn run_row(sweep: &Sweep, job: u64, planner: &str) -> RunRecord {
         RunRecord {
             sweep: sweep.name.clone(),
             dim: 2,
-            scene: SceneColumns {
-                job_id: spec.job_id,
-                point: spec.point,
-                trial: spec.trial,
-                ..Default::default()
-            },
+            scene: columns_of(sweep, job),
             planner: planner.into(),
             planner_spec: planner.into(),
             status: Status::Reached,
@@ -926,16 +931,10 @@ generator = ["empty", "uniform"]
     }
 
     fn scene_row(sweep: &Sweep, job: u64) -> SceneRecord {
-        let spec = sweep.job(job).unwrap();
         SceneRecord {
             sweep: sweep.name.clone(),
             dim: 2,
-            scene: SceneColumns {
-                job_id: spec.job_id,
-                point: spec.point,
-                trial: spec.trial,
-                ..Default::default()
-            },
+            scene: columns_of(sweep, job),
             start: vec![1, 1],
             goal: vec![2, 2],
             blocked_cubes: 0,
