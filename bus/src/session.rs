@@ -141,3 +141,46 @@ pub async fn open(config: Config) -> Result<Peer> {
     })?;
     Ok(Peer { session })
 }
+
+/// Whether an endpoint (`proto/host:port[#...]`) names this machine: a loopback address
+/// or `localhost`. Host names are not resolved.
+pub fn is_loopback(endpoint: &str) -> bool {
+    let address = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    let address = address.split(['#', '?']).next().unwrap_or(address);
+    let host = match address.rsplit_once(':') {
+        Some((host, port)) if port.chars().all(|c| c.is_ascii_digit()) => host,
+        _ => address,
+    };
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host.eq_ignore_ascii_case("localhost")
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_loopback;
+
+    #[test]
+    fn loopback_endpoints_are_told_from_others() {
+        for local in [
+            "tcp/127.0.0.1:7447",
+            "tcp/127.3.2.1:1",
+            "tcp/[::1]:7447",
+            "tcp/localhost:7447",
+            "tls/localhost:7447",
+            "udp/127.0.0.1:7447#iface=lo",
+        ] {
+            assert!(is_loopback(local), "{local}");
+        }
+        for remote in [
+            "tcp/10.0.0.2:7447",
+            "tcp/[fe80::1]:7447",
+            "tcp/coordinator.lab:7447",
+            "tcp/0.0.0.0:7447",
+        ] {
+            assert!(!is_loopback(remote), "{remote}");
+        }
+    }
+}

@@ -21,11 +21,13 @@ use tactbench_schemas::messages::{
     WorkRequest, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::Sweep;
-use tactbench_worker::job::{execute, pack, sweep_planners, JobOutput};
+use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
 
 /// Jobs per lease: synthetic workers ask for this many threads and report a job time
 /// long enough that the coordinator gives one job per thread.
 const LEASE_JOBS: u64 = 2_000;
+/// As workers on other machines send them (the coordinator decompresses every buffer).
+const HAND_INS: Compression = Compression::Lz4;
 
 struct Killed(Child);
 
@@ -129,7 +131,11 @@ async fn synthetic_worker(
             Some(p) => hand_in(&lease, p, &name),
             None => {
                 let range = &outputs[lease.start as usize..lease.end as usize];
-                hand_in(&lease, &pack(lease.start, range, 1).unwrap(), &name)
+                hand_in(
+                    &lease,
+                    &pack(lease.start, range, 1, HAND_INS).unwrap(),
+                    &name,
+                )
             }
         };
         let (peer, key) = (peer.clone(), keys.results_submit());
@@ -165,7 +171,7 @@ fn main() -> anyhow::Result<()> {
         .map(|start| {
             let end = (start + LEASE_JOBS).min(jobs);
             let range = &outputs[start as usize..end as usize];
-            (start, pack(start, range, 1).unwrap())
+            (start, pack(start, range, 1, HAND_INS).unwrap())
         })
         .collect();
     let scratch = std::env::temp_dir().join(format!("tactbench-ingest-{}", std::process::id()));

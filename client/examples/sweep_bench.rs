@@ -4,20 +4,27 @@
 //!   over TCP loopback, timed from `tactbench submit --wait` to its exit;
 //! - `embedded`: `tactbench run` (coordinator and worker in one process, loopback Zenoh,
 //!   Parquet written), 2 threads;
-//! - `direct`: the same jobs run in this process with rayon on 2 threads, no bus, no files.
+//! - `direct`: the same jobs run in this process with rayon on 2 threads, no bus, no files;
+//! - `stored`: `direct`, plus what storing the rows costs at least: record batches built
+//!   on the threads that ran the jobs, then one Parquet file per table and dim written
+//!   with the service's writer (no bus, no leases, no manifest). The floor under
+//!   `embedded` and `distributed`.
 //!
 //! Build the binaries first (`cargo build`), then
 //! `cargo run -p tactbench --example sweep_bench -- [FILE] [--rounds N] [--json]`.
-//! `--json` prints one object `{"jobs","rows","direct_s","embedded_s","distributed_s"}`
-//! (medians); otherwise a table, plus the bytes per runs row and files per `dim=` folder
+//! `--json` prints one object `{"jobs","rows","direct_s","stored_s","embedded_s",
+//! "distributed_s"}` (medians); otherwise a table, plus the bytes per runs row and files per `dim=` folder
 //! that the embedded run stored.
 
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tactbench_schemas::sweep::Sweep;
-use tactbench_worker::job::{execute, sweep_planners};
+use tactbench_service::sink::{part_name, partition, write_file};
+use tactbench_tables::{run_batch, scene_batch};
+use tactbench_worker::job::{execute, sweep_planners, JobOutput};
 use tactbench_worker::planners::planner_from_spec;
 
 fn binaries() -> PathBuf {
@@ -146,6 +153,61 @@ fn direct(sweep: &Sweep, pool: &rayon::ThreadPool) -> (Duration, usize) {
     (started.elapsed(), rows)
 }
 
+/// Record batches of one chunk of jobs, by (table, dim).
+type Batches = BTreeMap<(&'static str, u32), Vec<arrow_array::RecordBatch>>;
+
+fn chunk_batches(outputs: &[JobOutput]) -> Batches {
+    let mut runs: BTreeMap<u32, Vec<_>> = BTreeMap::new();
+    let mut scenes: BTreeMap<u32, Vec<_>> = BTreeMap::new();
+    for output in outputs {
+        for run in &output.runs {
+            runs.entry(run.dim).or_default().push(run);
+        }
+        if let Some(scene) = &output.scene {
+            scenes.entry(scene.dim).or_default().push(scene);
+        }
+    }
+    let mut batches = Batches::new();
+    for (dim, rows) in runs {
+        batches.insert(("runs", dim), vec![run_batch(&rows).unwrap()]);
+    }
+    for (dim, rows) in scenes {
+        batches.insert(("scenes", dim), vec![scene_batch(&rows).unwrap()]);
+    }
+    batches
+}
+
+fn run_and_store(sweep: &Sweep, pool: &rayon::ThreadPool, scratch: &Path) -> Duration {
+    const CHUNK: u64 = 512;
+    let started = Instant::now();
+    let planners = sweep_planners(sweep);
+    let starts: Vec<u64> = (0..sweep.jobs()).step_by(CHUNK as usize).collect();
+    pool.install(|| {
+        let chunks: Vec<Batches> = starts
+            .into_par_iter()
+            .map(|from| {
+                let to = (from + CHUNK).min(sweep.jobs());
+                let outputs: Vec<JobOutput> = (from..to)
+                    .map(|index| execute(sweep, index, &planners, "stored", "localhost"))
+                    .collect();
+                chunk_batches(&outputs)
+            })
+            .collect();
+        let mut files = Batches::new();
+        for chunk in chunks {
+            for (key, mut batches) in chunk {
+                files.entry(key).or_default().append(&mut batches);
+            }
+        }
+        let results = scratch.join("stored");
+        files.into_par_iter().for_each(|((table, dim), batches)| {
+            let path = partition(&results, table, &sweep.name, dim).join(part_name(1));
+            write_file(&path, &batches, &sweep.name).unwrap();
+        });
+    });
+    started.elapsed()
+}
+
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(|a, b| a.total_cmp(b));
     values[values.len() / 2]
@@ -231,7 +293,7 @@ fn main() {
         .num_threads(2)
         .build()
         .unwrap();
-    let (mut d, mut e, mut x) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut d, mut e, mut x, mut s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut rows, mut stored) = (0, (0.0, 0));
     for round in 0..options.rounds {
         let scratch =
@@ -242,15 +304,16 @@ fn main() {
         e.push(embedded(&bin, sweep_path, &scratch).as_secs_f64());
         let (t, r) = direct(&sweep, &pool);
         x.push(t.as_secs_f64());
+        s.push(run_and_store(&sweep, &pool, &scratch).as_secs_f64());
         rows = r;
         stored = storage(&scratch.join("embedded"), rows);
         let _ = std::fs::remove_dir_all(&scratch);
         eprintln!(
-            "round {round}: distributed {:.2} s, embedded {:.2} s, direct {:.2} s",
-            d[round], e[round], x[round]
+            "round {round}: distributed {:.2} s, embedded {:.2} s, direct {:.2} s, stored {:.2} s",
+            d[round], e[round], x[round], s[round]
         );
     }
-    let (d, e, x) = (median(d), median(e), median(x));
+    let (d, e, x, s) = (median(d), median(e), median(x), median(s));
     if options.json {
         println!(
             "{}",
@@ -258,6 +321,7 @@ fn main() {
                 "jobs": sweep.jobs(),
                 "rows": rows,
                 "direct_s": x,
+                "stored_s": s,
                 "embedded_s": e,
                 "distributed_s": d,
             })
@@ -274,7 +338,12 @@ fn main() {
         "{:<12} {:>8} {:>10} {:>12} {:>12}",
         "mode", "wall s", "rows/s", "÷ direct", "÷ embedded"
     );
-    for (name, t) in [("distributed", d), ("embedded", e), ("direct", x)] {
+    for (name, t) in [
+        ("distributed", d),
+        ("embedded", e),
+        ("stored", s),
+        ("direct", x),
+    ] {
         println!(
             "{name:<12} {t:>8.2} {:>10.0} {:>12.2} {:>12.2}",
             rows as f64 / t,

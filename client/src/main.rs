@@ -38,7 +38,7 @@ enum Command {
     Scene(SceneCommand),
     /// List the planners, their parameters and defaults.
     Planners,
-    /// Run a sweep here: coordinator and worker in this process over loopback Zenoh,
+    /// Run a sweep here: coordinator and worker in this process on one Zenoh session,
     /// with a progress bar, Parquet results and a summary.
     Run(sweeps::RunArgs),
     /// Submit a sweep file to a coordinator.

@@ -5,6 +5,7 @@
 use anyhow::{bail, Context, Result};
 use arrow_array::{Array, BooleanArray, RecordBatch, StringArray, UInt64Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ProjectionMask;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -95,14 +96,26 @@ fn median_f64(values: &mut [f64]) -> Option<f64> {
     })
 }
 
+/// The columns the summary reads.
+const COLUMNS: [&str; 6] = [
+    "planner_spec",
+    "status",
+    "correct",
+    "moves",
+    "shortest",
+    "within_bound",
+];
+
 /// Reads the runs table below `results` and prints the summary.
 pub fn print(results: &Path, sweep: Option<&str>) -> Result<()> {
-    let mut groups: BTreeMap<(String, u32), Group> = BTreeMap::new();
+    let mut by_dim: BTreeMap<u32, BTreeMap<String, Group>> = BTreeMap::new();
     let files = run_files(results, sweep)?;
     for (dim, path) in &files {
-        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
-            .with_context(|| format!("{} is not a readable Parquet file", path.display()))?
-            .build()?;
+        let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
+            .with_context(|| format!("{} is not a readable Parquet file", path.display()))?;
+        let only = ProjectionMask::columns(builder.parquet_schema(), COLUMNS);
+        let reader = builder.with_projection(only).build()?;
+        let groups = by_dim.entry(*dim).or_default();
         for batch in reader {
             let batch = batch?;
             let spec = column::<StringArray>(&batch, "planner_spec")?;
@@ -115,7 +128,11 @@ pub fn print(results: &Path, sweep: Option<&str>) -> Result<()> {
                 if status.value(i) == "not_applicable" {
                     continue;
                 }
-                let g = groups.entry((spec.value(i).to_string(), *dim)).or_default();
+                let spec = spec.value(i);
+                if !groups.contains_key(spec) {
+                    groups.insert(spec.to_string(), Group::default());
+                }
+                let g = groups.get_mut(spec).expect("inserted");
                 g.runs += 1;
                 g.correct += u64::from(correct.is_valid(i) && correct.value(i));
                 if status.value(i) == "reached" {
@@ -133,6 +150,10 @@ pub fn print(results: &Path, sweep: Option<&str>) -> Result<()> {
             }
         }
     }
+    let groups: BTreeMap<(String, u32), Group> = by_dim
+        .into_iter()
+        .flat_map(|(dim, specs)| specs.into_iter().map(move |(spec, g)| ((spec, dim), g)))
+        .collect();
     if groups.is_empty() {
         bail!("no runs found below {}", results.display());
     }

@@ -961,8 +961,8 @@ generator = ["empty", "uniform"]
         let scenes: Vec<SceneRecord> = jobs.iter().map(|&j| scene_row(sweep, j)).collect();
         let runs = run_batch(&runs.iter().collect::<Vec<_>>()).unwrap();
         let scenes = scene_batch(&scenes.iter().collect::<Vec<_>>()).unwrap();
-        let runs = ipc::encode(&run_schema(), &[runs]).unwrap();
-        let scenes = ipc::encode(&scene_schema(), &[scenes]).unwrap();
+        let runs = ipc::encode(&run_schema(), &[runs], ipc::Compression::Lz4).unwrap();
+        let scenes = ipc::encode(&scene_schema(), &[scenes], ipc::Compression::None).unwrap();
         HandIn {
             header: HandInHeader {
                 v: PROTOCOL_VERSION,

@@ -19,7 +19,7 @@
 //! files they replace, so a crash at any point loses nothing and leaves no duplicate.
 
 use crate::store::{part_files, save_manifest, Manifest};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use arrow_array::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
@@ -153,23 +153,39 @@ pub fn part_name(sequence: u64) -> String {
     format!("part-{sequence:06}.parquet")
 }
 
-/// Writes one flush of a sweep: runs files first, then scenes files, one per dim.
-/// Returns the files written.
+/// Writes one flush of a sweep: one file per table and dim, several at once (each file
+/// is encoded and compressed on one thread; the last flush of a sweep is what its end
+/// waits for). Returns the files written, runs files first.
 pub fn write_flush(
     results: &Path,
     sweep: &str,
     sequence: u64,
     buffered: &Buffered,
 ) -> Result<Vec<PathBuf>> {
-    let mut written = Vec::new();
+    let mut files = Vec::new();
     for (table, by_dim) in [("runs", &buffered.runs), ("scenes", &buffered.scenes)] {
         for (&dim, batches) in by_dim {
             let path = partition(results, table, sweep, dim).join(part_name(sequence));
-            write_file(&path, batches, sweep)?;
-            written.push(path);
+            files.push((path, batches.as_slice()));
         }
     }
-    Ok(written)
+    let at_once = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for group in files.chunks(at_once) {
+        std::thread::scope(|scope| {
+            let writers: Vec<_> = group
+                .iter()
+                .map(|(path, batches)| scope.spawn(move || write_file(path, batches, sweep)))
+                .collect();
+            writers
+                .into_iter()
+                .map(|w| {
+                    w.join()
+                        .unwrap_or_else(|_| bail!("a Parquet writer panicked"))
+                })
+                .collect::<Result<Vec<()>>>()
+        })?;
+    }
+    Ok(files.into_iter().map(|(path, _)| path).collect())
 }
 
 /// Compacts a completed sweep unless every partition already has at most [`FEW_FILES`]

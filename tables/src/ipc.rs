@@ -1,6 +1,8 @@
-//! Arrow IPC streams: how a worker hands in record batches (buffers LZ4-compressed), and
-//! how the coordinator reads them back (uncompressed, LZ4 or zstd buffers). Reading validates every buffer (arrow's default), so garbage is an error,
-//! never a panic, and the schema must be exactly the table's.
+//! Arrow IPC streams: how a worker hands in record batches (buffers uncompressed, LZ4 or
+//! zstd, the worker's [`Compression`] choice), and how the coordinator reads them back
+//! (any of the three: the stream says which). Reading validates every buffer (arrow's
+//! default), so garbage is an error, never a panic, and the schema must be exactly the
+//! table's.
 
 use crate::TableError;
 use arrow_array::RecordBatch;
@@ -9,22 +11,61 @@ use arrow_ipc::writer::{IpcWriteOptions, StreamWriter};
 use arrow_ipc::CompressionType;
 use arrow_schema::Schema;
 
+/// How the buffers of an IPC stream are compressed.
+///
+/// On one machine `None` is fastest: on the tiny sweep LZ4 costs about 1.3 µs per row
+/// to compress and decompress (a tenth of the whole `tactbench run`), for nothing. Across
+/// machines `Lz4` sends about a fifth of the bytes, which a coordinator with many
+/// workers' hand-ins arriving needs more than the CPU.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Compression {
+    #[default]
+    None,
+    Lz4,
+    Zstd,
+}
+
+impl std::str::FromStr for Compression {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        match name {
+            "none" => Ok(Compression::None),
+            "lz4" => Ok(Compression::Lz4),
+            "zstd" => Ok(Compression::Zstd),
+            other => Err(format!("{other:?} is not none, lz4 or zstd")),
+        }
+    }
+}
+
+impl Compression {
+    fn arrow(self) -> Option<CompressionType> {
+        match self {
+            Compression::None => None,
+            Compression::Lz4 => Some(CompressionType::LZ4_FRAME),
+            Compression::Zstd => Some(CompressionType::ZSTD),
+        }
+    }
+}
+
 /// Encodes batches (all of `schema`) as one IPC stream.
-pub fn encode(schema: &Schema, batches: &[RecordBatch]) -> Result<Vec<u8>, TableError> {
-    // LZ4-compressed buffers: a fifth of the bytes on the bus and in the coordinator's
-    // memory while a hand-in waits for its flush. Sized once: a growing buffer of
-    // megabytes costs copies and page faults.
+pub fn encode(
+    schema: &Schema,
+    batches: &[RecordBatch],
+    compression: Compression,
+) -> Result<Vec<u8>, TableError> {
+    // Sized once: a growing buffer of megabytes costs copies and page faults.
     let estimate: usize = batches
         .iter()
         .map(|b| b.get_array_memory_size() + 1024)
         .sum();
-    let options =
-        IpcWriteOptions::default().try_with_compression(Some(CompressionType::LZ4_FRAME))?;
-    let mut writer = StreamWriter::try_new_with_options(
-        Vec::with_capacity(estimate / 4 + 4096),
-        schema,
-        options,
-    )?;
+    let capacity = match compression {
+        Compression::None => estimate,
+        _ => estimate / 4,
+    };
+    let options = IpcWriteOptions::default().try_with_compression(compression.arrow())?;
+    let mut writer =
+        StreamWriter::try_new_with_options(Vec::with_capacity(capacity + 4096), schema, options)?;
     for batch in batches {
         writer.write(batch)?;
     }
@@ -97,16 +138,21 @@ mod tests {
     fn batches_round_trip_through_a_stream() {
         let records = rows(5);
         let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
-        let bytes = encode(&run_schema(), &[batch.clone(), batch.slice(1, 2)]).unwrap();
-        let back = decode("runs", &bytes, &run_schema()).unwrap();
-        assert_eq!(back, vec![batch.clone(), batch.slice(1, 2)]);
+        for compression in [Compression::None, Compression::Lz4, Compression::Zstd] {
+            let both = [batch.clone(), batch.slice(1, 2)];
+            let bytes = encode(&run_schema(), &both, compression).unwrap();
+            let back = decode("runs", &bytes, &run_schema()).unwrap();
+            assert_eq!(back, both, "{compression:?}");
+        }
+        assert_eq!("lz4".parse(), Ok(Compression::Lz4));
+        assert!("gzip".parse::<Compression>().unwrap_err().contains("gzip"));
     }
 
     #[test]
     fn a_wrong_schema_or_garbage_is_refused_without_panicking() {
         let records = rows(2);
         let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
-        let bytes = encode(&run_schema(), &[batch]).unwrap();
+        let bytes = encode(&run_schema(), &[batch], Compression::Lz4).unwrap();
         let err = decode("scenes", &bytes, &scene_schema()).unwrap_err();
         assert!(
             err.to_string().starts_with("scenes stream: column"),

@@ -15,7 +15,9 @@ use tactbench_bus::worker::{Executor, LeaseOutput};
 use tactbench_schemas::messages::FailedJob;
 use tactbench_schemas::sweep::Sweep;
 use tactbench_schemas::{RunRecord, SceneRecord};
-use tactbench_tables::{ipc, run_batch, run_schema, scene_batch, scene_schema, TableError};
+use tactbench_tables::ipc;
+pub use tactbench_tables::ipc::Compression;
+use tactbench_tables::{run_batch, run_schema, scene_batch, scene_schema, TableError};
 
 /// The outcome of one job.
 #[derive(Clone, Debug, PartialEq)]
@@ -104,10 +106,19 @@ struct Packed {
     scenes: Vec<(u32, RecordBatch)>,
 }
 
+/// Who runs a lease (stamped on every row) and how its hand-in is packed.
+#[derive(Clone, Debug)]
+pub struct Packing {
+    pub worker: String,
+    pub host: String,
+    pub compression: Compression,
+}
+
 /// Runs jobs `start..end` of a sweep in parallel (on the current rayon pool), in chunks
 /// that each thread runs and turns into record batches, and packs them in job order for
 /// a hand-in.
-pub fn run_lease(sweep: &Sweep, start: u64, end: u64, worker: &str, host: &str) -> LeaseOutput {
+pub fn run_lease(sweep: &Sweep, start: u64, end: u64, packing: &Packing) -> LeaseOutput {
+    let (worker, host) = (packing.worker.as_str(), packing.host.as_str());
     let planners = sweep_planners(sweep);
     let chunk = chunk_jobs(end - start, rayon::current_num_threads());
     let chunks: Vec<u64> = (start..end).step_by(chunk as usize).collect();
@@ -124,14 +135,19 @@ pub fn run_lease(sweep: &Sweep, start: u64, end: u64, worker: &str, host: &str) 
             packed
         })
         .collect();
-    encode(packed).expect("batches of the table schemas always encode")
+    encode(packed, packing.compression).expect("batches of the table schemas always encode")
 }
 
 /// Packs the outputs of jobs `start..` into the two IPC streams of a hand-in.
-pub fn pack(start: u64, outputs: &[JobOutput], busy_ns: u64) -> Result<LeaseOutput, TableError> {
+pub fn pack(
+    start: u64,
+    outputs: &[JobOutput],
+    busy_ns: u64,
+    compression: Compression,
+) -> Result<LeaseOutput, TableError> {
     let mut packed = batches(start, outputs)?;
     packed.busy_ns = busy_ns;
-    encode(vec![packed])
+    encode(vec![packed], compression)
 }
 
 /// One record batch per dim and table for the outputs of jobs `start..`.
@@ -163,7 +179,7 @@ fn batches(start: u64, outputs: &[JobOutput]) -> Result<Packed, TableError> {
 }
 
 /// The hand-in streams of packed chunks, in order.
-fn encode(chunks: Vec<Packed>) -> Result<LeaseOutput, TableError> {
+fn encode(chunks: Vec<Packed>, compression: Compression) -> Result<LeaseOutput, TableError> {
     let mut output = LeaseOutput::default();
     let (mut runs, mut scenes) = (Vec::new(), Vec::new());
     for chunk in chunks {
@@ -178,17 +194,16 @@ fn encode(chunks: Vec<Packed>) -> Result<LeaseOutput, TableError> {
             scenes.push(batch);
         }
     }
-    output.runs = ipc::encode(&run_schema(), &runs)?;
-    output.scenes = ipc::encode(&scene_schema(), &scenes)?;
+    output.runs = ipc::encode(&run_schema(), &runs, compression)?;
+    output.scenes = ipc::encode(&scene_schema(), &scenes, compression)?;
     Ok(output)
 }
 
 /// The executor a bus worker runs: the jobs of a lease in parallel on a rayon pool of
-/// `threads`, each row stamped with `worker` and `host`.
+/// `threads`, packed as `packing` says.
 pub fn pool_executor(
     threads: usize,
-    worker: String,
-    host: String,
+    packing: Packing,
 ) -> Result<Executor, rayon::ThreadPoolBuildError> {
     let pool = Arc::new(
         rayon::ThreadPoolBuilder::new()
@@ -196,7 +211,7 @@ pub fn pool_executor(
             .build()?,
     );
     Ok(Arc::new(move |sweep: &Sweep, start: u64, end: u64| {
-        pool.install(|| run_lease(sweep, start, end, &worker, &host))
+        pool.install(|| run_lease(sweep, start, end, &packing))
     }))
 }
 

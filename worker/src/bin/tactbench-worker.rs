@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use tactbench_bus::worker::{serve, WorkerOptions};
 use tactbench_bus::{keys::sanitize, session, Keys};
-use tactbench_worker::job::{host_name, pool_executor};
+use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
 
 #[derive(Parser)]
 #[command(
@@ -31,6 +31,10 @@ struct Args {
     /// Worker name [default: HOST-PID].
     #[arg(long)]
     name: Option<String>,
+    /// How result batches are compressed on the bus: none, lz4 or zstd [default: none when
+    /// every --connect endpoint is on this machine, else lz4].
+    #[arg(long)]
+    compression: Option<Compression>,
 }
 
 fn main() -> ExitCode {
@@ -55,7 +59,19 @@ fn run(args: Args) -> anyhow::Result<()> {
             .name
             .unwrap_or_else(|| format!("{host}-{}", std::process::id())),
     );
-    let executor = pool_executor(threads, name.clone(), host.clone())?;
+    let compression = args.compression.unwrap_or_else(|| {
+        if args.connect.iter().all(|e| session::is_loopback(e)) {
+            Compression::None
+        } else {
+            Compression::Lz4
+        }
+    });
+    let packing = Packing {
+        worker: name.clone(),
+        host: host.clone(),
+        compression,
+    };
+    let executor = pool_executor(threads, packing)?;
     let stop = Arc::new(AtomicBool::new(false));
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -65,7 +81,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         tokio::spawn(flag_on_signal(stop.clone()));
         let session = session::open(session::client(&args.connect, true, 2000)?).await?;
         eprintln!(
-            "tactbench-worker {name}: {threads} threads, coordinator {}",
+            "tactbench-worker {name}: {threads} threads, coordinator {}, hand-ins {compression:?}",
             args.connect.join(", ")
         );
         let options = WorkerOptions {
