@@ -36,6 +36,28 @@ pub struct LeaseOutput {
     pub scenes_dims: Vec<u32>,
 }
 
+impl LeaseOutput {
+    /// The hand-in of this output for `lease`, from `worker` on `host`.
+    pub fn into_hand_in(self, worker: &str, host: &str, lease: Lease) -> HandIn {
+        HandIn {
+            header: HandInHeader {
+                v: PROTOCOL_VERSION,
+                worker: worker.to_string(),
+                host: host.to_string(),
+                lease,
+                busy_ns: self.busy_ns,
+                failed: self.failed,
+                runs_bytes: self.runs.len() as u64,
+                scenes_bytes: self.scenes.len() as u64,
+                runs_dims: self.runs_dims,
+                scenes_dims: self.scenes_dims,
+            },
+            runs: self.runs,
+            scenes: self.scenes,
+        }
+    }
+}
+
 /// Runs jobs `start..end` of a sweep (the worker crate supplies it; this crate never sees
 /// a planner).
 pub type Executor = Arc<dyn Fn(&Sweep, u64, u64) -> LeaseOutput + Send + Sync>;
@@ -273,22 +295,7 @@ async fn hand_over(
     ready: Ready,
     output: LeaseOutput,
 ) -> Result<()> {
-    let message = HandIn {
-        header: HandInHeader {
-            v: PROTOCOL_VERSION,
-            worker: options.name.clone(),
-            host: options.host.clone(),
-            lease: ready.lease.clone(),
-            busy_ns: output.busy_ns,
-            failed: output.failed,
-            runs_bytes: output.runs.len() as u64,
-            scenes_bytes: output.scenes.len() as u64,
-            runs_dims: output.runs_dims,
-            scenes_dims: output.scenes_dims,
-        },
-        runs: output.runs,
-        scenes: output.scenes,
-    };
+    let message = output.into_hand_in(&options.name, &options.host, ready.lease.clone());
     drop(ready);
     to_hand_in
         .send(message)

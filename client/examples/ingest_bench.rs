@@ -17,8 +17,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_bus::{session, Keys, Peer};
 use tactbench_schemas::messages::{
-    decode, encode, HandIn, HandInHeader, Lease, StatusReply, SubmitRequest, SweepState, WorkReply,
-    WorkRequest, PROTOCOL_VERSION,
+    decode, encode, HandIn, Lease, StatusReply, SubmitRequest, SweepState, WorkReply, WorkRequest,
+    PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::Sweep;
 use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
@@ -74,22 +74,9 @@ fn sweep_text(jobs: u64) -> String {
 
 /// The hand-in of jobs `start..end` for `lease`.
 fn hand_in(lease: &Lease, packed: &tactbench_bus::worker::LeaseOutput, worker: &str) -> HandIn {
-    HandIn {
-        header: HandInHeader {
-            v: PROTOCOL_VERSION,
-            worker: worker.to_string(),
-            host: "ingest-bench".into(),
-            lease: lease.clone(),
-            busy_ns: lease.jobs() * 1_000_000_000,
-            failed: packed.failed.clone(),
-            runs_bytes: packed.runs.len() as u64,
-            scenes_bytes: packed.scenes.len() as u64,
-            runs_dims: packed.runs_dims.clone(),
-            scenes_dims: packed.scenes_dims.clone(),
-        },
-        runs: packed.runs.clone(),
-        scenes: packed.scenes.clone(),
-    }
+    let mut output = packed.clone();
+    output.busy_ns = lease.jobs() * 1_000_000_000;
+    output.into_hand_in(worker, "ingest-bench", lease.clone())
 }
 
 async fn synthetic_worker(

@@ -21,8 +21,9 @@ use crate::jobset::JobSet;
 use crate::sink::write_compacted;
 use crate::sink::{compact, write_flush, Buffered};
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
+use crate::validate::{check, error_runs, Checked};
 use anyhow::Result;
-use arrow_array::{Array, RecordBatch, StringArray};
+use arrow_array::RecordBatch;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -30,7 +31,7 @@ use tactbench_schemas::messages::{
     HandIn, Lease, SweepState, SweepStatus, WorkerInfo, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
-use tactbench_tables::{ipc, rows, run_schema, scene_schema};
+use tactbench_tables::rows;
 
 /// How the coordinator runs.
 #[derive(Clone, Debug)]
@@ -396,7 +397,7 @@ impl Coordinator {
                 lease.sweep
             )));
         };
-        let checked = check(active, &hand_in).map_err(Refusal::Invalid)?;
+        let checked = check(&active.sweep, &active.hash, &hand_in).map_err(Refusal::Invalid)?;
         let open: Vec<bool> = (lease.start..lease.end)
             .map(|j| active.is_open(j))
             .collect();
@@ -605,105 +606,6 @@ impl Coordinator {
     }
 }
 
-/// A hand-in's record batches, checked.
-struct Checked {
-    runs: Vec<(u32, RecordBatch)>,
-    scenes: Vec<(u32, RecordBatch)>,
-    failed_runs: u64,
-}
-
-/// Checks a hand-in against its lease, its sweep and the table schemas: the lease is
-/// within the sweep and names its current text, both streams decode with exactly the
-/// tables' schemas, one dim per batch, the failed jobs lie in the lease, and the row
-/// counts are those of the lease (one scene per job that did not fail, one run per
-/// planner of each).
-fn check(active: &Active, hand_in: &HandIn) -> Result<Checked, String> {
-    let header = &hand_in.header;
-    let lease = &header.lease;
-    if lease.sweep_hash != active.hash {
-        return Err(format!(
-            "results for sweep text {} of {:?}, whose text here is {}",
-            lease.sweep_hash, lease.sweep, active.hash
-        ));
-    }
-    if lease.start >= lease.end || lease.end > active.sweep.jobs() {
-        return Err(format!(
-            "lease {}..{} is not a range of the sweep's {} jobs",
-            lease.start,
-            lease.end,
-            active.sweep.jobs()
-        ));
-    }
-    let mut failed: Vec<u64> = header.failed.iter().map(|f| f.job).collect();
-    failed.sort_unstable();
-    failed.dedup();
-    if failed.len() != header.failed.len()
-        || failed.iter().any(|j| !(lease.start..lease.end).contains(j))
-    {
-        return Err("failed jobs repeat or lie outside the lease".into());
-    }
-    let runs = with_dims(
-        "runs",
-        ipc::decode("runs", &hand_in.runs, &run_schema()),
-        &header.runs_dims,
-    )?;
-    let scenes = with_dims(
-        "scenes",
-        ipc::decode("scenes", &hand_in.scenes, &scene_schema()),
-        &header.scenes_dims,
-    )?;
-    let jobs = lease.jobs() - failed.len() as u64;
-    let planners = active.sweep.planners.len() as u64;
-    let (run_rows, scene_rows) = (total_rows(&runs), total_rows(&scenes));
-    if scene_rows != jobs || run_rows != jobs * planners {
-        return Err(format!(
-            "{scene_rows} scenes rows and {run_rows} runs rows for {jobs} jobs of {planners} planners"
-        ));
-    }
-    let failed_runs = runs.iter().map(|(_, b)| error_runs(b)).sum();
-    Ok(Checked {
-        runs,
-        scenes,
-        failed_runs,
-    })
-}
-
-fn with_dims(
-    table: &str,
-    batches: Result<Vec<RecordBatch>, tactbench_tables::TableError>,
-    dims: &[u32],
-) -> Result<Vec<(u32, RecordBatch)>, String> {
-    let batches = batches.map_err(|e| e.to_string())?;
-    if batches.len() != dims.len() {
-        return Err(format!(
-            "{table}: {} record batches but {} dims",
-            batches.len(),
-            dims.len()
-        ));
-    }
-    if let Some(dim) = dims.iter().find(|&&d| !(1..=64).contains(&d)) {
-        return Err(format!("{table}: dim {dim} is out of range"));
-    }
-    Ok(dims.iter().copied().zip(batches).collect())
-}
-
-fn total_rows(batches: &[(u32, RecordBatch)]) -> u64 {
-    batches.iter().map(|(_, b)| b.num_rows() as u64).sum()
-}
-
-/// Runs rows whose status is `error`.
-fn error_runs(batch: &RecordBatch) -> u64 {
-    let Some(status) = batch
-        .column_by_name("status")
-        .and_then(|c| c.as_any().downcast_ref::<StringArray>())
-    else {
-        return 0;
-    };
-    (0..status.len())
-        .filter(|&i| status.value(i) == "error")
-        .count() as u64
-}
-
 /// Keeps only the rows of the lease's jobs that are open (`open[job - start]`).
 fn keep_open_jobs(
     active: &Active,
@@ -845,10 +747,8 @@ fn take_buffer(active: &mut Active) -> SweepFlush {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tactbench_schemas::messages::{FailedJob, HandInHeader};
-    use tactbench_schemas::record::SceneColumns;
-    use tactbench_schemas::{RunRecord, SceneRecord, Status};
-    use tactbench_tables::{run_batch, scene_batch};
+    use tactbench_schemas::Status;
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
 
     const SWEEP: &str = r#"
 name = "unit"
@@ -887,104 +787,32 @@ generator = ["empty", "uniform"]
         }
     }
 
-    /// The scene columns of job `job` that the coordinator reads (`job_id` and its parts).
-    fn columns_of(sweep: &Sweep, job: u64) -> SceneColumns {
-        let spec = sweep.job(job).unwrap();
-        SceneColumns {
-            job_id: spec.job_id,
-            point: spec.point,
-            trial: spec.trial,
-            ..Default::default()
-        }
+    /// The outputs of a lease's jobs as the real worker runs them, `failed` jobs failed
+    /// as a whole.
+    fn outputs(sweep: &Sweep, lease: &Lease, failed: &[u64]) -> Vec<JobOutput> {
+        let planners = sweep_planners(sweep);
+        (lease.start..lease.end)
+            .map(|job| match failed.contains(&job) {
+                true => JobOutput {
+                    scene: None,
+                    runs: Vec::new(),
+                    error: Some("no scene".into()),
+                },
+                false => execute(sweep, job, &planners, "w", "h"),
+            })
+            .collect()
     }
 
-    fn run_row(sweep: &Sweep, job: u64, planner: &str) -> RunRecord {
-        RunRecord {
-            sweep: sweep.name.clone(),
-            dim: 2,
-            scene: columns_of(sweep, job),
-            planner: planner.into(),
-            planner_spec: planner.into(),
-            status: Status::Reached,
-            correct: Some(true),
-            error: None,
-            moves: 1,
-            line_moves: None,
-            search_moves: None,
-            backtrack_moves: None,
-            surface_searches: None,
-            sensed_cubes: 0,
-            memory_cubes: 0,
-            expanded: None,
-            manhattan: 1,
-            shortest: Some(1),
-            surface: 0,
-            surface_face: 0,
-            surface_start: 0,
-            bound: 1,
-            within_bound: Some(true),
-            wall_ns: 1,
-            worker: "w".into(),
-            host: "h".into(),
-            tactbench_version: "t".into(),
-        }
-    }
-
-    fn scene_row(sweep: &Sweep, job: u64) -> SceneRecord {
-        SceneRecord {
-            sweep: sweep.name.clone(),
-            dim: 2,
-            scene: columns_of(sweep, job),
-            start: vec![1, 1],
-            goal: vec![2, 2],
-            blocked_cubes: 0,
-            reachable: true,
-            shortest: Some(2),
-            manhattan: 2,
-            surface: 0,
-            surface_face: 0,
-            surface_start: 0,
-            gen_ns: 1,
-        }
+    /// The hand-in of `outputs` for `lease`, from worker `w` on host `h`.
+    fn hand_in_of(lease: &Lease, outputs: &[JobOutput]) -> HandIn {
+        let packed = pack(lease.start, outputs, 1_000 * lease.jobs(), Compression::Lz4).unwrap();
+        packed.into_hand_in("w", "h", lease.clone())
     }
 
     /// The hand-in a worker would send for `lease`, with `failed` jobs failed as a whole.
     fn hand_in(c: &Coordinator, lease: &Lease, failed: &[u64]) -> HandIn {
         let sweep = &c.sweeps[&lease.sweep].sweep;
-        let jobs: Vec<u64> = (lease.start..lease.end)
-            .filter(|j| !failed.contains(j))
-            .collect();
-        let runs: Vec<RunRecord> = jobs
-            .iter()
-            .flat_map(|&j| sweep.planners.iter().map(move |p| run_row(sweep, j, p)))
-            .collect();
-        let scenes: Vec<SceneRecord> = jobs.iter().map(|&j| scene_row(sweep, j)).collect();
-        let runs = run_batch(&runs.iter().collect::<Vec<_>>()).unwrap();
-        let scenes = scene_batch(&scenes.iter().collect::<Vec<_>>()).unwrap();
-        let runs = ipc::encode(&run_schema(), &[runs], ipc::Compression::Lz4).unwrap();
-        let scenes = ipc::encode(&scene_schema(), &[scenes], ipc::Compression::None).unwrap();
-        HandIn {
-            header: HandInHeader {
-                v: PROTOCOL_VERSION,
-                worker: "w".into(),
-                host: "h".into(),
-                lease: lease.clone(),
-                busy_ns: 1_000 * lease.jobs(),
-                failed: failed
-                    .iter()
-                    .map(|&job| FailedJob {
-                        job,
-                        error: "no scene".into(),
-                    })
-                    .collect(),
-                runs_bytes: runs.len() as u64,
-                scenes_bytes: scenes.len() as u64,
-                runs_dims: vec![2],
-                scenes_dims: vec![2],
-            },
-            runs,
-            scenes,
-        }
+        hand_in_of(lease, &outputs(sweep, lease, failed))
     }
 
     fn lease_of(c: &Coordinator, start: u64, end: u64) -> Lease {
@@ -1083,6 +911,75 @@ generator = ["empty", "uniform"]
         );
         let fine = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap();
         assert_eq!(fine.stored, 3, "a job failed as a whole counts as done");
+    }
+
+    #[test]
+    fn forged_or_inconsistent_rows_are_refused_naming_the_first_problem() {
+        let mut f = fixture("forged", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        let lease = lease_of(&f.c, 3, 6); // uniform scenes: some blocked cubes, S > 0
+        let honest = outputs(&f.c.sweeps["unit"].sweep, &lease, &[]);
+        let reached = |o: &JobOutput| o.scene.as_ref().is_some_and(|s| s.shortest > Some(1));
+        let job = honest
+            .iter()
+            .position(reached)
+            .expect("a scene with a path of 2+");
+        type Edit = Box<dyn Fn(&mut Vec<JobOutput>)>;
+        let forgeries: Vec<(&str, Edit)> = vec![
+            (
+                "reached in fewer moves than the shortest path",
+                Box::new(move |o| {
+                    let run = &mut o[job].runs[1];
+                    (run.moves, run.line_moves, run.search_moves) = (1, Some(1), Some(0));
+                    (run.backtrack_moves, run.status) = (Some(0), Status::Reached);
+                    (run.correct, run.within_bound) = (Some(true), Some(true));
+                }),
+            ),
+            (
+                "planner_spec \"makepath\" is not the sweep's \"bfs\"",
+                Box::new(move |o| o[job].runs.swap(0, 1)),
+            ),
+            (
+                "scene_seed is not the job's",
+                Box::new(move |o| o[job].scene.as_mut().unwrap().scene.scene_seed ^= 1),
+            ),
+            (
+                "bound is not 2 surface + manhattan",
+                Box::new(move |o| o[job].runs[0].bound += 1),
+            ),
+            (
+                "moves is not line + search + backtrack moves",
+                Box::new(move |o| o[job].runs[1].moves += 1),
+            ),
+            (
+                "surface is not the scene's",
+                Box::new(move |o| o[job].runs[1].surface += 1),
+            ),
+            (
+                "worker is not the hand-in's",
+                Box::new(move |o| o[job].runs[0].worker = "someone-else".into()),
+            ),
+            (
+                "is not a job of the lease",
+                Box::new(move |o| o[job].runs[0].scene.job_id = "p0-t0".into()),
+            ),
+            (
+                "correct does not follow",
+                Box::new(move |o| o[job].runs[0].correct = Some(false)),
+            ),
+        ];
+        for (expected, edit) in forgeries {
+            let mut forged = honest.clone();
+            edit(&mut forged);
+            match f.c.accept(hand_in_of(&lease, &forged)) {
+                Err(Refusal::Invalid(reason)) => {
+                    assert!(reason.contains(expected), "{expected}: {reason}")
+                }
+                other => panic!("{expected}: {other:?}"),
+            }
+        }
+        assert!(!f.c.has_buffered(), "nothing of a refused hand-in is kept");
+        assert_eq!(f.c.accept(hand_in_of(&lease, &honest)).unwrap().stored, 3);
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! - [`sink`]: the runs and scenes tables as hive-partitioned, atomically written Parquet,
 //!   and their compaction;
 //! - [`store`]: `sweep.toml` and `manifest.json` per sweep, and resuming after a restart;
-//! - [`server`]: the coordinator as the state of the bus's serve loop.
+//! - [`server`]: the coordinator as the state of the bus's serve loop;
+//! - `validate`: what a hand-in must be before anything of it is kept.
 //!
 //! The service never sees a planner: jobs go out as ranges of a sweep that workers expand
 //! themselves, and come back as Arrow record batches.
@@ -16,3 +17,4 @@ pub mod jobset;
 pub mod server;
 pub mod sink;
 pub mod store;
+mod validate;
