@@ -73,10 +73,25 @@ fn sweep_text(jobs: u64) -> String {
 }
 
 /// The hand-in of jobs `start..end` for `lease`.
+const HOST: &str = "ingest-bench";
+
+fn worker_name(i: u64) -> String {
+    format!("synthetic{i}")
+}
+
+/// The hand-in streams of `outputs` (jobs `start..`), their rows stamped as `worker`'s.
+fn pack_as(worker: &str, start: u64, outputs: &[JobOutput]) -> tactbench_bus::worker::LeaseOutput {
+    let mut stamped = outputs.to_vec();
+    for run in stamped.iter_mut().flat_map(|o| o.runs.iter_mut()) {
+        run.worker = worker.to_string();
+    }
+    pack(start, &stamped, 1, HAND_INS).unwrap()
+}
+
 fn hand_in(lease: &Lease, packed: &tactbench_bus::worker::LeaseOutput, worker: &str) -> HandIn {
     let mut output = packed.clone();
     output.busy_ns = lease.jobs() * 1_000_000_000;
-    output.into_hand_in(worker, "ingest-bench", lease.clone())
+    output.into_hand_in(worker, HOST, lease.clone())
 }
 
 async fn synthetic_worker(
@@ -118,11 +133,7 @@ async fn synthetic_worker(
             Some(p) => hand_in(&lease, p, &name),
             None => {
                 let range = &outputs[lease.start as usize..lease.end as usize];
-                hand_in(
-                    &lease,
-                    &pack(lease.start, range, 1, HAND_INS).unwrap(),
-                    &name,
-                )
+                hand_in(&lease, &pack_as(&name, lease.start, range), &name)
             }
         };
         let (peer, key) = (peer.clone(), keys.results_submit());
@@ -148,17 +159,23 @@ fn main() -> anyhow::Result<()> {
     let planners = sweep_planners(&sweep);
     let outputs: Vec<JobOutput> = (0..sweep.jobs())
         .into_par_iter()
-        .map(|j| execute(&sweep, j, &planners, "ingest", "ingest-bench"))
+        .map(|j| execute(&sweep, j, &planners, "ingest", HOST))
         .collect();
     let rows: usize = outputs.iter().map(|o| o.runs.len()).sum();
-    let packed: HashMap<u64, _> = (0..jobs)
-        .step_by(LEASE_JOBS as usize)
-        .collect::<Vec<_>>()
-        .into_par_iter()
-        .map(|start| {
-            let end = (start + LEASE_JOBS).min(jobs);
-            let range = &outputs[start as usize..end as usize];
-            (start, pack(start, range, 1, HAND_INS).unwrap())
+    // Each synthetic worker hands in rows stamped with its own name (the coordinator
+    // checks that), packed beforehand for every lease it might get.
+    let packed: Vec<HashMap<u64, _>> = (0..workers)
+        .map(|i| {
+            (0..jobs)
+                .step_by(LEASE_JOBS as usize)
+                .collect::<Vec<_>>()
+                .into_par_iter()
+                .map(|start| {
+                    let end = (start + LEASE_JOBS).min(jobs);
+                    let range = &outputs[start as usize..end as usize];
+                    (start, pack_as(&worker_name(i), start, range))
+                })
+                .collect()
         })
         .collect();
     let scratch = std::env::temp_dir().join(format!("tactbench-ingest-{}", std::process::id()));
@@ -181,20 +198,15 @@ fn main() -> anyhow::Result<()> {
         .build()?;
     let keys = Keys::new(&prefix);
     let outputs = Arc::new(outputs);
-    let packed = Arc::new(packed);
+    let mut packed: Vec<Arc<_>> = packed.into_iter().map(Arc::new).collect();
     let elapsed = runtime.block_on(async {
         let connect = |wait| session::client(std::slice::from_ref(&endpoint), wait, 2000);
         let client = session::open(connect(true)?).await?;
         for i in 0..workers {
             let peer = session::open(connect(true)?).await?;
-            let (keys, packed, outputs) = (keys.clone(), packed.clone(), outputs.clone());
-            tokio::spawn(synthetic_worker(
-                peer,
-                keys,
-                format!("synthetic{i}"),
-                packed,
-                outputs,
-            ));
+            let (keys, outputs) = (keys.clone(), outputs.clone());
+            let mine = packed.remove(0);
+            tokio::spawn(synthetic_worker(peer, keys, worker_name(i), mine, outputs));
         }
         let submit = encode(&SubmitRequest {
             v: PROTOCOL_VERSION,
