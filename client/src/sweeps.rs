@@ -304,20 +304,26 @@ pub fn status(args: &StatusArgs) -> Result<()> {
             }
         } else {
             println!(
-                "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10}",
-                "sweep", "state", "done", "total", "leased", "failed", "runs/s"
+                "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10} {:>9}",
+                "sweep", "state", "done", "total", "leased", "failed", "runs/s", "rejected"
             );
             for s in &sweeps {
                 println!(
-                    "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10.1}",
+                    "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10.1} {:>9}",
                     s.sweep,
                     format!("{:?}", s.state).to_lowercase(),
                     s.done_jobs,
                     s.total_jobs,
                     s.leased_jobs,
                     s.failed_runs,
-                    s.runs_per_second
+                    s.runs_per_second,
+                    s.rejected_hand_ins.values().sum::<u64>()
                 );
+            }
+            for s in &sweeps {
+                for (worker, count) in &s.rejected_hand_ins {
+                    println!("{}: {count} hand-ins of worker {worker} refused", s.sweep);
+                }
             }
         }
         Ok(())
@@ -354,13 +360,13 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
         let reply: WorkersReply = decode(&call(&session, &keys.workers_list(), Vec::new()).await?)
             .map_err(|e| anyhow!(e))?;
         println!(
-            "{:<32} {:<20} {:>8} {:>10}",
-            "worker", "host", "leased", "done jobs"
+            "{:<32} {:<20} {:>8} {:>10} {:>9}",
+            "worker", "host", "leased", "done jobs", "rejected"
         );
         for w in reply.workers {
             println!(
-                "{:<32} {:<20} {:>8} {:>10}",
-                w.worker, w.host, w.leased_jobs, w.done_jobs
+                "{:<32} {:<20} {:>8} {:>10} {:>9}",
+                w.worker, w.host, w.leased_jobs, w.done_jobs, w.rejected_hand_ins
             );
         }
         Ok(())

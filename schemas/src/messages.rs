@@ -251,6 +251,9 @@ pub struct SweepStatus {
     pub runs_per_second: f64,
     pub elapsed_seconds: f64,
     pub workers: Vec<String>,
+    /// Hand-ins refused as invalid since the coordinator started, by worker.
+    #[serde(default)]
+    pub rejected_hand_ins: std::collections::BTreeMap<String, u64>,
 }
 
 /// Reply of `<prefix>/sweeps/status` and `<prefix>/sweeps/submit`.
@@ -267,6 +270,9 @@ pub struct WorkerInfo {
     pub host: String,
     pub leased_jobs: u64,
     pub done_jobs: u64,
+    /// Hand-ins refused (invalid, or for an unknown sweep) since the coordinator started.
+    #[serde(default)]
+    pub rejected_hand_ins: u64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

@@ -66,6 +66,17 @@ struct Granted {
     deadline: Instant,
 }
 
+/// A lease of this session that ended (handed in, expired, or its worker went away):
+/// its worker may still hand it in (late, or again when an ack was lost).
+struct Ended {
+    start: u64,
+    end: u64,
+    worker: String,
+}
+
+/// Ended leases remembered per sweep; older ones are forgotten.
+const ENDED_KEPT: usize = 4096;
+
 /// Why a hand-in was refused (nothing of it was kept).
 #[derive(Debug, PartialEq, Eq)]
 pub enum Refusal {
@@ -107,6 +118,12 @@ struct Active {
     /// Job ranges of the flush being written (not yet durable either).
     flushing: Vec<(u64, u64)>,
     leases: BTreeMap<u64, Granted>,
+    ended: VecDeque<Ended>,
+    /// When this coordinator found the sweep on disk (a restart): hand-ins of leases the
+    /// previous one granted are taken for one lease time after that.
+    resumed: Option<Instant>,
+    /// Hand-ins refused as invalid in this session, by worker.
+    rejected: BTreeMap<String, u64>,
     requeue: VecDeque<(u64, u64)>,
     cursor: u64,
     buffer: Buffered,
@@ -133,6 +150,9 @@ impl Active {
             pending: Vec::new(),
             flushing: Vec::new(),
             leases: BTreeMap::new(),
+            ended: VecDeque::new(),
+            resumed: None,
+            rejected: BTreeMap::new(),
             requeue: VecDeque::new(),
             cursor: 0,
             buffer: Buffered::default(),
@@ -149,6 +169,31 @@ impl Active {
 
     fn running(&self) -> bool {
         self.manifest.state == SweepState::Running
+    }
+
+    fn remember_ended(&mut self, start: u64, end: u64, worker: &str) {
+        if self.ended.len() == ENDED_KEPT {
+            self.ended.pop_front();
+        }
+        self.ended.push_back(Ended {
+            start,
+            end,
+            worker: worker.to_string(),
+        });
+    }
+
+    /// Whether `worker` may hand in `lease`: it holds it, held it earlier in this
+    /// session, or the lease may be one the coordinator before a restart granted.
+    fn may_hand_in(&self, lease: &Lease, worker: &str, grace: Duration) -> bool {
+        let holds = self
+            .leases
+            .get(&lease.start)
+            .is_some_and(|g| g.end == lease.end && g.worker == worker);
+        let held = self
+            .ended
+            .iter()
+            .any(|e| e.start == lease.start && e.end == lease.end && e.worker == worker);
+        holds || held || self.resumed.is_some_and(|t| t.elapsed() < grace)
     }
 
     fn flushing_jobs(&self) -> u64 {
@@ -229,6 +274,7 @@ impl Active {
             },
             elapsed_seconds: self.seconds_before + elapsed,
             workers,
+            rejected_hand_ins: self.rejected.clone(),
         }
     }
 }
@@ -239,6 +285,8 @@ struct WorkerStats {
     threads: u64,
     last_seen: Option<Instant>,
     done: u64,
+    /// Hand-ins refused (invalid or for an unknown sweep) in this session.
+    rejected: u64,
 }
 
 /// How recently a worker must have asked for work to count towards lease sizing.
@@ -268,6 +316,7 @@ impl Coordinator {
             let sweep = Sweep::parse(&stored.toml, &any_planner)
                 .map_err(|e| anyhow::anyhow!("stored sweep {}: {e}", stored.manifest.name))?;
             let mut active = Active::new(sweep, stored.toml, stored.manifest);
+            active.resumed = Some(Instant::now());
             let failed: Vec<String> = active.manifest.failed_jobs.keys().cloned().collect();
             let (sweep, done) = (&active.sweep, &mut active.done);
             let mut mark = |id: &str| {
@@ -389,6 +438,29 @@ impl Coordinator {
     /// Checks a hand-in against its lease, its sweep and the table schemas, drops the
     /// rows of jobs already stored or buffered, and buffers the rest.
     pub fn accept(&mut self, hand_in: HandIn) -> Result<Accepted, Refusal> {
+        let (worker, lease) = (hand_in.header.worker.clone(), hand_in.header.lease.clone());
+        let outcome = self.take_in(hand_in);
+        if outcome.is_err() {
+            self.workers.entry(worker.clone()).or_default().rejected += 1;
+            if let Some(active) = self.sweeps.get_mut(&lease.sweep) {
+                *active.rejected.entry(worker.clone()).or_default() += 1;
+                // The worker holds this lease and handed in something else: the jobs go
+                // to others now, not when the lease runs out.
+                let holds = active
+                    .leases
+                    .get(&lease.start)
+                    .is_some_and(|g| g.end == lease.end && g.worker == worker);
+                if holds {
+                    active.leases.remove(&lease.start);
+                    active.remember_ended(lease.start, lease.end, &worker);
+                    active.requeue.push_front((lease.start, lease.end));
+                }
+            }
+        }
+        outcome
+    }
+
+    fn take_in(&mut self, hand_in: HandIn) -> Result<Accepted, Refusal> {
         let header = &hand_in.header;
         let lease = &header.lease;
         let Some(active) = self.sweeps.get_mut(&lease.sweep) else {
@@ -402,14 +474,27 @@ impl Coordinator {
             .map(|j| active.is_open(j))
             .collect();
         let fresh = open.iter().filter(|&&o| o).count() as u64;
+        if fresh > 0 && !active.may_hand_in(lease, &header.worker, self.settings.lease) {
+            return Err(Refusal::Invalid(format!(
+                "jobs {}..{} of {:?} are not leased to worker {:?}",
+                lease.start, lease.end, lease.sweep, header.worker
+            )));
+        }
         let mut accepted = Accepted {
             stored: fresh,
             duplicates: lease.jobs() - fresh,
             wait_for_flush: (lease.start..lease.end).any(|j| active.is_pending(j)),
         };
-        active
+        let handed_in: Vec<u64> = active
             .leases
-            .retain(|&start, g| !(lease.start <= start && g.end <= lease.end));
+            .range(lease.start..lease.end)
+            .filter(|(_, g)| g.end <= lease.end)
+            .map(|(&start, _)| start)
+            .collect();
+        for start in handed_in {
+            let granted = active.leases.remove(&start).expect("listed");
+            active.remember_ended(start, granted.end, &granted.worker);
+        }
         if fresh == 0 {
             return Ok(accepted);
         }
@@ -554,6 +639,7 @@ impl Coordinator {
                 .collect();
             for start in ended.into_iter().rev() {
                 let granted = active.leases.remove(&start).expect("listed");
+                active.remember_ended(start, granted.end, &granted.worker);
                 active.requeue.push_front((start, granted.end));
                 moved += granted.end - start;
             }
@@ -600,6 +686,7 @@ impl Coordinator {
                     host: stats.map(|s| s.host.clone()).unwrap_or_default(),
                     leased_jobs: self.sweeps.values().map(|a| a.leased_jobs(Some(w))).sum(),
                     done_jobs: stats.map_or(0, |s| s.done),
+                    rejected_hand_ins: stats.map_or(0, |s| s.rejected),
                 }
             })
             .collect()
@@ -815,10 +902,18 @@ generator = ["empty", "uniform"]
         hand_in_of(lease, &outputs(sweep, lease, failed))
     }
 
-    fn lease_of(c: &Coordinator, start: u64, end: u64) -> Lease {
+    /// Jobs `start..end` of the unit sweep, leased to worker `w`.
+    fn lease_of(c: &mut Coordinator, start: u64, end: u64) -> Lease {
+        let granted = Granted {
+            worker: "w".into(),
+            end,
+            deadline: Instant::now() + Duration::from_secs(60),
+        };
+        let active = c.sweeps.get_mut("unit").unwrap();
+        active.leases.insert(start, granted);
         Lease {
             sweep: "unit".into(),
-            sweep_hash: c.sweeps["unit"].hash.clone(),
+            sweep_hash: active.hash.clone(),
             start,
             end,
         }
@@ -828,7 +923,7 @@ generator = ["empty", "uniform"]
     fn leases_are_disjoint_ranges_that_grow_with_the_job_time() {
         let mut f = fixture("ranges", Duration::from_secs(60));
         f.c.submit(SWEEP).unwrap();
-        let first = f.c.lease("a", "h", 2);
+        let first = f.c.lease("w", "h", 2);
         assert_eq!(
             (first[0].start, first[0].end),
             (0, 2),
@@ -836,7 +931,7 @@ generator = ["empty", "uniform"]
         );
         f.c.accept(hand_in(&f.c, &first[0], &[])).unwrap();
         // 1 µs per job: a 150 ms lease would be huge, but at most a share of what is left.
-        let second = f.c.lease("a", "h", 2);
+        let second = f.c.lease("w", "h", 2);
         assert_eq!((second[0].start, second[0].end), (2, 4));
         let third = f.c.lease("b", "h", 2);
         assert_eq!((third[0].start, third[0].end), (4, 6));
@@ -848,10 +943,12 @@ generator = ["empty", "uniform"]
     fn duplicate_and_overlapping_hand_ins_keep_each_job_once() {
         let mut f = fixture("dedupe", Duration::from_secs(60));
         f.c.submit(SWEEP).unwrap();
-        let whole = lease_of(&f.c, 0, 6);
-        let part =
-            f.c.accept(hand_in(&f.c, &lease_of(&f.c, 2, 4), &[]))
-                .unwrap();
+        let whole = lease_of(&mut f.c, 0, 6);
+        let part = {
+            let l = lease_of(&mut f.c, 2, 4);
+            f.c.accept(hand_in(&f.c, &l, &[]))
+        }
+        .unwrap();
         assert_eq!(
             (part.stored, part.duplicates, part.wait_for_flush),
             (2, 0, true)
@@ -875,13 +972,16 @@ generator = ["empty", "uniform"]
     fn hand_ins_that_do_not_fit_their_lease_are_refused_and_nothing_is_kept() {
         let mut f = fixture("invalid", Duration::from_secs(60));
         f.c.submit(SWEEP).unwrap();
-        let lease = lease_of(&f.c, 0, 3);
+        let lease = lease_of(&mut f.c, 0, 3);
         let mut wrong_hash = hand_in(&f.c, &lease, &[]);
         wrong_hash.header.lease.sweep_hash = "0".into();
         let mut missing_rows = hand_in(&f.c, &lease, &[]);
         missing_rows.header.failed.clear();
         missing_rows = HandIn {
-            header: hand_in(&f.c, &lease_of(&f.c, 0, 4), &[]).header,
+            header: {
+                let l = lease_of(&mut f.c, 0, 4);
+                hand_in(&f.c, &l, &[]).header
+            },
             ..missing_rows
         };
         let mut swapped = hand_in(&f.c, &lease, &[]);
@@ -909,6 +1009,7 @@ generator = ["empty", "uniform"]
             !f.c.has_buffered(),
             "a refused hand-in leaves nothing behind"
         );
+        let lease = lease_of(&mut f.c, 0, 3);
         let fine = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap();
         assert_eq!(fine.stored, 3, "a job failed as a whole counts as done");
     }
@@ -917,7 +1018,7 @@ generator = ["empty", "uniform"]
     fn forged_or_inconsistent_rows_are_refused_naming_the_first_problem() {
         let mut f = fixture("forged", Duration::from_secs(60));
         f.c.submit(SWEEP).unwrap();
-        let lease = lease_of(&f.c, 3, 6); // uniform scenes: some blocked cubes, S > 0
+        let lease = lease_of(&mut f.c, 3, 6); // uniform scenes: some blocked cubes, S > 0
         let honest = outputs(&f.c.sweeps["unit"].sweep, &lease, &[]);
         let reached = |o: &JobOutput| o.scene.as_ref().is_some_and(|s| s.shortest > Some(1));
         let job = honest
@@ -983,6 +1084,52 @@ generator = ["empty", "uniform"]
     }
 
     #[test]
+    fn only_the_holder_of_a_lease_hands_it_in_and_refusals_are_counted() {
+        let mut f = fixture("holder", Duration::from_millis(50));
+        f.c.submit(SWEEP).unwrap();
+        let sweep = f.c.sweeps["unit"].sweep.clone();
+        let never = Lease {
+            sweep: "unit".into(),
+            sweep_hash: f.c.sweeps["unit"].hash.clone(),
+            start: 4,
+            end: 6,
+        };
+        let err = f.c.accept(hand_in(&f.c, &never, &[])).unwrap_err();
+        assert!(
+            err.to_string().contains("not leased to worker \"w\""),
+            "{err}"
+        );
+        // Someone else's lease.
+        let theirs = f.c.lease("other", "h", 2).remove(0);
+        assert!(f.c.accept(hand_in(&f.c, &theirs, &[])).is_err());
+        assert_eq!(
+            f.c.status(Some("unit")).unwrap()[0].rejected_hand_ins["w"],
+            2
+        );
+        let listed = f.c.workers(&["w".to_string()]);
+        assert_eq!(listed[0].rejected_hand_ins, 2);
+        // The holder, late (its lease ran out and went back to the queue): accepted.
+        let mine = f.c.lease("w", "h", 2).remove(0);
+        std::thread::sleep(Duration::from_millis(60));
+        assert_eq!(f.c.expire_leases(), 4);
+        let late = hand_in_of(&mine, &outputs(&sweep, &mine, &[]));
+        assert_eq!(f.c.accept(late.clone()).unwrap().stored, 2);
+        // The same hand-in again (its ack was lost): duplicates, not a refusal.
+        assert_eq!(f.c.accept(late).unwrap().duplicates, 2);
+        // After a restart, hand-ins of leases the previous coordinator granted are taken
+        // for one lease time.
+        f.c.flush().unwrap();
+        let mut resumed = Coordinator::open(f.c.settings.clone()).unwrap();
+        assert_eq!(
+            resumed
+                .accept(hand_in(&resumed, &never, &[]))
+                .unwrap()
+                .stored,
+            2
+        );
+    }
+
+    #[test]
     fn jobs_of_a_lost_worker_or_an_expired_lease_go_to_others() {
         let mut f = fixture("requeue", Duration::from_millis(1));
         f.c.submit(SWEEP).unwrap();
@@ -993,8 +1140,11 @@ generator = ["empty", "uniform"]
         std::thread::sleep(Duration::from_millis(5));
         assert_eq!(f.c.expire_leases(), 2);
         // A requeued range is trimmed of jobs stored meanwhile.
-        f.c.accept(hand_in(&f.c, &lease_of(&f.c, 0, 1), &[]))
-            .unwrap();
+        {
+            let l = lease_of(&mut f.c, 0, 1);
+            f.c.accept(hand_in(&f.c, &l, &[]))
+        }
+        .unwrap();
         let trimmed = f.c.lease("third", "h", 2);
         assert_eq!((trimmed[0].start, trimmed[0].end), (1, 2));
     }
@@ -1017,8 +1167,11 @@ generator = ["empty", "uniform"]
         let mut f = fixture("resume", Duration::from_secs(60));
         f.c.submit(SWEEP).unwrap();
         // Jobs 0..3 are stored (job 2 failed as a whole); 3..6 never came back.
-        f.c.accept(hand_in(&f.c, &lease_of(&f.c, 0, 3), &[2]))
-            .unwrap();
+        {
+            let l = lease_of(&mut f.c, 0, 3);
+            f.c.accept(hand_in(&f.c, &l, &[2]))
+        }
+        .unwrap();
         f.c.flush().unwrap();
         let settings = f.c.settings.clone();
         let mut resumed = Coordinator::open(settings).unwrap();
@@ -1055,8 +1208,11 @@ generator = ["empty", "uniform"]
         f.c.submit(SWEEP).unwrap();
         // Six flushes of one job each, in reverse job order.
         for job in (1..6).rev() {
-            f.c.accept(hand_in(&f.c, &lease_of(&f.c, job, job + 1), &[]))
-                .unwrap();
+            {
+                let l = lease_of(&mut f.c, job, job + 1);
+                f.c.accept(hand_in(&f.c, &l, &[]))
+            }
+            .unwrap();
             f.c.flush().unwrap();
         }
         assert_eq!(parts(&f.dir, "runs").len(), 5);
@@ -1085,8 +1241,11 @@ generator = ["empty", "uniform"]
         drop(reopened);
         save_manifest(&f.dir, manifest).unwrap();
         f.c.sweeps.get_mut("unit").unwrap().manifest = committed;
-        f.c.accept(hand_in(&f.c, &lease_of(&f.c, 0, 1), &[]))
-            .unwrap();
+        {
+            let l = lease_of(&mut f.c, 0, 1);
+            f.c.accept(hand_in(&f.c, &l, &[]))
+        }
+        .unwrap();
         f.c.flush().unwrap();
         // Two files now (the compacted one and the last flush): few enough, left alone.
         assert_eq!(
