@@ -243,12 +243,18 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
         .build()
         .unwrap();
     runtime.block_on(async {
-        let config = tactbench_bus::session::client(&[deployment.endpoint()], false, 3000).unwrap();
+        let config = tactbench_bus::session::client(
+            &[deployment.endpoint()],
+            false,
+            3000,
+            &Default::default(),
+        )
+        .unwrap();
         let session = tactbench_bus::session::open(config).await.unwrap();
         let keys = tactbench_bus::Keys::new(&deployment.prefix);
         let targets = [
-            keys.jobs_next(),
-            keys.results_submit(),
+            keys.jobs_next("x"),
+            keys.results_submit("x"),
             keys.sweeps_text(),
             keys.sweeps_submit(),
             keys.sweeps_cancel(),
@@ -589,127 +595,14 @@ fn a_10_million_job_sweep_is_cheap_to_hold_and_what_runs_is_exact() {
     );
 }
 
-/// A worker that runs its leases and hands in forged rows: every run of the lease's
-/// first job `reached` in one move; then results for jobs it was never leased. Returns
-/// the refusal codes and messages it got.
-fn forge_hand_ins(deployment: &Deployment, leases: usize) -> Vec<(String, String)> {
-    use tactbench_bus::call::CallError;
-    use tactbench_bus::{session, Keys};
-    use tactbench_schemas::messages::{
-        decode, encode, Lease, SweepText, SweepTextRequest, WorkReply, WorkRequest,
-        PROTOCOL_VERSION,
-    };
-    use tactbench_schemas::sweep::Sweep;
-    use tactbench_schemas::Status;
-    use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
-    runtime.block_on(async {
-        let config = session::client(&[deployment.endpoint()], false, 2000).unwrap();
-        let peer = session::open(config).await.unwrap();
-        let keys = Keys::new(&deployment.prefix);
-        let timeout = Duration::from_secs(10);
-        let ask = encode(&WorkRequest {
-            v: PROTOCOL_VERSION,
-            worker: "forger".into(),
-            host: "h".into(),
-            threads: 1,
-        });
-        let ask_text = encode(&SweepTextRequest {
-            v: PROTOCOL_VERSION,
-            sweep: "e2e".into(),
-        });
-        let text: SweepText = decode(
-            &peer
-                .request(&keys.sweeps_text(), ask_text, timeout)
-                .await
-                .unwrap(),
-        )
-        .unwrap();
-        let sweep = Sweep::parse(&text.toml, &|_| Ok(())).unwrap();
-        let planners = sweep_planners(&sweep);
-        let run = |lease: &Lease| -> Vec<JobOutput> {
-            (lease.start..lease.end)
-                .map(|j| execute(&sweep, j, &planners, "forger", "h"))
-                .collect()
-        };
-        let mut refusals = Vec::new();
-        let mut hand_in = async |lease: Lease, outputs: Vec<JobOutput>| {
-            let packed = pack(lease.start, &outputs, 1, Compression::None).unwrap();
-            let message = packed.into_hand_in("forger", "h", lease).encode();
-            match peer.request(&keys.results_submit(), message, timeout).await {
-                Err(CallError::Remote(e)) => refusals.push((e.code, e.message)),
-                other => panic!("a forged hand-in was not refused: {other:?}"),
-            }
-        };
-        for _ in 0..leases {
-            let reply: WorkReply = decode(
-                &peer
-                    .request(&keys.jobs_next(), ask.clone(), timeout)
-                    .await
-                    .unwrap(),
-            )
-            .unwrap();
-            let lease = reply.leases[0].clone();
-            let mut outputs = run(&lease);
-            for run in &mut outputs[0].runs {
-                (run.status, run.moves, run.correct) = (Status::Reached, 1, Some(true));
-                (run.line_moves, run.search_moves, run.backtrack_moves) = run
-                    .line_moves
-                    .map_or((None, None, None), |_| (Some(1), Some(0), Some(0)));
-                run.within_bound = run.within_bound.map(|_| run.moves < run.bound);
-            }
-            hand_in(lease, outputs).await;
-        }
-        // Honest rows, but for jobs nobody leased to the forger.
-        let never = Lease {
-            start: sweep.jobs() - 2,
-            end: sweep.jobs(),
-            ..reply_lease(&text)
-        };
-        let outputs = run(&never);
-        hand_in(never, outputs).await;
-        peer.close(Duration::from_secs(2)).await;
-        refusals
-    })
-}
-
-/// A lease of the e2e sweep whose range the caller fills in.
-fn reply_lease(
-    text: &tactbench_schemas::messages::SweepText,
-) -> tactbench_schemas::messages::Lease {
-    tactbench_schemas::messages::Lease {
-        sweep: text.sweep.clone(),
-        sweep_hash: text.sweep_hash.clone(),
-        start: 0,
-        end: 0,
-    }
-}
-
 #[test]
 fn forged_results_are_refused_counted_and_redone_by_honest_workers() {
     let dir = TempDir::new("forged");
     let deployment = Deployment::new("forged", dir.join("results"));
     let _service = deployment.service();
     assert!(deployment.client(&["submit", E2E]).status.success());
-    let refusals = forge_hand_ins(&deployment, 3);
-    assert_eq!(refusals.len(), 4, "{refusals:?}");
-    for (code, message) in &refusals[..3] {
-        assert_eq!(code, "invalid");
-        assert!(
-            message.contains("reached in fewer moves than the shortest path")
-                || message.contains("correct does not follow")
-                || message.contains("moves is not line + search + backtrack"),
-            "{message}"
-        );
-    }
-    assert!(
-        refusals[3].1.contains("not leased to worker \"forger\""),
-        "{refusals:?}"
-    );
+    let refusals = forge_hand_ins(&deployment, "forger", &Default::default(), 3);
+    assert_forgeries_refused(&refusals, "forger");
     let status = deployment.status(Some("e2e")).unwrap();
     assert_eq!(status[0]["rejected_hand_ins"]["forger"], 4);
     let _honest = deployment.worker("honest");

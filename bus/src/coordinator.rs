@@ -91,6 +91,18 @@ fn decode_query<T: for<'de> serde::Deserialize<'de>>(query: &Query) -> Result<T,
     decode(&payload(query)).map_err(|e| refused(query, e))
 }
 
+/// A worker's message must name the worker of the key it came on (the key is what
+/// access control ties to a user).
+fn same_worker(keys: &Keys, query: &Query, named: &str) -> Result<(), ErrorReply> {
+    match keys.worker_of(query.key_expr().as_str()) {
+        Some(worker) if worker == named => Ok(()),
+        on => Err(error(
+            "invalid",
+            format!("the message names worker {named:?} but came on the key of {on:?}"),
+        )),
+    }
+}
+
 async fn answer(query: Query, reply: Result<Vec<u8>, ErrorReply>) {
     let key = query.key_expr().clone();
     let sent = match reply {
@@ -132,8 +144,8 @@ pub async fn serve<C: Coordinate>(
             .map_err(zerr)
     };
     let _token = peer.announce(&keys.coordinator_token()).await?;
-    let jobs = queryable(keys.jobs_next()).await?;
-    let results = queryable(keys.results_submit()).await?;
+    let jobs = queryable(keys.jobs_next_any()).await?;
+    let results = queryable(keys.results_submit_any()).await?;
     let texts = queryable(keys.sweeps_text()).await?;
     let submit = queryable(keys.sweeps_submit()).await?;
     let status = queryable(keys.sweeps_status()).await?;
@@ -157,12 +169,15 @@ pub async fn serve<C: Coordinate>(
         tokio::select! {
             _ = shutdown.changed() => if *shutdown.borrow() { break },
             Ok(query) = jobs.recv_async() => {
-                let reply = decode_query::<WorkRequest>(&query).map(|ask| encode(&state.work(ask)));
+                let reply = decode_query::<WorkRequest>(&query)
+                    .and_then(|ask| same_worker(keys, &query, &ask.worker).map(|()| ask))
+                    .map(|ask| encode(&state.work(ask)));
                 answer(query, reply).await;
             }
             Ok(query) = results.recv_async() => {
                 let outcome = HandIn::decode(&payload(&query))
                     .map_err(|e| refused(&query, e))
+                    .and_then(|h| same_worker(keys, &query, &h.header.worker).map(|()| h))
                     .and_then(|hand_in| state.hand_in(hand_in));
                 match outcome {
                     Ok(HandInOutcome::Now(ack)) => answer(query, Ok(encode(&ack))).await,

@@ -18,14 +18,33 @@ impl Keys {
         format!("{}/{rest}", self.prefix)
     }
 
-    /// Queryable (coordinator): workers ask for jobs.
-    pub fn jobs_next(&self) -> String {
-        self.key("jobs/next")
+    /// Where worker `worker` asks for jobs (its name is part of the key, so access
+    /// control can tie it to a user).
+    pub fn jobs_next(&self, worker: &str) -> String {
+        self.key(&format!("jobs/next/{worker}"))
     }
 
-    /// Queryable (coordinator): workers hand in results; the reply is the ack.
-    pub fn results_submit(&self) -> String {
-        self.key("results/submit")
+    /// Queryable (coordinator): every worker's job requests.
+    pub fn jobs_next_any(&self) -> String {
+        self.key("jobs/next/*")
+    }
+
+    /// Where worker `worker` hands in results; the reply is the ack.
+    pub fn results_submit(&self, worker: &str) -> String {
+        self.key(&format!("results/submit/{worker}"))
+    }
+
+    /// Queryable (coordinator): every worker's hand-ins.
+    pub fn results_submit_any(&self) -> String {
+        self.key("results/submit/*")
+    }
+
+    /// The worker named by the last chunk of a `jobs/next/*` or `results/submit/*` key.
+    pub fn worker_of<'a>(&self, key: &'a str) -> Option<&'a str> {
+        let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
+        rest.strip_prefix("jobs/next/")
+            .or_else(|| rest.strip_prefix("results/submit/"))
+            .filter(|w| !w.is_empty() && !w.contains('/'))
     }
 
     pub fn sweeps_submit(&self) -> String {

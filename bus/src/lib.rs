@@ -10,6 +10,7 @@
 //! - [`coordinator`]: the coordinator's serve loop, the twin of the worker loop, generic
 //!   over the [`coordinator::Coordinate`] state it drives.
 
+pub mod access;
 pub mod call;
 pub mod coordinator;
 pub mod keys;

@@ -4,6 +4,7 @@
 
 use crate::call::CallError;
 use anyhow::{anyhow, Result};
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::liveliness::LivelinessToken;
@@ -64,6 +65,15 @@ impl Peer {
         Ok(Presence(token))
     }
 
+    /// Whether the coordinator answers a status request, which every role may make:
+    /// after a request got no reply at all, this tells a denial by access control from a
+    /// coordinator that is not there.
+    pub async fn coordinator_answers(&self, keys: &crate::Keys) -> bool {
+        self.request(&keys.sweeps_status(), Vec::new(), Duration::from_secs(5))
+            .await
+            .is_ok()
+    }
+
     /// Closes the session, waiting at most `within`.
     pub async fn close(&self, within: Duration) {
         let _ = tokio::time::timeout(within, self.session.close()).await;
@@ -88,21 +98,123 @@ fn endpoints(list: &[String]) -> String {
     serde_json::to_string(list).expect("strings serialise")
 }
 
+/// How the router authenticates and authorises its peers. The default is open: anyone
+/// who reaches the endpoint may do anything (fine on loopback).
+#[derive(Clone, Debug, Default)]
+pub struct RouterSecurity {
+    /// A file of `user:password` lines (see [`crate::access::dictionary`]) and the
+    /// access-control policy for those users ([`crate::access::policy`]).
+    pub users: Option<(PathBuf, serde_json::Value)>,
+    /// The certificate and key that `tls/` endpoints present.
+    pub tls_identity: Option<(PathBuf, PathBuf)>,
+    /// With mutual TLS: the CA that client certificates must be signed by.
+    pub client_ca: Option<PathBuf>,
+}
+
+/// How a worker or client proves who it is.
+#[derive(Clone, Debug, Default)]
+pub struct Credentials {
+    /// User name and password (Zenoh's usrpwd authentication).
+    pub user: Option<(String, String)>,
+    /// The CA that the router's TLS certificate must be signed by.
+    pub tls_ca: Option<PathBuf>,
+    /// A client certificate and key, for mutual TLS.
+    pub tls_identity: Option<(PathBuf, PathBuf)>,
+}
+
+fn path_json(path: &Path) -> Result<String> {
+    let text = path
+        .to_str()
+        .ok_or_else(|| anyhow!("{} is not a UTF-8 path", path.display()))?;
+    Ok(serde_json::to_string(text).expect("strings serialise"))
+}
+
+/// Zenoh's TLS link settings: the certificate a side presents, the CA it trusts.
+fn set_tls(
+    config: &mut Config,
+    side: &str,
+    identity: &Option<(PathBuf, PathBuf)>,
+    ca: &Option<PathBuf>,
+    mutual: bool,
+) -> Result<()> {
+    if let Some((cert, key)) = identity {
+        set(
+            config,
+            &format!("transport/link/tls/{side}_certificate"),
+            &path_json(cert)?,
+        )?;
+        set(
+            config,
+            &format!("transport/link/tls/{side}_private_key"),
+            &path_json(key)?,
+        )?;
+    }
+    if let Some(ca) = ca {
+        set(
+            config,
+            "transport/link/tls/root_ca_certificate",
+            &path_json(ca)?,
+        )?;
+    }
+    if mutual {
+        set(config, "transport/link/tls/enable_mtls", "true")?;
+    }
+    Ok(())
+}
+
 /// The coordinator's router, listening on the given endpoints.
-pub fn router(listen: &[String]) -> Result<Config> {
+pub fn router(listen: &[String], security: &RouterSecurity) -> Result<Config> {
     let mut config = base("router")?;
     set(
         &mut config,
         "listen/endpoints",
         &endpoints(list_or_error(listen)?),
     )?;
+    if let Some((dictionary, policy)) = &security.users {
+        set(
+            &mut config,
+            "transport/auth/usrpwd/dictionary_file",
+            &path_json(dictionary)?,
+        )?;
+        set(&mut config, "access_control", &policy.to_string())?;
+    }
+    let mutual = security.client_ca.is_some();
+    set_tls(
+        &mut config,
+        "listen",
+        &security.tls_identity,
+        &security.client_ca,
+        mutual,
+    )?;
     Ok(config)
 }
 
 /// A worker or CLI client. With `wait_for_router` it keeps retrying until the router is
 /// up (workers); without, opening fails at once when nothing listens (CLI).
-pub fn client(connect: &[String], wait_for_router: bool, lease_ms: u64) -> Result<Config> {
+pub fn client(
+    connect: &[String],
+    wait_for_router: bool,
+    lease_ms: u64,
+    credentials: &Credentials,
+) -> Result<Config> {
     let mut config = base("client")?;
+    if let Some((user, password)) = &credentials.user {
+        let quoted = |s: &str| serde_json::to_string(s).expect("strings serialise");
+        set(&mut config, "transport/auth/usrpwd/user", &quoted(user))?;
+        set(
+            &mut config,
+            "transport/auth/usrpwd/password",
+            &quoted(password),
+        )?;
+    }
+    let mutual = credentials.tls_identity.is_some();
+    set_tls(
+        &mut config,
+        "connect",
+        &credentials.tls_identity,
+        &credentials.tls_ca,
+        mutual,
+    )?;
     set(
         &mut config,
         "connect/endpoints",

@@ -88,6 +88,9 @@ const SUBMIT_TIMEOUT: Duration = Duration::from_secs(30);
 const HELD_LEASES: usize = 3;
 /// Leases run at once (on the one thread pool of the executor).
 const RUNNING_LEASES: usize = 2;
+/// Pulls that got no reply while the coordinator answered, in a row, before the worker
+/// concludes that access control denies it (a reconnecting router can miss a few).
+const DENIED_AFTER: u32 = 4;
 /// Hand-ins waiting for their ack before the worker stops pulling.
 const MAX_UNACKED: usize = 64;
 
@@ -116,7 +119,7 @@ pub async fn serve(
     ));
     let (to_run, runnable) = mpsc::channel::<Ready>(HELD_LEASES);
     let runner = tokio::spawn(run_loop(runnable, execute, options.clone(), to_hand_in));
-    let jobs_run = pull_loop(session, keys, options, &stop, to_run).await;
+    let jobs_run = pull_loop(session, keys, options, &stop, to_run).await?;
     let drained = async {
         runner
             .await
@@ -144,8 +147,9 @@ async fn pull_loop(
     options: &WorkerOptions,
     stop: &AtomicBool,
     to_run: mpsc::Sender<Ready>,
-) -> u64 {
+) -> Result<u64> {
     let held = Arc::new(Semaphore::new(HELD_LEASES));
+    let mut refused = 0;
     let mut sweeps: HashMap<String, Arc<Sweep>> = HashMap::new();
     let mut backoff = Backoff::new(options.verbose);
     let mut jobs = 0;
@@ -158,15 +162,28 @@ async fn pull_loop(
     while !stop.load(Ordering::SeqCst) {
         let slot = held.clone().acquire_owned().await.expect("never closed");
         let reply = match session
-            .request(&keys.jobs_next(), ask.clone(), REQUEST_TIMEOUT)
+            .request(&keys.jobs_next(&options.name), ask.clone(), REQUEST_TIMEOUT)
             .await
         {
             Ok(bytes) => decode::<WorkReply>(&bytes),
             Err(error) => {
+                // No reply at all, again and again, while the coordinator answers status:
+                // access control does not let this worker pull.
+                let denied = matches!(error, CallError::NoResponder)
+                    && session.coordinator_answers(keys).await;
+                refused = if denied { refused + 1 } else { 0 };
+                if refused == DENIED_AFTER {
+                    return Err(anyhow!(
+                        "the coordinator does not let worker {} pull jobs: is {} a worker in its --users file?",
+                        options.name,
+                        options.name
+                    ));
+                }
                 backoff.wait(&error).await;
                 continue;
             }
         };
+        refused = 0;
         backoff.reset();
         let leases = match reply {
             Ok(reply) => reply.leases,
@@ -196,11 +213,11 @@ async fn pull_loop(
                 _held: held_slot,
             };
             if to_run.send(ready).await.is_err() {
-                return jobs;
+                return Ok(jobs);
             }
         }
     }
-    jobs
+    Ok(jobs)
 }
 
 /// The parsed sweep a lease names: from the cache, else fetched and checked against the
@@ -316,7 +333,8 @@ async fn hand_in_loop(
     let mut acked = 0;
     while let Some(batch) = batches.recv().await {
         let slot = slots.clone().acquire_owned().await.expect("never closed");
-        let (session, key) = (session.clone(), keys.results_submit());
+        let key = keys.results_submit(&batch.header.worker);
+        let session = session.clone();
         in_flight.spawn(async move {
             let count = hand_in(&session, &key, &batch, verbose).await;
             drop(slot);

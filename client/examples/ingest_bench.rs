@@ -112,7 +112,7 @@ async fn synthetic_worker(
     loop {
         let slot = slots.clone().acquire_owned().await.unwrap();
         let reply = peer
-            .request(&keys.jobs_next(), ask.clone(), Duration::from_secs(10))
+            .request(&keys.jobs_next(&name), ask.clone(), Duration::from_secs(10))
             .await;
         let leases = reply
             .ok()
@@ -136,7 +136,7 @@ async fn synthetic_worker(
                 hand_in(&lease, &pack_as(&name, lease.start, range), &name)
             }
         };
-        let (peer, key) = (peer.clone(), keys.results_submit());
+        let (peer, key) = (peer.clone(), keys.results_submit(&name));
         tokio::spawn(async move {
             let payload = message.encode();
             while peer
@@ -200,7 +200,14 @@ fn main() -> anyhow::Result<()> {
     let outputs = Arc::new(outputs);
     let mut packed: Vec<Arc<_>> = packed.into_iter().map(Arc::new).collect();
     let elapsed = runtime.block_on(async {
-        let connect = |wait| session::client(std::slice::from_ref(&endpoint), wait, 2000);
+        let connect = |wait| {
+            session::client(
+                std::slice::from_ref(&endpoint),
+                wait,
+                2000,
+                &Default::default(),
+            )
+        };
         let client = session::open(connect(true)?).await?;
         for i in 0..workers {
             let peer = session::open(connect(true)?).await?;

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use tactbench_bus::access::Login;
 use tactbench_bus::call::CallError;
 use tactbench_bus::worker::{serve as serve_worker, WorkerOptions};
 use tactbench_bus::{session, Keys, Peer};
@@ -31,6 +32,8 @@ pub struct Connection {
     /// Key prefix on the bus (must match the coordinator's).
     #[arg(long, default_value = "tactbench")]
     pub prefix: String,
+    #[command(flatten)]
+    pub login: Login,
 }
 
 #[derive(Args, Debug)]
@@ -111,19 +114,42 @@ pub fn load_sweep(path: &PathBuf) -> Result<(String, Sweep)> {
 }
 
 async fn connect(connection: &Connection) -> Result<Peer> {
-    let config = session::client(std::slice::from_ref(&connection.connect), false, 3000)?;
-    session::open(config)
-        .await
-        .map_err(|e| anyhow!("cannot reach a coordinator at {}: {e}", connection.connect))
+    let credentials = connection.login.credentials()?;
+    let config = session::client(
+        std::slice::from_ref(&connection.connect),
+        false,
+        3000,
+        &credentials,
+    )?;
+    session::open(config).await.map_err(|e| {
+        anyhow!(
+            "cannot reach a coordinator at {}: {e} (if one runs there, it refused this \
+                 login: check --user and its password, and for tls/ endpoints --tls-ca, \
+                 --tls-cert and --tls-key)",
+            connection.connect
+        )
+    })
 }
 
 /// One call, retried briefly while nothing answers yet (a fresh connection may not see
-/// the coordinator's queryables for a moment).
-async fn call(session: &Peer, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
+/// the coordinator's queryables for a moment). No reply at all while the coordinator
+/// answers a status request means access control denied the call: said at once.
+async fn call(session: &Peer, keys: &Keys, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
     let started = Instant::now();
+    let mut refusals = 0;
     loop {
         match session.request(key, payload.clone(), CALL_TIMEOUT).await {
             Err(CallError::NoResponder) if started.elapsed() < Duration::from_secs(3) => {
+                let status = keys.sweeps_status();
+                if !key.starts_with(&status) && session.coordinator_answers(keys).await {
+                    refusals += 1;
+                }
+                if refusals == 3 {
+                    bail!(
+                        "the coordinator refused {key}: the user logged in as may not do this \
+                         (workers pull and hand in; clients submit, cancel and read; readers only read)"
+                    );
+                }
                 tokio::time::sleep(Duration::from_millis(100)).await
             }
             other => return other.map_err(|e| anyhow!("{e}")),
@@ -137,7 +163,7 @@ async fn status_of(session: &Peer, keys: &Keys, sweep: Option<&str>) -> Result<V
         None => keys.sweeps_status(),
     };
     let reply: StatusReply =
-        decode(&call(session, &key, Vec::new()).await?).map_err(|e| anyhow!(e))?;
+        decode(&call(session, keys, &key, Vec::new()).await?).map_err(|e| anyhow!(e))?;
     Ok(reply.sweeps)
 }
 
@@ -146,8 +172,9 @@ async fn submit_text(session: &Peer, keys: &Keys, toml: &str) -> Result<SweepSta
         v: PROTOCOL_VERSION,
         toml: toml.to_string(),
     };
-    let reply: StatusReply = decode(&call(session, &keys.sweeps_submit(), encode(&request)).await?)
-        .map_err(|e| anyhow!(e))?;
+    let reply: StatusReply =
+        decode(&call(session, keys, &keys.sweeps_submit(), encode(&request)).await?)
+            .map_err(|e| anyhow!(e))?;
     reply
         .sweeps
         .into_iter()
@@ -340,7 +367,7 @@ pub fn cancel(args: &CancelArgs) -> Result<()> {
             sweep: args.id.clone(),
         };
         let reply: StatusReply =
-            decode(&call(&session, &keys.sweeps_cancel(), encode(&request)).await?)
+            decode(&call(&session, &keys, &keys.sweeps_cancel(), encode(&request)).await?)
                 .map_err(|e| anyhow!(e))?;
         for s in reply.sweeps {
             println!(
@@ -357,8 +384,9 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
     let keys = Keys::new(&args.connection.prefix);
     runtime()?.block_on(async {
         let session = connect(&args.connection).await?;
-        let reply: WorkersReply = decode(&call(&session, &keys.workers_list(), Vec::new()).await?)
-            .map_err(|e| anyhow!(e))?;
+        let reply: WorkersReply =
+            decode(&call(&session, &keys, &keys.workers_list(), Vec::new()).await?)
+                .map_err(|e| anyhow!(e))?;
         println!(
             "{:<32} {:<20} {:>8} {:>10} {:>9}",
             "worker", "host", "leased", "done jobs", "rejected"
@@ -391,7 +419,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
     let keys = Keys::new("tactbench");
     let last = runtime()?.block_on(async {
         let coordinator = Coordinator::open(Settings::new(args.results.clone()))?;
-        let router = session::open(session::router(&endpoint)?).await?;
+        let router = session::open(session::router(&endpoint, &Default::default())?).await?;
         let (stop_server, server_stopped) = tokio::sync::watch::channel(false);
         let server = tokio::spawn(tactbench_service::server::serve(
             router.clone(),

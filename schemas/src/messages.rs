@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 /// The protocol version this build speaks.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Why a message was refused before it was used.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -296,11 +296,11 @@ mod tests {
 
     #[test]
     fn unknown_versions_and_garbage_are_refused() {
-        assert!(check_version(br#"{"v":2}"#).is_ok());
-        let old = check_version(br#"{"v":1,"x":1}"#).unwrap_err();
-        assert_eq!((old.code(), old), ("version", DecodeError::Version(1)));
+        assert!(check_version(br#"{"v":3}"#).is_ok());
+        let old = check_version(br#"{"v":2,"x":1}"#).unwrap_err();
+        assert_eq!((old.code(), old), ("version", DecodeError::Version(2)));
         assert_eq!(check_version(b"\xff\x00").unwrap_err().code(), "malformed");
-        let partial = decode::<WorkRequest>(br#"{"v":2,"worker":"w"}"#).unwrap_err();
+        let partial = decode::<WorkRequest>(br#"{"v":3,"worker":"w"}"#).unwrap_err();
         assert!(
             partial.to_string().starts_with("malformed message"),
             "{partial}"

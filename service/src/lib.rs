@@ -7,6 +7,7 @@
 //!   and their compaction;
 //! - [`store`]: `sweep.toml` and `manifest.json` per sweep, and resuming after a restart;
 //! - [`server`]: the coordinator as the state of the bus's serve loop;
+//! - [`users`]: the `--users` file (names, roles, passwords);
 //! - `validate`: what a hand-in must be before anything of it is kept.
 //!
 //! The service never sees a planner: jobs go out as ranges of a sweep that workers expand
@@ -17,4 +18,5 @@ pub mod jobset;
 pub mod server;
 pub mod sink;
 pub mod store;
+pub mod users;
 mod validate;

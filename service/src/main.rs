@@ -6,6 +6,7 @@ use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
+use tactbench_bus::session::RouterSecurity;
 use tactbench_bus::{session, Keys};
 use tactbench_service::coordinator::{Coordinator, Settings};
 use tactbench_service::server;
@@ -35,6 +36,90 @@ struct Args {
     /// Seconds a worker may hold a lease before its jobs are handed to another.
     #[arg(long, default_value_t = 300)]
     lease_seconds: u64,
+    /// Users who may connect (TOML: [[users]] name, role = worker|client|reader,
+    /// password); each role may do only its part (see SECURITY.md). Without it anyone who
+    /// reaches the endpoint may do anything.
+    #[arg(long)]
+    users: Option<PathBuf>,
+    /// Certificate (PEM) that tls/ endpoints present.
+    #[arg(long, requires = "tls_key")]
+    tls_cert: Option<PathBuf>,
+    /// Private key (PEM) of --tls-cert.
+    #[arg(long, requires = "tls_cert")]
+    tls_key: Option<PathBuf>,
+    /// CA (PEM) that client certificates must be signed by: mutual TLS, clients without
+    /// a certificate are refused.
+    #[arg(long, requires = "tls_cert")]
+    tls_ca: Option<PathBuf>,
+    /// Listen on other machines' networks without --users (anyone who reaches the port
+    /// may submit, cancel and hand in results).
+    #[arg(long)]
+    insecure: bool,
+}
+
+/// The usrpwd dictionary Zenoh reads, in a file only this user can read, removed when
+/// the service stops.
+struct Dictionary(PathBuf);
+
+impl Dictionary {
+    fn write(users: &[tactbench_bus::access::User]) -> Result<Self> {
+        use std::io::Write;
+        use std::os::unix::fs::OpenOptionsExt;
+        let path = std::env::temp_dir().join(format!("tactbench-usrpwd-{}", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(&path)?;
+        file.write_all(tactbench_bus::access::dictionary(users).as_bytes())?;
+        Ok(Dictionary(path))
+    }
+}
+
+impl Drop for Dictionary {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+/// The router's security from the flags, and the dictionary file it reads (if any).
+fn security(args: &Args, keys: &Keys) -> Result<(RouterSecurity, Option<Dictionary>)> {
+    if let Some(open) = args.listen.iter().find(|e| !session::is_loopback(e)) {
+        anyhow::ensure!(
+            args.users.is_some() || args.insecure,
+            "refusing to listen on {open} without --users: anyone who reaches it could submit, \
+             cancel and hand in results (give --users FILE, or --insecure to run open anyway)"
+        );
+    }
+    if let Some(tls) = args.listen.iter().find(|e| e.starts_with("tls/")) {
+        anyhow::ensure!(
+            args.tls_cert.is_some(),
+            "{tls} needs --tls-cert FILE and --tls-key FILE"
+        );
+    }
+    for path in [&args.tls_cert, &args.tls_key, &args.tls_ca]
+        .into_iter()
+        .flatten()
+    {
+        anyhow::ensure!(path.is_file(), "{} is not a readable file", path.display());
+    }
+    let mut security = RouterSecurity {
+        tls_identity: args.tls_cert.clone().zip(args.tls_key.clone()),
+        client_ca: args.tls_ca.clone(),
+        ..Default::default()
+    };
+    let mut dictionary = None;
+    if let Some(path) = &args.users {
+        let users = tactbench_service::users::load(path).map_err(anyhow::Error::msg)?;
+        let written = Dictionary::write(&users)?;
+        security.users = Some((
+            written.0.clone(),
+            tactbench_bus::access::policy(keys, &users),
+        ));
+        dictionary = Some(written);
+    }
+    Ok((security, dictionary))
 }
 
 fn main() -> ExitCode {
@@ -53,6 +138,8 @@ fn run(args: Args) -> Result<()> {
         .worker_threads(2)
         .enable_all()
         .build()?;
+    let keys = Keys::new(&args.prefix);
+    let (security, _dictionary) = security(&args, &keys)?;
     runtime.block_on(async {
         let mut settings = Settings::new(args.results.clone());
         settings.flush_rows = args.flush_rows.max(1);
@@ -60,9 +147,13 @@ fn run(args: Args) -> Result<()> {
         settings.lease = Duration::from_secs(args.lease_seconds.max(1));
         let coordinator = Coordinator::open(settings)?;
         let resumed = coordinator.status(None).unwrap_or_default();
-        let session = session::open(session::router(&args.listen)?).await?;
+        let session = session::open(session::router(&args.listen, &security)?).await?;
+        let access = match &security.users {
+            Some(_) => "users and roles from --users",
+            None => "open to anyone who reaches it",
+        };
         eprintln!(
-            "tactbench-service: listening on {} (prefix {}), results in {}, {} sweeps on record",
+            "tactbench-service: listening on {} (prefix {}; {access}), results in {}, {} sweeps on record",
             args.listen.join(", "),
             args.prefix,
             args.results.display(),
@@ -73,7 +164,7 @@ fn run(args: Args) -> Result<()> {
             wait_for_signal().await;
             let _ = stop.send(true);
         });
-        server::serve(session, Keys::new(&args.prefix), coordinator, shutdown).await
+        server::serve(session, keys, coordinator, shutdown).await
     })
 }
 

@@ -99,6 +99,12 @@ pub struct Deployment {
     pub port: u16,
     pub prefix: String,
     pub results: PathBuf,
+    /// `tcp` or `tls`.
+    pub scheme: &'static str,
+    /// More flags for the service (`--users`, `--tls-cert`, ...).
+    pub service_flags: Vec<String>,
+    /// Login flags for `tactbench` commands (`--user`, `--password-file`, `--tls-ca`).
+    pub client_login: Vec<String>,
 }
 
 impl Deployment {
@@ -107,11 +113,14 @@ impl Deployment {
             port: free_port(),
             prefix: format!("test-{tag}-{}", std::process::id()),
             results,
+            scheme: "tcp",
+            service_flags: Vec::new(),
+            client_login: Vec::new(),
         }
     }
 
     pub fn endpoint(&self) -> String {
-        format!("tcp/127.0.0.1:{}", self.port)
+        format!("{}/127.0.0.1:{}", self.scheme, self.port)
     }
 
     pub fn service(&self) -> Process {
@@ -126,6 +135,7 @@ impl Deployment {
             ])
             .arg("--results")
             .arg(&self.results)
+            .args(&self.service_flags)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -145,9 +155,15 @@ impl Deployment {
     }
 
     pub fn worker_with_stderr(&self, name: &str, stderr: Stdio) -> Process {
+        self.worker_with(name, &[], stderr)
+    }
+
+    /// A worker with more flags (a login).
+    pub fn worker_with(&self, name: &str, flags: &[String], stderr: Stdio) -> Process {
         let child = Command::new(binary("tactbench-worker"))
             .args(["--connect", &self.endpoint(), "--prefix", &self.prefix])
             .args(["--threads", "1", "--name", name])
+            .args(flags)
             .stdout(Stdio::null())
             .stderr(stderr)
             .spawn()
@@ -163,6 +179,7 @@ impl Deployment {
         let mut all: Vec<&str> = args.to_vec();
         let endpoint = self.endpoint();
         all.extend(["--connect", &endpoint, "--prefix", &self.prefix]);
+        all.extend(self.client_login.iter().map(String::as_str));
         tactbench(&all)
     }
 
@@ -322,4 +339,103 @@ pub fn read_columns(
         }
     }
     rows
+}
+
+/// A worker that runs its leases of sweep `e2e` and hands in forged rows: every run of
+/// the lease's first job `reached` in one move, `leases` times; then results for jobs it
+/// was never leased. Logs in with `credentials`; returns the refusals (code, message).
+pub fn forge_hand_ins(
+    deployment: &Deployment,
+    worker: &str,
+    credentials: &tactbench_bus::session::Credentials,
+    leases: usize,
+) -> Vec<(String, String)> {
+    use tactbench_bus::call::CallError;
+    use tactbench_bus::{session, Keys};
+    use tactbench_schemas::messages::{
+        decode, encode, Lease, SweepText, SweepTextRequest, WorkReply, WorkRequest,
+        PROTOCOL_VERSION,
+    };
+    use tactbench_schemas::sweep::Sweep;
+    use tactbench_schemas::Status;
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let config = session::client(&[deployment.endpoint()], false, 2000, credentials).unwrap();
+        let peer = session::open(config).await.unwrap();
+        let keys = Keys::new(&deployment.prefix);
+        let timeout = Duration::from_secs(10);
+        let ask = encode(&WorkRequest {
+            v: PROTOCOL_VERSION,
+            worker: worker.into(),
+            host: "h".into(),
+            threads: 1,
+        });
+        let ask_text = encode(&SweepTextRequest {
+            v: PROTOCOL_VERSION,
+            sweep: "e2e".into(),
+        });
+        let reply = peer.request(&keys.sweeps_text(), ask_text, timeout).await;
+        let text: SweepText = decode(&reply.unwrap()).unwrap();
+        let sweep = Sweep::parse(&text.toml, &|_| Ok(())).unwrap();
+        let planners = sweep_planners(&sweep);
+        let run = |lease: &Lease| -> Vec<JobOutput> {
+            (lease.start..lease.end)
+                .map(|j| execute(&sweep, j, &planners, worker, "h"))
+                .collect()
+        };
+        let mut refusals = Vec::new();
+        let mut hand_in = async |lease: Lease, outputs: Vec<JobOutput>| {
+            let packed = pack(lease.start, &outputs, 1, Compression::None).unwrap();
+            let message = packed.into_hand_in(worker, "h", lease).encode();
+            match peer.request(&keys.results_submit(worker), message, timeout).await {
+                Err(CallError::Remote(e)) => refusals.push((e.code, e.message)),
+                other => panic!("a forged hand-in was not refused: {other:?}"),
+            }
+        };
+        for _ in 0..leases {
+            let reply = peer.request(&keys.jobs_next(worker), ask.clone(), timeout).await;
+            let lease = decode::<WorkReply>(&reply.unwrap()).unwrap().leases[0].clone();
+            let mut outputs = run(&lease);
+            for run in &mut outputs[0].runs {
+                (run.status, run.moves, run.correct) = (Status::Reached, 1, Some(true));
+                (run.line_moves, run.search_moves, run.backtrack_moves) =
+                    run.line_moves.map_or((None, None, None), |_| (Some(1), Some(0), Some(0)));
+                run.within_bound = run.within_bound.map(|_| run.moves < run.bound);
+            }
+            hand_in(lease, outputs).await;
+        }
+        // Honest rows, but for jobs nobody leased to this worker.
+        let never = Lease {
+            sweep: text.sweep.clone(),
+            sweep_hash: text.sweep_hash.clone(),
+            start: sweep.jobs() - 2,
+            end: sweep.jobs(),
+        };
+        let outputs = run(&never);
+        hand_in(never, outputs).await;
+        peer.close(Duration::from_secs(2)).await;
+        refusals
+    })
+}
+
+/// Checks what [`forge_hand_ins`] got back: three refusals of forged rows, one of jobs
+/// not leased to `worker`.
+pub fn assert_forgeries_refused(refusals: &[(String, String)], worker: &str) {
+    assert_eq!(refusals.len(), 4, "{refusals:?}");
+    for (code, message) in &refusals[..3] {
+        assert_eq!(code, "invalid");
+        assert!(
+            message.contains("reached in fewer moves than the shortest path")
+                || message.contains("correct does not follow")
+                || message.contains("moves is not line + search + backtrack"),
+            "{message}"
+        );
+    }
+    let not_leased = format!("not leased to worker \"{worker}\"");
+    assert!(refusals[3].1.contains(&not_leased), "{refusals:?}");
 }

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
+use tactbench_bus::access::Login;
 use tactbench_bus::worker::{serve, WorkerOptions};
 use tactbench_bus::{keys::sanitize, session, Keys};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
@@ -28,9 +29,11 @@ struct Args {
     /// Key prefix on the bus (must match the coordinator's).
     #[arg(long, default_value = "tactbench")]
     prefix: String,
-    /// Worker name [default: HOST-PID].
+    /// Worker name [default: the --user name, else HOST-PID].
     #[arg(long)]
     name: Option<String>,
+    #[command(flatten)]
+    login: Login,
     /// How result batches are compressed on the bus: none, lz4 or zstd [default: none when
     /// every --connect endpoint is on this machine, else lz4].
     #[arg(long)]
@@ -54,11 +57,18 @@ fn run(args: Args) -> anyhow::Result<()> {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
     let host = host_name();
-    let name = sanitize(
-        &args
-            .name
-            .unwrap_or_else(|| format!("{host}-{}", std::process::id())),
-    );
+    let credentials = args.login.credentials()?;
+    let name = match (&args.login.user, &args.name) {
+        (Some(user), Some(name)) if user != name => anyhow::bail!(
+            "--name {name} differs from --user {user}: a worker's name is its user name"
+        ),
+        (Some(user), _) => user.clone(),
+        (None, name) => sanitize(
+            &name
+                .clone()
+                .unwrap_or_else(|| format!("{host}-{}", std::process::id())),
+        ),
+    };
     let compression = args.compression.unwrap_or_else(|| {
         if args.connect.iter().all(|e| session::is_loopback(e)) {
             Compression::None
@@ -79,7 +89,8 @@ fn run(args: Args) -> anyhow::Result<()> {
         .build()?;
     runtime.block_on(async {
         tokio::spawn(flag_on_signal(stop.clone()));
-        let session = session::open(session::client(&args.connect, true, 2000)?).await?;
+        let session =
+            session::open(session::client(&args.connect, true, 2000, &credentials)?).await?;
         eprintln!(
             "tactbench-worker {name}: {threads} threads, coordinator {}, hand-ins {compression:?}",
             args.connect.join(", ")

@@ -1,0 +1,220 @@
+//! Who may do what on the bus: users with a role, and the Zenoh access-control policy
+//! the coordinator's router enforces for them (`access_control` in Zenoh's config).
+//!
+//! Every message is denied unless a rule of the sender's role allows it:
+//! - `worker` NAME: pull jobs on `P/jobs/next/NAME`, hand in on `P/results/submit/NAME`,
+//!   hold the token `P/alive/workers/NAME`, and read sweep texts and status. The name
+//!   in the keys is the user name, so a worker cannot pull or hand in as another;
+//! - `client`: submit, cancel, status, workers, sweep texts, progress;
+//! - `reader`: status, workers, sweep texts, progress.
+//!
+//! A query the router denies is answered at once with no reply (Zenoh sends the final
+//! response), never left to time out; callers tell a denial from a missing coordinator
+//! by asking for the status, which every role may (see `call::denied_or_absent`).
+
+use crate::keys::Keys;
+use crate::session::Credentials;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+
+/// What a user may do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Worker,
+    Client,
+    Reader,
+}
+
+impl Role {
+    pub fn parse(name: &str) -> Option<Role> {
+        match name {
+            "worker" => Some(Role::Worker),
+            "client" => Some(Role::Client),
+            "reader" => Some(Role::Reader),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Worker => "worker",
+            Role::Client => "client",
+            Role::Reader => "reader",
+        }
+    }
+}
+
+/// A user of the bus.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct User {
+    pub name: String,
+    pub role: Role,
+    pub password: String,
+}
+
+/// Queries (and their replies) on `keys`, asked by the subject.
+fn queries(id: &str, keys: Vec<String>) -> Value {
+    json!({
+        "id": id,
+        "permission": "allow",
+        "flows": ["ingress", "egress"],
+        "messages": ["query", "reply"],
+        "key_exprs": keys,
+    })
+}
+
+/// Subscribing to the progress publications and receiving them.
+fn progress(id: &str, keys: &Keys) -> Value {
+    json!({
+        "id": id,
+        "permission": "allow",
+        "flows": ["ingress", "egress"],
+        "messages": ["declare_subscriber", "put"],
+        "key_exprs": [keys.progress("**")],
+    })
+}
+
+/// The keys every role may query: status, workers, sweep texts.
+fn readable(keys: &Keys) -> Vec<String> {
+    vec![
+        keys.sweeps_status(),
+        keys.workers_list(),
+        keys.sweeps_text(),
+    ]
+}
+
+/// The `access_control` section for these users: deny by default, allow each role its
+/// operations (see the module docs).
+pub fn policy(keys: &Keys, users: &[User]) -> Value {
+    let names = |role: Role| -> Vec<&str> {
+        users
+            .iter()
+            .filter(|u| u.role == role)
+            .map(|u| u.name.as_str())
+            .collect()
+    };
+    let mut client_keys = readable(keys);
+    client_keys.extend([keys.sweeps_submit(), keys.sweeps_cancel()]);
+    let mut rules = vec![
+        queries("read", readable(keys)),
+        queries("client", client_keys),
+        progress("progress", keys),
+    ];
+    let mut subjects = vec![
+        json!({"id": "clients", "usernames": names(Role::Client)}),
+        json!({"id": "readers", "usernames": names(Role::Reader)}),
+    ];
+    let mut policies = vec![
+        json!({"rules": ["client", "progress"], "subjects": ["clients"]}),
+        json!({"rules": ["read", "progress"], "subjects": ["readers"]}),
+    ];
+    for (i, name) in names(Role::Worker).into_iter().enumerate() {
+        let (rule, subject) = (format!("worker-{i}"), format!("worker-{i}"));
+        let mut own = readable(keys);
+        own.extend([keys.jobs_next(name), keys.results_submit(name)]);
+        rules.push(queries(&rule, own));
+        rules.push(json!({
+            "id": format!("{rule}-token"),
+            "permission": "allow",
+            "flows": ["ingress", "egress"],
+            "messages": ["liveliness_token"],
+            "key_exprs": [keys.worker_token(name)],
+        }));
+        subjects.push(json!({"id": subject, "usernames": [name]}));
+        policies
+            .push(json!({"rules": [rule.clone(), format!("{rule}-token")], "subjects": [subject]}));
+    }
+    // Zenoh refuses a subject without any matching attribute: drop empty roles.
+    let empty: Vec<String> = subjects
+        .iter()
+        .filter(|s| s["usernames"].as_array().is_some_and(|u| u.is_empty()))
+        .filter_map(|s| s["id"].as_str().map(String::from))
+        .collect();
+    subjects.retain(|s| !empty.iter().any(|e| s["id"] == e.as_str()));
+    policies.retain(|p| {
+        !p["subjects"]
+            .as_array()
+            .is_some_and(|s| s.iter().any(|id| empty.iter().any(|e| id == e.as_str())))
+    });
+    json!({
+        "enabled": true,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    })
+}
+
+/// The usrpwd dictionary Zenoh reads: one `user:password` per line.
+pub fn dictionary(users: &[User]) -> String {
+    users
+        .iter()
+        .map(|u| format!("{}:{}\n", u.name, u.password))
+        .collect()
+}
+
+/// How a worker or client logs in: the flags of `tactbench-worker` and of every bus
+/// command of `tactbench`. The password never comes from the command line (other users
+/// of the machine could read it there): from `--password-file` or `TACTBENCH_PASSWORD`.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Login {
+    /// User name on the coordinator (its --users file); a worker's name is its user name.
+    #[arg(long)]
+    pub user: Option<String>,
+    /// File holding the password (its first line) [default: $TACTBENCH_PASSWORD].
+    #[arg(long, requires = "user")]
+    pub password_file: Option<PathBuf>,
+    /// CA certificate (PEM) that the coordinator's TLS certificate must be signed by
+    /// (for tls/ endpoints).
+    #[arg(long)]
+    pub tls_ca: Option<PathBuf>,
+    /// Client certificate (PEM), for a coordinator that requires mutual TLS.
+    #[arg(long, requires = "tls_key")]
+    pub tls_cert: Option<PathBuf>,
+    /// Private key (PEM) of --tls-cert.
+    #[arg(long, requires = "tls_cert")]
+    pub tls_key: Option<PathBuf>,
+}
+
+/// The environment variable a password may come from.
+pub const PASSWORD_VARIABLE: &str = "TACTBENCH_PASSWORD";
+
+impl Login {
+    /// The credentials these flags give; a missing password or unreadable file is an
+    /// error naming it.
+    pub fn credentials(&self) -> anyhow::Result<Credentials> {
+        let user = match &self.user {
+            None => None,
+            Some(name) => Some((name.clone(), self.password(name)?)),
+        };
+        for path in [&self.tls_ca, &self.tls_cert, &self.tls_key]
+            .into_iter()
+            .flatten()
+        {
+            anyhow::ensure!(path.is_file(), "{} is not a readable file", path.display());
+        }
+        Ok(Credentials {
+            user,
+            tls_ca: self.tls_ca.clone(),
+            tls_identity: self.tls_cert.clone().zip(self.tls_key.clone()),
+        })
+    }
+
+    fn password(&self, user: &str) -> anyhow::Result<String> {
+        let password = match &self.password_file {
+            Some(path) => std::fs::read_to_string(path)
+                .map_err(|e| anyhow::anyhow!("--password-file {}: {e}", path.display()))?
+                .lines()
+                .next()
+                .unwrap_or_default()
+                .to_string(),
+            None => std::env::var(PASSWORD_VARIABLE).map_err(|_| {
+                anyhow::anyhow!(
+                    "--user {user} needs a password: --password-file FILE or {PASSWORD_VARIABLE}"
+                )
+            })?,
+        };
+        anyhow::ensure!(!password.is_empty(), "the password of {user} is empty");
+        Ok(password)
+    }
+}

@@ -1,0 +1,124 @@
+//! The `--users` file: who may use the bus, with which role and password.
+//!
+//! ```toml
+//! [[users]]
+//! name = "lab-7"       # letters, digits, '-', '_', '.'; a worker's name is its user name
+//! role = "worker"      # worker | client | reader
+//! password = "..."
+//! ```
+
+use serde::Deserialize;
+use std::path::Path;
+use tactbench_bus::access::{Role, User};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UsersFile {
+    users: Vec<Entry>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Entry {
+    name: String,
+    role: String,
+    password: String,
+}
+
+/// Reads and checks a users file; an error names the file and the entry.
+pub fn load(path: &Path) -> Result<Vec<User>, String> {
+    let at = |what: String| format!("{}: {what}", path.display());
+    let text = std::fs::read_to_string(path).map_err(|e| at(e.to_string()))?;
+    let file: UsersFile = toml::from_str(&text).map_err(|e| at(e.to_string()))?;
+    if file.users.is_empty() {
+        return Err(at("no [[users]]".into()));
+    }
+    let mut users: Vec<User> = Vec::new();
+    for (i, entry) in file.users.into_iter().enumerate() {
+        let field = |name: &str, why: &str| at(format!("users[{i}].{name}: {why}"));
+        let name_ok = !entry.name.is_empty()
+            && entry
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+        if !name_ok {
+            return Err(field(
+                "name",
+                "letters, digits, '-', '_' and '.' only, not empty",
+            ));
+        }
+        if users.iter().any(|u| u.name == entry.name) {
+            return Err(field("name", &format!("{:?} appears twice", entry.name)));
+        }
+        let role = Role::parse(&entry.role).ok_or_else(|| {
+            field(
+                "role",
+                &format!("{:?} is not worker, client or reader", entry.role),
+            )
+        })?;
+        if entry.password.is_empty() || entry.password.contains(['\n', '\r', ':']) {
+            return Err(field(
+                "password",
+                "must not be empty or hold ':' or a line break",
+            ));
+        }
+        users.push(User {
+            name: entry.name,
+            role,
+            password: entry.password,
+        });
+    }
+    Ok(users)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load_text(tag: &str, text: &str) -> Result<Vec<User>, String> {
+        let path =
+            std::env::temp_dir().join(format!("tactbench-users-{tag}-{}.toml", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        let users = load(&path);
+        let _ = std::fs::remove_file(&path);
+        users
+    }
+
+    #[test]
+    fn a_users_file_is_read_and_its_mistakes_are_named() {
+        let users = load_text(
+            "good",
+            "[[users]]\nname = \"w1\"\nrole = \"worker\"\npassword = \"p\"\n\
+             [[users]]\nname = \"me\"\nrole = \"client\"\npassword = \"q\"\n",
+        )
+        .unwrap();
+        assert_eq!((users.len(), users[1].role), (2, Role::Client));
+        for (text, expected) in [
+            (
+                "[[users]]\nname = \"a b\"\nrole = \"worker\"\npassword = \"p\"\n",
+                "users[0].name",
+            ),
+            (
+                "[[users]]\nname = \"a\"\nrole = \"admin\"\npassword = \"p\"\n",
+                "users[0].role: \"admin\"",
+            ),
+            (
+                "[[users]]\nname = \"a\"\nrole = \"reader\"\npassword = \"\"\n",
+                "users[0].password",
+            ),
+            (
+                "[[users]]\nname = \"a\"\nrole = \"reader\"\npassword = \"p\"\n\
+                 [[users]]\nname = \"a\"\nrole = \"reader\"\npassword = \"p\"\n",
+                "users[1].name: \"a\" appears twice",
+            ),
+            (
+                "[[users]]\nname = \"a\"\nrole = \"reader\"\n",
+                "missing field `password`",
+            ),
+            ("users = []\n", "no [[users]]"),
+        ] {
+            let err = load_text("bad", text).unwrap_err();
+            assert!(err.contains(expected), "{expected}: {err}");
+        }
+    }
+}

@@ -1,0 +1,339 @@
+//! End-to-end tests of who may use the bus: users and roles (Zenoh usrpwd + access
+//! control), TLS and mutual TLS (certificates made here with the `openssl` command, as
+//! the README tells operators to), and the refusal to listen openly off loopback. All
+//! with the real binaries on loopback.
+
+mod support;
+
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use support::*;
+use tactbench_bus::session::Credentials;
+
+const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
+
+const USERS: &str = r#"
+[[users]]
+name = "w1"
+role = "worker"
+password = "w1-secret"
+
+[[users]]
+name = "w2"
+role = "worker"
+password = "w2-secret"
+
+[[users]]
+name = "alice"
+role = "client"
+password = "alice-secret"
+
+[[users]]
+name = "rita"
+role = "reader"
+password = "rita-secret"
+"#;
+
+/// `--user NAME --password-file FILE` for a user of [`USERS`] (the file is written in `dir`).
+fn login(dir: &TempDir, user: &str) -> Vec<String> {
+    let file = dir.join(&format!("{user}.password"));
+    std::fs::write(&file, format!("{user}-secret\n")).unwrap();
+    vec![
+        "--user".into(),
+        user.into(),
+        "--password-file".into(),
+        file.to_string_lossy().into_owned(),
+    ]
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A deployment whose service takes the users of [`USERS`]; its own commands log in as
+/// `alice` (a client).
+fn with_users(dir: &TempDir, tag: &str) -> Deployment {
+    let users = dir.join("users.toml");
+    std::fs::write(&users, USERS).unwrap();
+    let mut deployment = Deployment::new(tag, dir.join("results"));
+    deployment.service_flags = vec!["--users".into(), users.to_string_lossy().into_owned()];
+    deployment.client_login = login(dir, "alice");
+    deployment
+}
+
+/// `tactbench ARGS --connect ... --prefix ...` logged in with `flags` instead.
+fn client_as(deployment: &Deployment, flags: &[String], args: &[&str]) -> Output {
+    let endpoint = deployment.endpoint();
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend(["--connect", &endpoint, "--prefix", &deployment.prefix]);
+    all.extend(flags.iter().map(String::as_str));
+    tactbench(&all)
+}
+
+/// Waits (bounded) for a process to exit; its status and standard error.
+fn exit_of(mut process: Process, within: Duration) -> (bool, String) {
+    let started = Instant::now();
+    while started.elapsed() < within {
+        if let Ok(Some(status)) = process.child.try_wait() {
+            let mut text = String::new();
+            if let Some(mut err) = process.child.stderr.take() {
+                use std::io::Read;
+                let _ = err.read_to_string(&mut text);
+            }
+            return (status.success(), text);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("{} did not exit within {within:?}", process.name);
+}
+
+#[test]
+fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() {
+    let dir = TempDir::new("users");
+    let deployment = with_users(&dir, "users");
+    let _service = deployment.service();
+
+    // Refused connections: no credentials, a wrong password, an unknown user.
+    std::fs::write(dir.join("wrong.password"), "nope\n").unwrap();
+    let wrong_password = vec![
+        "--user".to_string(),
+        "alice".into(),
+        "--password-file".into(),
+        dir.join("wrong.password").to_string_lossy().into_owned(),
+    ];
+    let unknown = vec![
+        "--user".to_string(),
+        "mallory".into(),
+        "--password-file".into(),
+        dir.join("wrong.password").to_string_lossy().into_owned(),
+    ];
+    for (what, flags) in [
+        ("no credentials", vec![]),
+        ("a wrong password", wrong_password),
+        ("an unknown user", unknown),
+    ] {
+        let out = client_as(&deployment, &flags, &["status"]);
+        assert!(!out.status.success(), "{what} was let in");
+        assert!(stderr(&out).contains("refused this login"), "{what}: {}", stderr(&out));
+    }
+
+    // Each role only its part; every denial is a clear error, not a timeout.
+    let worker = login(&dir, "w1");
+    let reader = login(&dir, "rita");
+    assert!(deployment.client(&["submit", E2E]).status.success(), "alice submits");
+    for (who, flags, args) in [
+        ("a worker", &worker, vec!["submit", E2E]),
+        ("a worker", &worker, vec!["cancel", "e2e"]),
+        ("a reader", &reader, vec!["cancel", "e2e"]),
+        ("a reader", &reader, vec!["submit", E2E]),
+    ] {
+        let started = Instant::now();
+        let out = client_as(&deployment, flags, &args);
+        assert!(!out.status.success(), "{who} could {args:?}");
+        assert!(stderr(&out).contains("may not do this"), "{who}: {}", stderr(&out));
+        assert!(started.elapsed() < Duration::from_secs(8), "{who}: a denial took too long");
+    }
+    for args in [["status"], ["workers"]] {
+        assert!(client_as(&deployment, &reader, &args).status.success(), "a reader reads");
+    }
+    let client_as_worker = deployment.worker_with("alice", &login(&dir, "alice"), Stdio::piped());
+    let (ok, text) = exit_of(client_as_worker, Duration::from_secs(30));
+    assert!(!ok && text.contains("does not let worker alice pull jobs"), "{text}");
+    let renamed = deployment.worker_with("w9", &worker, Stdio::piped());
+    let (ok, text) = exit_of(renamed, Duration::from_secs(30));
+    assert!(!ok && text.contains("a worker's name is its user name"), "{text}");
+
+    // An authenticated worker that forges results, and one that hands in as another.
+    let w2 = Credentials {
+        user: Some(("w2".into(), "w2-secret".into())),
+        ..Default::default()
+    };
+    assert_forgeries_refused(&forge_hand_ins(&deployment, "w2", &w2, 3), "w2");
+    let status = deployment.status(Some("e2e")).unwrap();
+    assert_eq!(status[0]["rejected_hand_ins"]["w2"], 4);
+    assert!(
+        impersonation_is_denied(&deployment, &w2, "w1"),
+        "w2 could pull or hand in on w1's keys"
+    );
+
+    let _w1 = deployment.worker_with("w1", &worker, Stdio::null());
+    wait_for(Duration::from_secs(120), "e2e completes", || {
+        deployment.state("e2e") == "completed"
+    });
+    let runs = read_table(&deployment.results, "runs", "e2e");
+    let pairs: BTreeSet<(String, String)> = runs
+        .iter()
+        .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
+        .collect();
+    assert_eq!((runs.len(), pairs.len()), (520 * 4, 520 * 4), "each run once");
+    assert!(runs.iter().all(|r| r["worker"] == "w1"), "a forged row was stored");
+}
+
+/// Whether worker `as_user`'s keys give nothing to another worker's session: no reply
+/// at all (access control drops the query), for pulling and for handing in.
+fn impersonation_is_denied(deployment: &Deployment, credentials: &Credentials, victim: &str) -> bool {
+    use tactbench_bus::call::CallError;
+    use tactbench_bus::{session, Keys};
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    runtime.block_on(async {
+        let config = session::client(&[deployment.endpoint()], false, 2000, credentials).unwrap();
+        let peer = session::open(config).await.unwrap();
+        let keys = Keys::new(&deployment.prefix);
+        let mut denied = true;
+        for key in [keys.jobs_next(victim), keys.results_submit(victim)] {
+            let reply = peer.request(&key, b"{}".to_vec(), Duration::from_secs(5)).await;
+            denied &= matches!(reply, Err(CallError::NoResponder));
+        }
+        denied &= peer.coordinator_answers(&keys).await;
+        peer.close(Duration::from_secs(2)).await;
+        denied
+    })
+}
+
+/// `openssl` with `args` in `dir`; panics with its output when it fails.
+fn openssl(dir: &Path, args: &[&str]) {
+    let out = Command::new("openssl")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the openssl command runs");
+    assert!(out.status.success(), "openssl {args:?}: {}", stderr(&out));
+}
+
+/// A CA (`NAME.pem`, `NAME.key`) in `dir`.
+fn make_ca(dir: &Path, name: &str) {
+    let (key, pem, subject) = (format!("{name}.key"), format!("{name}.pem"), format!("/CN={name}"));
+    openssl(
+        dir,
+        &[
+            "req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
+            "-keyout", &key, "-out", &pem, "-days", "2", "-subj", &subject,
+        ],
+    );
+}
+
+/// A certificate `NAME.pem` / `NAME.key` signed by CA `ca`, for `san`.
+fn make_cert(dir: &Path, name: &str, ca: &str, san: &str) {
+    let (key, csr, pem, ext) = (
+        format!("{name}.key"),
+        format!("{name}.csr"),
+        format!("{name}.pem"),
+        format!("{name}.ext"),
+    );
+    let subject = format!("/CN={name}");
+    openssl(
+        dir,
+        &[
+            "req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
+            "-keyout", &key, "-out", &csr, "-subj", &subject,
+        ],
+    );
+    std::fs::write(
+        dir.join(&ext),
+        format!("subjectAltName={san}\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth,clientAuth\n"),
+    )
+    .unwrap();
+    let (ca_pem, ca_key) = (format!("{ca}.pem"), format!("{ca}.key"));
+    openssl(
+        dir,
+        &[
+            "x509", "-req", "-in", &csr, "-CA", &ca_pem, "-CAkey", &ca_key, "-CAcreateserial",
+            "-out", &pem, "-days", "2", "-extfile", &ext,
+        ],
+    );
+}
+
+fn path_of(dir: &TempDir, name: &str) -> String {
+    dir.join(name).to_string_lossy().into_owned()
+}
+
+#[test]
+fn tls_refuses_plain_clients_the_wrong_ca_and_with_mutual_tls_clients_without_a_certificate() {
+    let dir = TempDir::new("tls");
+    make_ca(&dir.0, "ca");
+    make_ca(&dir.0, "other-ca");
+    make_cert(&dir.0, "server", "ca", "DNS:localhost,IP:127.0.0.1");
+    make_cert(&dir.0, "client", "ca", "DNS:client");
+    let server_identity = vec![
+        "--tls-cert".to_string(),
+        path_of(&dir, "server.pem"),
+        "--tls-key".into(),
+        path_of(&dir, "server.key"),
+    ];
+    let trust = |ca: &str| vec!["--tls-ca".to_string(), path_of(&dir, ca)];
+
+    let mut deployment = Deployment::new("tls", dir.join("results"));
+    deployment.scheme = "tls";
+    deployment.service_flags = server_identity.clone();
+    deployment.client_login = trust("ca.pem");
+    let service = deployment.service();
+    assert!(deployment.client(&["submit", E2E]).status.success(), "a client trusting the CA");
+    let wrong_ca = client_as(&deployment, &trust("other-ca.pem"), &["status"]);
+    assert!(!wrong_ca.status.success(), "a client trusting another CA got in");
+    let plain = tactbench(&[
+        "status",
+        "--connect",
+        &format!("tcp/127.0.0.1:{}", deployment.port),
+        "--prefix",
+        &deployment.prefix,
+    ]);
+    assert!(!plain.status.success(), "a plain tcp/ client got in");
+    let _worker = deployment.worker_with("w", &trust("ca.pem"), Stdio::null());
+    wait_for(Duration::from_secs(120), "e2e completes over TLS", || {
+        deployment.state("e2e") == "completed"
+    });
+    drop(service);
+
+    let mut mutual = Deployment::new("mtls", dir.join("results-mtls"));
+    mutual.scheme = "tls";
+    mutual.service_flags = server_identity;
+    mutual.service_flags.extend(trust("ca.pem"));
+    let mut with_cert = trust("ca.pem");
+    with_cert.extend([
+        "--tls-cert".into(),
+        path_of(&dir, "client.pem"),
+        "--tls-key".into(),
+        path_of(&dir, "client.key"),
+    ]);
+    mutual.client_login = with_cert;
+    let _mutual_service = mutual.service();
+    assert!(mutual.client(&["status"]).status.success(), "a client with a certificate");
+    let without = client_as(&mutual, &trust("ca.pem"), &["status"]);
+    assert!(!without.status.success(), "a client without a certificate got in");
+}
+
+#[test]
+fn listening_off_loopback_needs_users_or_insecure() {
+    let dir = TempDir::new("open");
+    let port = free_port().to_string();
+    let listen = format!("tcp/0.0.0.0:{port}");
+    let service = |extra: &[&str]| {
+        Command::new(binary("tactbench-service"))
+            .args(["--listen", &listen, "--results", &path_of(&dir, "results")])
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let refused = service(&[]).wait_with_output().unwrap();
+    assert!(!refused.status.success());
+    let text = String::from_utf8_lossy(&refused.stderr);
+    assert!(text.contains("refusing to listen on") && text.contains("--insecure"), "{text}");
+    assert_eq!(text.trim().lines().count(), 1, "one line: {text}");
+    let _open = Process {
+        child: service(&["--insecure"]),
+        name: "insecure service".into(),
+    };
+    wait_for(Duration::from_secs(20), "the --insecure service answers", || {
+        tactbench(&["status", "--connect", &format!("tcp/127.0.0.1:{port}")])
+            .status
+            .success()
+    });
+}
