@@ -116,13 +116,20 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
     ] {
         let out = client_as(&deployment, &flags, &["status"]);
         assert!(!out.status.success(), "{what} was let in");
-        assert!(stderr(&out).contains("refused this login"), "{what}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains("refused this login"),
+            "{what}: {}",
+            stderr(&out)
+        );
     }
 
     // Each role only its part; every denial is a clear error, not a timeout.
     let worker = login(&dir, "w1");
     let reader = login(&dir, "rita");
-    assert!(deployment.client(&["submit", E2E]).status.success(), "alice submits");
+    assert!(
+        deployment.client(&["submit", E2E]).status.success(),
+        "alice submits"
+    );
     for (who, flags, args) in [
         ("a worker", &worker, vec!["submit", E2E]),
         ("a worker", &worker, vec!["cancel", "e2e"]),
@@ -132,18 +139,34 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
         let started = Instant::now();
         let out = client_as(&deployment, flags, &args);
         assert!(!out.status.success(), "{who} could {args:?}");
-        assert!(stderr(&out).contains("may not do this"), "{who}: {}", stderr(&out));
-        assert!(started.elapsed() < Duration::from_secs(8), "{who}: a denial took too long");
+        assert!(
+            stderr(&out).contains("may not do this"),
+            "{who}: {}",
+            stderr(&out)
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(8),
+            "{who}: a denial took too long"
+        );
     }
     for args in [["status"], ["workers"]] {
-        assert!(client_as(&deployment, &reader, &args).status.success(), "a reader reads");
+        assert!(
+            client_as(&deployment, &reader, &args).status.success(),
+            "a reader reads"
+        );
     }
     let client_as_worker = deployment.worker_with("alice", &login(&dir, "alice"), Stdio::piped());
     let (ok, text) = exit_of(client_as_worker, Duration::from_secs(30));
-    assert!(!ok && text.contains("does not let worker alice pull jobs"), "{text}");
+    assert!(
+        !ok && text.contains("does not let worker alice pull jobs"),
+        "{text}"
+    );
     let renamed = deployment.worker_with("w9", &worker, Stdio::piped());
     let (ok, text) = exit_of(renamed, Duration::from_secs(30));
-    assert!(!ok && text.contains("a worker's name is its user name"), "{text}");
+    assert!(
+        !ok && text.contains("a worker's name is its user name"),
+        "{text}"
+    );
 
     // An authenticated worker that forges results, and one that hands in as another.
     let w2 = Credentials {
@@ -167,13 +190,24 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
         .iter()
         .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
         .collect();
-    assert_eq!((runs.len(), pairs.len()), (520 * 4, 520 * 4), "each run once");
-    assert!(runs.iter().all(|r| r["worker"] == "w1"), "a forged row was stored");
+    assert_eq!(
+        (runs.len(), pairs.len()),
+        (520 * 4, 520 * 4),
+        "each run once"
+    );
+    assert!(
+        runs.iter().all(|r| r["worker"] == "w1"),
+        "a forged row was stored"
+    );
 }
 
 /// Whether worker `as_user`'s keys give nothing to another worker's session: no reply
 /// at all (access control drops the query), for pulling and for handing in.
-fn impersonation_is_denied(deployment: &Deployment, credentials: &Credentials, victim: &str) -> bool {
+fn impersonation_is_denied(
+    deployment: &Deployment,
+    credentials: &Credentials,
+    victim: &str,
+) -> bool {
     use tactbench_bus::call::CallError;
     use tactbench_bus::{session, Keys};
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -187,7 +221,9 @@ fn impersonation_is_denied(deployment: &Deployment, credentials: &Credentials, v
         let keys = Keys::new(&deployment.prefix);
         let mut denied = true;
         for key in [keys.jobs_next(victim), keys.results_submit(victim)] {
-            let reply = peer.request(&key, b"{}".to_vec(), Duration::from_secs(5)).await;
+            let reply = peer
+                .request(&key, b"{}".to_vec(), Duration::from_secs(5))
+                .await;
             denied &= matches!(reply, Err(CallError::NoResponder));
         }
         denied &= peer.coordinator_answers(&keys).await;
@@ -208,12 +244,29 @@ fn openssl(dir: &Path, args: &[&str]) {
 
 /// A CA (`NAME.pem`, `NAME.key`) in `dir`.
 fn make_ca(dir: &Path, name: &str) {
-    let (key, pem, subject) = (format!("{name}.key"), format!("{name}.pem"), format!("/CN={name}"));
+    let (key, pem, subject) = (
+        format!("{name}.key"),
+        format!("{name}.pem"),
+        format!("/CN={name}"),
+    );
     openssl(
         dir,
         &[
-            "req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
-            "-keyout", &key, "-out", &pem, "-days", "2", "-subj", &subject,
+            "req",
+            "-x509",
+            "-newkey",
+            "ec",
+            "-pkeyopt",
+            "ec_paramgen_curve:prime256v1",
+            "-nodes",
+            "-keyout",
+            &key,
+            "-out",
+            &pem,
+            "-days",
+            "2",
+            "-subj",
+            &subject,
         ],
     );
 }
@@ -230,8 +283,18 @@ fn make_cert(dir: &Path, name: &str, ca: &str, san: &str) {
     openssl(
         dir,
         &[
-            "req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
-            "-keyout", &key, "-out", &csr, "-subj", &subject,
+            "req",
+            "-newkey",
+            "ec",
+            "-pkeyopt",
+            "ec_paramgen_curve:prime256v1",
+            "-nodes",
+            "-keyout",
+            &key,
+            "-out",
+            &csr,
+            "-subj",
+            &subject,
         ],
     );
     std::fs::write(
@@ -243,8 +306,21 @@ fn make_cert(dir: &Path, name: &str, ca: &str, san: &str) {
     openssl(
         dir,
         &[
-            "x509", "-req", "-in", &csr, "-CA", &ca_pem, "-CAkey", &ca_key, "-CAcreateserial",
-            "-out", &pem, "-days", "2", "-extfile", &ext,
+            "x509",
+            "-req",
+            "-in",
+            &csr,
+            "-CA",
+            &ca_pem,
+            "-CAkey",
+            &ca_key,
+            "-CAcreateserial",
+            "-out",
+            &pem,
+            "-days",
+            "2",
+            "-extfile",
+            &ext,
         ],
     );
 }
@@ -273,9 +349,15 @@ fn tls_refuses_plain_clients_the_wrong_ca_and_with_mutual_tls_clients_without_a_
     deployment.service_flags = server_identity.clone();
     deployment.client_login = trust("ca.pem");
     let service = deployment.service();
-    assert!(deployment.client(&["submit", E2E]).status.success(), "a client trusting the CA");
+    assert!(
+        deployment.client(&["submit", E2E]).status.success(),
+        "a client trusting the CA"
+    );
     let wrong_ca = client_as(&deployment, &trust("other-ca.pem"), &["status"]);
-    assert!(!wrong_ca.status.success(), "a client trusting another CA got in");
+    assert!(
+        !wrong_ca.status.success(),
+        "a client trusting another CA got in"
+    );
     let plain = tactbench(&[
         "status",
         "--connect",
@@ -303,9 +385,15 @@ fn tls_refuses_plain_clients_the_wrong_ca_and_with_mutual_tls_clients_without_a_
     ]);
     mutual.client_login = with_cert;
     let _mutual_service = mutual.service();
-    assert!(mutual.client(&["status"]).status.success(), "a client with a certificate");
+    assert!(
+        mutual.client(&["status"]).status.success(),
+        "a client with a certificate"
+    );
     let without = client_as(&mutual, &trust("ca.pem"), &["status"]);
-    assert!(!without.status.success(), "a client without a certificate got in");
+    assert!(
+        !without.status.success(),
+        "a client without a certificate got in"
+    );
 }
 
 #[test]
@@ -325,15 +413,22 @@ fn listening_off_loopback_needs_users_or_insecure() {
     let refused = service(&[]).wait_with_output().unwrap();
     assert!(!refused.status.success());
     let text = String::from_utf8_lossy(&refused.stderr);
-    assert!(text.contains("refusing to listen on") && text.contains("--insecure"), "{text}");
+    assert!(
+        text.contains("refusing to listen on") && text.contains("--insecure"),
+        "{text}"
+    );
     assert_eq!(text.trim().lines().count(), 1, "one line: {text}");
     let _open = Process {
         child: service(&["--insecure"]),
         name: "insecure service".into(),
     };
-    wait_for(Duration::from_secs(20), "the --insecure service answers", || {
-        tactbench(&["status", "--connect", &format!("tcp/127.0.0.1:{port}")])
-            .status
-            .success()
-    });
+    wait_for(
+        Duration::from_secs(20),
+        "the --insecure service answers",
+        || {
+            tactbench(&["status", "--connect", &format!("tcp/127.0.0.1:{port}")])
+                .status
+                .success()
+        },
+    );
 }

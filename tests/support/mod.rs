@@ -392,19 +392,25 @@ pub fn forge_hand_ins(
         let mut hand_in = async |lease: Lease, outputs: Vec<JobOutput>| {
             let packed = pack(lease.start, &outputs, 1, Compression::None).unwrap();
             let message = packed.into_hand_in(worker, "h", lease).encode();
-            match peer.request(&keys.results_submit(worker), message, timeout).await {
+            match peer
+                .request(&keys.results_submit(worker), message, timeout)
+                .await
+            {
                 Err(CallError::Remote(e)) => refusals.push((e.code, e.message)),
                 other => panic!("a forged hand-in was not refused: {other:?}"),
             }
         };
         for _ in 0..leases {
-            let reply = peer.request(&keys.jobs_next(worker), ask.clone(), timeout).await;
+            let reply = peer
+                .request(&keys.jobs_next(worker), ask.clone(), timeout)
+                .await;
             let lease = decode::<WorkReply>(&reply.unwrap()).unwrap().leases[0].clone();
             let mut outputs = run(&lease);
             for run in &mut outputs[0].runs {
                 (run.status, run.moves, run.correct) = (Status::Reached, 1, Some(true));
-                (run.line_moves, run.search_moves, run.backtrack_moves) =
-                    run.line_moves.map_or((None, None, None), |_| (Some(1), Some(0), Some(0)));
+                (run.line_moves, run.search_moves, run.backtrack_moves) = run
+                    .line_moves
+                    .map_or((None, None, None), |_| (Some(1), Some(0), Some(0)));
                 run.within_bound = run.within_bound.map(|_| run.moves < run.bound);
             }
             hand_in(lease, outputs).await;
