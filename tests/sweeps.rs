@@ -614,3 +614,60 @@ fn forged_results_are_refused_counted_and_redone_by_honest_workers() {
         "a forged row was stored"
     );
 }
+
+/// The jobs a worker says it ran, from its last line (`... stopped after N jobs ...`).
+fn jobs_run_by(mut worker: Process) -> u64 {
+    let status = worker.terminate(Duration::from_secs(30));
+    assert!(
+        status.is_some_and(|s| s.success()),
+        "{} did not stop cleanly",
+        worker.name
+    );
+    let mut text = String::new();
+    use std::io::Read;
+    worker
+        .child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut text)
+        .unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.contains("stopped after"))
+        .unwrap_or_else(|| panic!("{text}"));
+    let count = line
+        .split("stopped after ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next());
+    count
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"))
+}
+
+#[test]
+fn leases_of_jobs_longer_than_the_lease_time_are_renewed_and_never_run_twice() {
+    const SLOW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/slow.toml");
+    let dir = TempDir::new("renew");
+    let mut deployment = Deployment::new("renew", dir.join("results"));
+    deployment.service_flags = vec!["--lease-seconds".into(), "1".into()];
+    let _service = deployment.service();
+    let workers: Vec<Process> = ["a", "b"]
+        .iter()
+        .map(|w| deployment.worker_with_stderr(w, std::process::Stdio::piped()))
+        .collect();
+    let started = Instant::now();
+    assert!(deployment.client(&["submit", SLOW]).status.success());
+    wait_for(Duration::from_secs(180), "slow completes", || {
+        deployment.state("slow") == "completed"
+    });
+    let took = started.elapsed();
+    let ran: u64 = workers.into_iter().map(jobs_run_by).sum();
+    assert_eq!(
+        ran, 3,
+        "a job whose worker renewed its lease was leased again"
+    );
+    let runs = read_table(&deployment.results, "runs", "slow");
+    assert_eq!(runs.len(), 6);
+    eprintln!("3 slow jobs in {took:?} with a 1 s lease, each run once");
+}

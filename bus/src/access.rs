@@ -2,7 +2,8 @@
 //! the coordinator's router enforces for them (`access_control` in Zenoh's config).
 //!
 //! Every message is denied unless a rule of the sender's role allows it:
-//! - `worker` NAME: pull jobs on `P/jobs/next/NAME`, hand in on `P/results/submit/NAME`,
+//! - `worker` NAME: pull jobs on `P/jobs/next/NAME` (and renew them on
+//!   `P/jobs/renew/NAME`), hand in on `P/results/submit/NAME`,
 //!   hold the token `P/alive/workers/NAME`, and read sweep texts and status. The name
 //!   in the keys is the user name, so a worker cannot pull or hand in as another;
 //! - `client`: submit, cancel, status, workers, sweep texts, progress;
@@ -111,7 +112,11 @@ pub fn policy(keys: &Keys, users: &[User]) -> Value {
     for (i, name) in names(Role::Worker).into_iter().enumerate() {
         let (rule, subject) = (format!("worker-{i}"), format!("worker-{i}"));
         let mut own = readable(keys);
-        own.extend([keys.jobs_next(name), keys.results_submit(name)]);
+        own.extend([
+            keys.jobs_next(name),
+            keys.jobs_renew(name),
+            keys.results_submit(name),
+        ]);
         rules.push(queries(&rule, own));
         rules.push(json!({
             "id": format!("{rule}-token"),

@@ -16,9 +16,9 @@ use anyhow::{anyhow, Result};
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    decode, encode, CancelRequest, DecodeError, ErrorReply, HandIn, ResultAck, StatusReply,
-    SubmitRequest, SweepState, SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest,
-    WorkersReply, PROTOCOL_VERSION,
+    decode, encode, CancelRequest, DecodeError, ErrorReply, HandIn, RenewReply, RenewRequest,
+    ResultAck, StatusReply, SubmitRequest, SweepState, SweepStatus, SweepText, SweepTextRequest,
+    WorkReply, WorkRequest, WorkersReply, PROTOCOL_VERSION,
 };
 use tokio::sync::watch;
 use zenoh::query::Query;
@@ -37,6 +37,8 @@ pub enum HandInOutcome {
 /// loop, in order, so an implementation needs no locking.
 pub trait Coordinate: Send {
     fn work(&mut self, ask: WorkRequest) -> WorkReply;
+    /// Extends the leases a worker says it still holds.
+    fn renew(&mut self, ask: RenewRequest) -> RenewReply;
     fn sweep_text(&self, ask: SweepTextRequest) -> Result<SweepText, ErrorReply>;
     fn hand_in(&mut self, results: HandIn) -> Result<HandInOutcome, ErrorReply>;
     fn submit(&mut self, ask: SubmitRequest) -> Result<SweepStatus, ErrorReply>;
@@ -146,6 +148,7 @@ pub async fn serve<C: Coordinate>(
     let _token = peer.announce(&keys.coordinator_token()).await?;
     let jobs = queryable(keys.jobs_next_any()).await?;
     let results = queryable(keys.results_submit_any()).await?;
+    let renewals = queryable(keys.jobs_renew_any()).await?;
     let texts = queryable(keys.sweeps_text()).await?;
     let submit = queryable(keys.sweeps_submit()).await?;
     let status = queryable(keys.sweeps_status()).await?;
@@ -172,6 +175,12 @@ pub async fn serve<C: Coordinate>(
                 let reply = decode_query::<WorkRequest>(&query)
                     .and_then(|ask| same_worker(keys, &query, &ask.worker).map(|()| ask))
                     .map(|ask| encode(&state.work(ask)));
+                answer(query, reply).await;
+            }
+            Ok(query) = renewals.recv_async() => {
+                let reply = decode_query::<RenewRequest>(&query)
+                    .and_then(|ask| same_worker(keys, &query, &ask.worker).map(|()| ask))
+                    .map(|ask| encode(&state.renew(ask)));
                 answer(query, reply).await;
             }
             Ok(query) = results.recv_async() => {

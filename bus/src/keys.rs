@@ -29,6 +29,16 @@ impl Keys {
         self.key("jobs/next/*")
     }
 
+    /// Where worker `worker` renews the leases it holds.
+    pub fn jobs_renew(&self, worker: &str) -> String {
+        self.key(&format!("jobs/renew/{worker}"))
+    }
+
+    /// Queryable (coordinator): every worker's renewals.
+    pub fn jobs_renew_any(&self) -> String {
+        self.key("jobs/renew/*")
+    }
+
     /// Where worker `worker` hands in results; the reply is the ack.
     pub fn results_submit(&self, worker: &str) -> String {
         self.key(&format!("results/submit/{worker}"))
@@ -39,10 +49,12 @@ impl Keys {
         self.key("results/submit/*")
     }
 
-    /// The worker named by the last chunk of a `jobs/next/*` or `results/submit/*` key.
+    /// The worker named by the last chunk of a `jobs/next/*`, `jobs/renew/*` or
+    /// `results/submit/*` key.
     pub fn worker_of<'a>(&self, key: &'a str) -> Option<&'a str> {
         let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
         rest.strip_prefix("jobs/next/")
+            .or_else(|| rest.strip_prefix("jobs/renew/"))
             .or_else(|| rest.strip_prefix("results/submit/"))
             .filter(|w| !w.is_empty() && !w.contains('/'))
     }

@@ -5,7 +5,8 @@
 //! (`<prefix>/sweeps/text`), checks the hash, parses it and expands the jobs itself. Work
 //! follows each worker's pace and never waits on a round trip: two leases run at once on
 //! the executor's pool (the tail of one overlaps the next) while a third is in hand, and hand-ins run concurrently, each retried until the
-//! coordinator acknowledges it as durable (the session reconnects and re-declares the
+//! coordinator acknowledges it as durable; the leases in hand are renewed three times per
+//! lease time until their results are handed over, so a long job keeps its lease (the session reconnects and re-declares the
 //! worker's liveliness token by itself). When `stop` is set the loop takes no new work,
 //! runs the leases it holds, hands them in, and returns.
 
@@ -18,8 +19,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use tactbench_schemas::messages::{
-    decode, encode, FailedJob, HandIn, HandInHeader, Lease, ResultAck, SweepText, SweepTextRequest,
-    WorkReply, WorkRequest, PROTOCOL_VERSION,
+    decode, encode, FailedJob, HandIn, HandInHeader, Lease, RenewReply, RenewRequest, ResultAck,
+    SweepText, SweepTextRequest, WorkReply, WorkRequest, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tokio::sync::{mpsc, OwnedSemaphorePermit, Semaphore};
@@ -101,6 +102,80 @@ struct Ready {
     _held: OwnedSemaphorePermit,
 }
 
+/// The leases in hand (ready or running), renewed until their results are handed over,
+/// and how long the coordinator says a lease lasts (0 until it has said).
+#[derive(Clone, Default)]
+struct InHand {
+    leases: Arc<std::sync::Mutex<Vec<Lease>>>,
+    lease_ms: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl InHand {
+    fn add(&self, lease: &Lease, lease_ms: u64) {
+        self.lease_ms.store(lease_ms, Ordering::Relaxed);
+        self.leases
+            .lock()
+            .expect("not poisoned")
+            .push(lease.clone());
+    }
+
+    fn remove(&self, lease: &Lease) {
+        self.leases
+            .lock()
+            .expect("not poisoned")
+            .retain(|l| l != lease);
+    }
+
+    fn all(&self) -> Vec<Lease> {
+        self.leases.lock().expect("not poisoned").clone()
+    }
+
+    /// A third of a lease time: renewals in time even when one is lost.
+    fn renew_every(&self) -> Duration {
+        match self.lease_ms.load(Ordering::Relaxed) {
+            0 => RENEW_FIRST,
+            ms => Duration::from_millis(ms / 3).max(Duration::from_millis(50)),
+        }
+    }
+}
+
+/// How often to renew until the coordinator has said how long a lease lasts.
+const RENEW_FIRST: Duration = Duration::from_secs(5);
+/// How often the renewal task looks at the leases in hand.
+const RENEW_TICK: Duration = Duration::from_millis(50);
+
+/// Renews the leases in hand three times per lease time (from the replies) until the
+/// returned handle is aborted.
+fn renew_loop(
+    session: Peer,
+    keys: Keys,
+    worker: String,
+    in_hand: InHand,
+) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut last = tokio::time::Instant::now();
+        loop {
+            tokio::time::sleep(RENEW_TICK).await;
+            let leases = in_hand.all();
+            if leases.is_empty() || last.elapsed() < in_hand.renew_every() {
+                continue;
+            }
+            last = tokio::time::Instant::now();
+            let ask = encode(&RenewRequest {
+                v: PROTOCOL_VERSION,
+                worker: worker.clone(),
+                leases,
+            });
+            let key = keys.jobs_renew(&worker);
+            if let Ok(bytes) = session.request(&key, ask, REQUEST_TIMEOUT).await {
+                if let Ok(reply) = decode::<RenewReply>(&bytes) {
+                    in_hand.lease_ms.store(reply.lease_ms, Ordering::Relaxed);
+                }
+            }
+        }
+    })
+}
+
 /// Runs until `stop` is set and everything held is handed in (or `drain_timeout` passes).
 pub async fn serve(
     session: &Peer,
@@ -118,8 +193,28 @@ pub async fn serve(
         handed,
     ));
     let (to_run, runnable) = mpsc::channel::<Ready>(HELD_LEASES);
-    let runner = tokio::spawn(run_loop(runnable, execute, options.clone(), to_hand_in));
-    let jobs_run = pull_loop(session, keys, options, &stop, to_run).await?;
+    let in_hand = InHand::default();
+    let renewer = renew_loop(
+        session.clone(),
+        keys.clone(),
+        options.name.clone(),
+        in_hand.clone(),
+    );
+    let runner = tokio::spawn(run_loop(
+        runnable,
+        execute,
+        options.clone(),
+        to_hand_in,
+        in_hand.clone(),
+    ));
+    let pulled = pull_loop(session, keys, options, &stop, to_run, &in_hand).await;
+    let jobs_run = match pulled {
+        Ok(jobs) => jobs,
+        Err(e) => {
+            renewer.abort();
+            return Err(e);
+        }
+    };
     let drained = async {
         runner
             .await
@@ -128,7 +223,9 @@ pub async fn serve(
             .await
             .map_err(|e| anyhow!("the hand-in task failed: {e}"))
     };
-    match tokio::time::timeout(options.drain_timeout, drained).await {
+    let drained = tokio::time::timeout(options.drain_timeout, drained).await;
+    renewer.abort();
+    match drained {
         Ok(acked) => Ok(WorkerSummary {
             jobs_run,
             jobs_acked: acked?,
@@ -147,6 +244,7 @@ async fn pull_loop(
     options: &WorkerOptions,
     stop: &AtomicBool,
     to_run: mpsc::Sender<Ready>,
+    in_hand: &InHand,
 ) -> Result<u64> {
     let held = Arc::new(Semaphore::new(HELD_LEASES));
     let mut refused = 0;
@@ -185,11 +283,11 @@ async fn pull_loop(
         };
         refused = 0;
         backoff.reset();
-        let leases = match reply {
-            Ok(reply) => reply.leases,
+        let (leases, lease_ms) = match reply {
+            Ok(reply) => (reply.leases, reply.lease_ms),
             Err(e) => {
                 eprintln!("worker {}: dropping a bad work reply: {e}", options.name);
-                Vec::new()
+                (Vec::new(), 0)
             }
         };
         if leases.is_empty() {
@@ -207,6 +305,7 @@ async fn pull_loop(
                 continue;
             };
             jobs += lease.jobs();
+            in_hand.add(&lease, lease_ms);
             let ready = Ready {
                 sweep,
                 lease,
@@ -277,6 +376,7 @@ async fn run_loop(
     execute: Executor,
     options: WorkerOptions,
     to_hand_in: mpsc::Sender<HandIn>,
+    in_hand: InHand,
 ) -> Result<()> {
     let mut running = tokio::task::JoinSet::new();
     loop {
@@ -294,12 +394,14 @@ async fn run_loop(
             },
             Some(done) = running.join_next(), if !running.is_empty() => {
                 let (ready, output) = done?;
+                in_hand.remove(&ready.lease);
                 hand_over(&to_hand_in, &options, ready, output).await?;
             }
         }
     }
     while let Some(done) = running.join_next().await {
         let (ready, output) = done?;
+        in_hand.remove(&ready.lease);
         hand_over(&to_hand_in, &options, ready, output).await?;
     }
     Ok(())

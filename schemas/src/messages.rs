@@ -100,6 +100,24 @@ pub struct WorkReply {
     pub lease_ms: u64,
 }
 
+/// Worker → coordinator (`<prefix>/jobs/renew/<worker>`): the leases it is still
+/// running or holds, so that they do not run out while it works on them.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RenewRequest {
+    pub v: u32,
+    pub worker: String,
+    pub leases: Vec<Lease>,
+}
+
+/// Coordinator → worker: how many of the leases were renewed (the others had run out
+/// already and went back to the queue; their hand-ins are still taken).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RenewReply {
+    pub v: u32,
+    pub renewed: u64,
+    pub lease_ms: u64,
+}
+
 /// Worker → coordinator (`<prefix>/sweeps/text`): the text of a sweep.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct SweepTextRequest {

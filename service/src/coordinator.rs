@@ -616,6 +616,29 @@ impl Coordinator {
         Ok(())
     }
 
+    /// Extends the leases among `leases` that `worker` holds by a lease time; returns how
+    /// many. A lease that already ran out is not brought back (its hand-in is still
+    /// taken, see [`Coordinator::accept`]).
+    pub fn renew(&mut self, worker: &str, leases: &[Lease]) -> u64 {
+        let deadline = Instant::now() + self.settings.lease;
+        let mut renewed = 0;
+        for lease in leases {
+            let Some(active) = self.sweeps.get_mut(&lease.sweep) else {
+                continue;
+            };
+            if let Some(granted) = active.leases.get_mut(&lease.start) {
+                if granted.end == lease.end && granted.worker == worker {
+                    granted.deadline = deadline;
+                    renewed += 1;
+                }
+            }
+        }
+        if let Some(stats) = self.workers.get_mut(worker) {
+            stats.last_seen = Some(Instant::now());
+        }
+        renewed
+    }
+
     /// Hands the jobs of a worker that went away to others.
     pub fn worker_gone(&mut self, worker: &str) -> u64 {
         self.requeue_leases(|g| g.worker == worker)

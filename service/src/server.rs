@@ -7,8 +7,9 @@ use anyhow::Result;
 use tactbench_bus::coordinator::{error, Coordinate, HandInOutcome};
 use tactbench_bus::{Keys, Peer};
 use tactbench_schemas::messages::{
-    CancelRequest, ErrorReply, HandIn, ResultAck, SubmitRequest, SweepStatus, SweepText,
-    SweepTextRequest, WorkReply, WorkRequest, WorkersReply, PROTOCOL_VERSION,
+    CancelRequest, ErrorReply, HandIn, RenewReply, RenewRequest, ResultAck, SubmitRequest,
+    SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest, WorkersReply,
+    PROTOCOL_VERSION,
 };
 use tokio::sync::watch;
 
@@ -17,6 +18,14 @@ impl Coordinate for Coordinator {
         WorkReply {
             v: PROTOCOL_VERSION,
             leases: self.lease(&ask.worker, &ask.host, ask.threads),
+            lease_ms: self.settings().lease.as_millis() as u64,
+        }
+    }
+
+    fn renew(&mut self, ask: RenewRequest) -> RenewReply {
+        RenewReply {
+            v: PROTOCOL_VERSION,
+            renewed: Coordinator::renew(self, &ask.worker, &ask.leases),
             lease_ms: self.settings().lease.as_millis() as u64,
         }
     }
