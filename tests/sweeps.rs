@@ -671,3 +671,81 @@ fn leases_of_jobs_longer_than_the_lease_time_are_renewed_and_never_run_twice() {
     assert_eq!(runs.len(), 6);
     eprintln!("3 slow jobs in {took:?} with a 1 s lease, each run once");
 }
+
+#[test]
+fn the_service_logs_json_lines_that_rust_log_filters() {
+    let dir = TempDir::new("logs");
+    let deployment = Deployment::new("logs", dir.join("results"));
+    let log = std::fs::File::create(dir.join("service.log")).unwrap();
+    let service = std::process::Command::new(binary("tactbench-service"))
+        .args([
+            "--listen",
+            &deployment.endpoint(),
+            "--prefix",
+            &deployment.prefix,
+        ])
+        .args(["--log-format", "json", "--results"])
+        .arg(&deployment.results)
+        .env(
+            "RUST_LOG",
+            "tactbench_service=debug,tactbench_bus=info,zenoh=error",
+        )
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    let mut service = Process {
+        child: service,
+        name: "service".into(),
+    };
+    wait_for(Duration::from_secs(20), "the service answers", || {
+        deployment.status(None).is_some()
+    });
+    let worker = deployment.worker("logged");
+    assert!(deployment
+        .client(&["submit", E2E, "--wait"])
+        .status
+        .success());
+    drop(worker);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(service
+        .terminate(Duration::from_secs(20))
+        .is_some_and(|s| s.success()));
+    let text = std::fs::read_to_string(dir.join("service.log")).unwrap();
+    let events: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l}")))
+        .collect();
+    let has = |level: &str, message: &str| {
+        events.iter().any(|e| {
+            e["level"] == level
+                && e["message"]
+                    .as_str()
+                    .is_some_and(|m| m.starts_with(message))
+        })
+    };
+    for (level, message) in [
+        ("INFO", "listening on"),
+        ("INFO", "sweep submitted"),
+        ("INFO", "worker joined"),
+        ("DEBUG", "lease"),
+        ("DEBUG", "flush committed"),
+        ("INFO", "sweep completed"),
+        ("INFO", "worker lost"),
+    ] {
+        assert!(has(level, message), "no {level} {message:?} in:\n{text}");
+    }
+    let completed = events
+        .iter()
+        .find(|e| e["message"] == "sweep completed")
+        .unwrap();
+    assert_eq!(
+        (completed["sweep"].as_str(), completed["jobs"].as_u64()),
+        (Some("e2e"), Some(JOBS as u64))
+    );
+    assert!(
+        events.iter().all(|e| e["target"]
+            .as_str()
+            .is_some_and(|t| t.starts_with("tactbench"))),
+        "RUST_LOG let other targets through"
+    );
+}

@@ -82,10 +82,7 @@ fn payload(query: &Query) -> Vec<u8> {
 }
 
 fn refused(query: &Query, e: DecodeError) -> ErrorReply {
-    eprintln!(
-        "tactbench-service: dropping a message on {}: {e}",
-        query.key_expr()
-    );
+    tracing::warn!(key = %query.key_expr(), "refused a message: {e}");
     error(e.code(), e.to_string())
 }
 
@@ -112,7 +109,7 @@ async fn answer(query: Query, reply: Result<Vec<u8>, ErrorReply>) {
         Err(e) => query.reply_err(encode(&e)).await,
     };
     if let Err(e) = sent {
-        eprintln!("tactbench-service: could not reply: {e}");
+        tracing::warn!("could not reply: {e}");
     }
 }
 
@@ -225,13 +222,15 @@ pub async fn serve<C: Coordinate>(
                 let key = sample.key_expr().as_str().to_string();
                 if let Some(worker) = keys.worker_of_token(&key) {
                     match sample.kind() {
-                        SampleKind::Put => { live.insert(worker.to_string()); }
+                        SampleKind::Put => {
+                            if live.insert(worker.to_string()) {
+                                tracing::info!(worker, "worker joined");
+                            }
+                        }
                         SampleKind::Delete => {
                             live.remove(worker);
                             let moved = state.worker_gone(worker);
-                            if moved > 0 {
-                                eprintln!("tactbench-service: worker {worker} is gone; {moved} jobs handed to others");
-                            }
+                            tracing::info!(worker, requeued_jobs = moved, "worker lost; {moved} jobs handed to others");
                         }
                     }
                 }
@@ -249,7 +248,7 @@ pub async fn serve<C: Coordinate>(
                     last_expiry = Instant::now();
                     let moved = state.expire_leases();
                     if moved > 0 {
-                        eprintln!("tactbench-service: {moved} leased jobs expired; handed out again");
+                        tracing::info!(requeued_jobs = moved, "{moved} leased jobs expired; handed out again");
                     }
                 }
                 if last_progress.elapsed() >= PROGRESS_EVERY {

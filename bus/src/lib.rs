@@ -1,6 +1,8 @@
 //! tactbench-bus: everything that touches Zenoh, behind one small crate. No other crate
 //! names zenoh (a test checks it); they hold a [`Peer`].
 //!
+//! - [`access`]: users, roles, the access-control policy and the login flags;
+//! - [`logging`]: the `tracing` subscriber of the binaries (`RUST_LOG`, text or JSON);
 //! - [`keys`]: the key space of `schemas/PROTOCOL.md` under a configurable prefix;
 //! - [`session`]: router (coordinator) and client (worker, CLI) sessions, and [`Peer`],
 //!   an open session: requests, latest-value subscriptions, liveliness tokens;
@@ -14,6 +16,7 @@ pub mod access;
 pub mod call;
 pub mod coordinator;
 pub mod keys;
+pub mod logging;
 pub mod session;
 pub mod worker;
 

@@ -71,8 +71,6 @@ pub struct WorkerOptions {
     pub threads: u32,
     /// How long to keep trying to hand in results after `stop` before giving up.
     pub drain_timeout: Duration,
-    /// Print a line when the coordinator comes and goes.
-    pub verbose: bool,
 }
 
 /// What a worker did.
@@ -186,12 +184,7 @@ pub async fn serve(
 ) -> Result<WorkerSummary> {
     let _presence = session.announce(&keys.worker_token(&options.name)).await?;
     let (to_hand_in, handed) = mpsc::channel::<HandIn>(1);
-    let hand_in = tokio::spawn(hand_in_loop(
-        session.clone(),
-        keys.clone(),
-        options.verbose,
-        handed,
-    ));
+    let hand_in = tokio::spawn(hand_in_loop(session.clone(), keys.clone(), handed));
     let (to_run, runnable) = mpsc::channel::<Ready>(HELD_LEASES);
     let in_hand = InHand::default();
     let renewer = renew_loop(
@@ -249,7 +242,7 @@ async fn pull_loop(
     let held = Arc::new(Semaphore::new(HELD_LEASES));
     let mut refused = 0;
     let mut sweeps: HashMap<String, Arc<Sweep>> = HashMap::new();
-    let mut backoff = Backoff::new(options.verbose);
+    let mut backoff = Backoff::new();
     let mut jobs = 0;
     let ask = encode(&WorkRequest {
         v: PROTOCOL_VERSION,
@@ -286,7 +279,7 @@ async fn pull_loop(
         let (leases, lease_ms) = match reply {
             Ok(reply) => (reply.leases, reply.lease_ms),
             Err(e) => {
-                eprintln!("worker {}: dropping a bad work reply: {e}", options.name);
+                tracing::warn!(worker = options.name, "dropped a bad work reply: {e}");
                 (Vec::new(), 0)
             }
         };
@@ -359,9 +352,10 @@ async fn sweep_of(
             Some(sweep)
         }
         Err(e) => {
-            eprintln!(
-                "worker {}: cannot run jobs of sweep {}: {e}",
-                options.name, lease.sweep
+            tracing::error!(
+                worker = options.name,
+                sweep = lease.sweep,
+                "cannot run its jobs: {e}"
             );
             None
         }
@@ -424,12 +418,7 @@ async fn hand_over(
 
 /// Submits hand-ins concurrently (each waits for the flush that makes it durable), each
 /// retried until acknowledged; returns the jobs acknowledged.
-async fn hand_in_loop(
-    session: Peer,
-    keys: Keys,
-    verbose: bool,
-    mut batches: mpsc::Receiver<HandIn>,
-) -> u64 {
+async fn hand_in_loop(session: Peer, keys: Keys, mut batches: mpsc::Receiver<HandIn>) -> u64 {
     let slots = Arc::new(Semaphore::new(MAX_UNACKED));
     let mut in_flight = tokio::task::JoinSet::new();
     let mut acked = 0;
@@ -438,7 +427,7 @@ async fn hand_in_loop(
         let key = keys.results_submit(&batch.header.worker);
         let session = session.clone();
         in_flight.spawn(async move {
-            let count = hand_in(&session, &key, &batch, verbose).await;
+            let count = hand_in(&session, &key, &batch).await;
             drop(slot);
             count
         });
@@ -454,9 +443,9 @@ async fn hand_in_loop(
 
 /// Submits one hand-in until it is acknowledged; returns the jobs acknowledged. A hand-in
 /// the coordinator refuses as invalid is reported and dropped (retrying cannot help).
-async fn hand_in(session: &Peer, key: &str, batch: &HandIn, verbose: bool) -> u64 {
+async fn hand_in(session: &Peer, key: &str, batch: &HandIn) -> u64 {
     let payload = batch.encode();
-    let mut backoff = Backoff::new(verbose);
+    let mut backoff = Backoff::new();
     loop {
         match session.request(key, payload.clone(), SUBMIT_TIMEOUT).await {
             Ok(bytes) => match decode::<ResultAck>(&bytes) {
@@ -471,14 +460,16 @@ async fn hand_in(session: &Peer, key: &str, batch: &HandIn, verbose: bool) -> u6
                 }
             },
             Err(CallError::Remote(e)) if e.code != "version" => {
-                eprintln!(
-                    "worker {}: the coordinator refused the results of {} jobs {}..{}: {} ({})",
-                    batch.header.worker,
-                    batch.header.lease.sweep,
-                    batch.header.lease.start,
-                    batch.header.lease.end,
-                    e.message,
-                    e.code
+                let lease = &batch.header.lease;
+                tracing::error!(
+                    sweep = lease.sweep,
+                    start = lease.start,
+                    end = lease.end,
+                    code = e.code,
+                    "the coordinator refused the results of jobs {}..{}: {}",
+                    lease.start,
+                    lease.end,
+                    e.message
                 );
                 return 0;
             }
@@ -490,30 +481,28 @@ async fn hand_in(session: &Peer, key: &str, batch: &HandIn, verbose: bool) -> u6
 /// Exponential backoff between failed calls, 100 ms to 2 s.
 struct Backoff {
     delay: Duration,
-    verbose: bool,
     reported: bool,
 }
 
 impl Backoff {
-    fn new(verbose: bool) -> Self {
+    fn new() -> Self {
         Backoff {
             delay: Duration::from_millis(100),
-            verbose,
             reported: false,
         }
     }
 
     fn reset(&mut self) {
-        if self.reported && self.verbose {
-            eprintln!("coordinator reachable again");
+        if self.reported {
+            tracing::info!("coordinator reachable again");
         }
         self.delay = Duration::from_millis(100);
         self.reported = false;
     }
 
     async fn wait(&mut self, error: &CallError) {
-        if !self.reported && self.verbose {
-            eprintln!("waiting for the coordinator: {error}");
+        if !self.reported {
+            tracing::warn!("waiting for the coordinator: {error}");
             self.reported = true;
         }
         tokio::time::sleep(self.delay).await;

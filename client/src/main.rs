@@ -12,6 +12,7 @@ mod sweeps;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+use tactbench_bus::logging::{self, LogFormat};
 
 #[derive(Parser)]
 #[command(
@@ -27,6 +28,9 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Log lines (warnings by default; RUST_LOG=info or debug for more) as text or JSON.
+    #[arg(long, global = true, value_enum, default_value_t = LogFormat::Text)]
+    log_format: LogFormat,
 }
 
 #[derive(Subcommand)]
@@ -73,6 +77,7 @@ enum SceneCommand {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    logging::init(cli.log_format, "warn");
     let result = match cli.command {
         Command::Plan(args) => commands::plan(&args),
         Command::Scene(SceneCommand::Export(args)) => commands::export(&args),

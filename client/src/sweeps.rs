@@ -435,7 +435,6 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             host: host.clone(),
             threads: threads as u32,
             drain_timeout: Duration::from_secs(30),
-            verbose: false,
         };
         let packing = Packing {
             worker: name,

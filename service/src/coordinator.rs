@@ -327,6 +327,14 @@ impl Coordinator {
             store::committed_job_ids(&settings.results, &active.manifest.name, &mut mark)?;
             failed.iter().for_each(|id| mark(id));
             active.manifest.done_jobs = active.done.count();
+            if active.running() {
+                tracing::info!(
+                    sweep = active.sweep.name,
+                    done_jobs = active.manifest.done_jobs,
+                    jobs = active.manifest.total_jobs,
+                    "sweep resumed"
+                );
+            }
             sweeps.insert(active.sweep.name.clone(), active);
         }
         Ok(Coordinator {
@@ -362,6 +370,11 @@ impl Coordinator {
         save_manifest(&self.settings.results, &manifest).map_err(|e| format!("{e:#}"))?;
         let active = Active::new(sweep, toml.to_string(), manifest);
         let status = active.status();
+        tracing::info!(
+            sweep = status.sweep,
+            jobs = status.total_jobs,
+            "sweep submitted"
+        );
         self.sweeps.insert(status.sweep.clone(), active);
         Ok(status)
     }
@@ -424,6 +437,7 @@ impl Coordinator {
                     deadline,
                 };
                 active.leases.insert(start, granted);
+                tracing::debug!(worker, sweep = name, start, end, "lease");
                 return vec![Lease {
                     sweep: name.clone(),
                     sweep_hash: active.hash.clone(),
@@ -601,6 +615,16 @@ impl Coordinator {
                 manifest.finished_unix = active.manifest.finished_unix;
                 save_manifest(&self.settings.results, &manifest)?;
             }
+            if manifest.state == SweepState::Completed && active.running() {
+                tracing::info!(
+                    sweep = written.name,
+                    jobs = manifest.total_jobs,
+                    runs_rows = manifest.runs_rows,
+                    failed_runs = manifest.failed_runs,
+                    seconds = manifest.running_seconds,
+                    "sweep completed"
+                );
+            }
             active.manifest = manifest;
             active.runs_this_session += written.run_rows;
             for (start, end) in std::mem::take(&mut active.flushing) {
@@ -683,6 +707,11 @@ impl Coordinator {
             active.requeue.clear();
             save_manifest(&self.settings.results, &active.manifest)
                 .map_err(|e| format!("{e:#}"))?;
+            tracing::info!(
+                sweep = name,
+                done_jobs = active.manifest.done_jobs,
+                "sweep cancelled"
+            );
         }
         Ok(active.status())
     }
@@ -806,6 +835,7 @@ impl FlushJob {
     pub fn run(self) -> Result<Vec<Written>> {
         let mut out = Vec::new();
         for part in self.sweeps {
+            let started = Instant::now();
             let name = part.manifest.name.clone();
             let sequence = part.manifest.committed_flush;
             write_flush(&self.results, &name, sequence, &part.buffer)?;
@@ -814,6 +844,14 @@ impl FlushJob {
                 Some(sweep) => compact(&self.results, sweep, &part.manifest)?,
                 None => part.manifest,
             };
+            tracing::debug!(
+                sweep = name,
+                flush = sequence,
+                runs_rows = part.buffer.run_rows(),
+                ms = started.elapsed().as_millis() as u64,
+                completes = part.completes.is_some(),
+                "flush committed"
+            );
             out.push(Written {
                 name,
                 manifest,

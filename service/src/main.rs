@@ -6,6 +6,7 @@ use clap::Parser;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
+use tactbench_bus::logging::{self, LogFormat};
 use tactbench_bus::session::RouterSecurity;
 use tactbench_bus::{session, Keys};
 use tactbench_service::coordinator::{Coordinator, Settings};
@@ -51,6 +52,10 @@ struct Args {
     /// a certificate are refused.
     #[arg(long, requires = "tls_cert")]
     tls_ca: Option<PathBuf>,
+    /// Log lines as text or JSON (one object per line); RUST_LOG filters them, e.g.
+    /// RUST_LOG=debug for leases and flushes.
+    #[arg(long, value_enum, default_value_t = LogFormat::Text)]
+    log_format: LogFormat,
     /// Listen on other machines' networks without --users (anyone who reaches the port
     /// may submit, cancel and hand in results).
     #[arg(long)]
@@ -134,6 +139,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
+    logging::init(args.log_format, "info");
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -152,8 +158,8 @@ fn run(args: Args) -> Result<()> {
             Some(_) => "users and roles from --users",
             None => "open to anyone who reaches it",
         };
-        eprintln!(
-            "tactbench-service: listening on {} (prefix {}; {access}), results in {}, {} sweeps on record",
+        tracing::info!(
+            "listening on {} (prefix {}; {access}), results in {}, {} sweeps on record",
             args.listen.join(", "),
             args.prefix,
             args.results.display(),

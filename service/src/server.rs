@@ -59,7 +59,7 @@ impl Coordinate for Coordinator {
                 })
             }
             Err(refusal) => {
-                eprintln!("tactbench-service: refusing results from {worker}: {refusal}");
+                tracing::warn!(worker, "refused a hand-in: {refusal}");
                 Err(match refusal {
                     Refusal::UnknownSweep(e) => error("unknown_sweep", e),
                     Refusal::Invalid(e) => error("invalid", e),
@@ -113,7 +113,7 @@ impl Coordinate for Coordinator {
 
     fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<()> {
         Coordinator::finish_flush(self, written).map_err(|e| {
-            eprintln!("tactbench-service: writing results failed: {e:#}; not acknowledging");
+            tracing::error!("writing results failed: {e:#}; not acknowledging");
             e
         })
     }

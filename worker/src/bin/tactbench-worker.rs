@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use tactbench_bus::access::Login;
+use tactbench_bus::logging::{self, LogFormat};
 use tactbench_bus::worker::{serve, WorkerOptions};
 use tactbench_bus::{keys::sanitize, session, Keys};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
@@ -38,6 +39,9 @@ struct Args {
     /// every --connect endpoint is on this machine, else lz4].
     #[arg(long)]
     compression: Option<Compression>,
+    /// Log lines as text or JSON (one object per line); RUST_LOG filters them.
+    #[arg(long, value_enum, default_value_t = LogFormat::Text)]
+    log_format: LogFormat,
 }
 
 fn main() -> ExitCode {
@@ -52,6 +56,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: Args) -> anyhow::Result<()> {
+    logging::init(args.log_format, "info");
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
@@ -91,8 +96,9 @@ fn run(args: Args) -> anyhow::Result<()> {
         tokio::spawn(flag_on_signal(stop.clone()));
         let session =
             session::open(session::client(&args.connect, true, 2000, &credentials)?).await?;
-        eprintln!(
-            "tactbench-worker {name}: {threads} threads, coordinator {}, hand-ins {compression:?}",
+        tracing::info!(
+            worker = name,
+            "{threads} threads, coordinator {}, hand-ins {compression:?}",
             args.connect.join(", ")
         );
         let options = WorkerOptions {
@@ -100,7 +106,6 @@ fn run(args: Args) -> anyhow::Result<()> {
             host,
             threads: threads as u32,
             drain_timeout: Duration::from_secs(60),
-            verbose: true,
         };
         let watcher = stop.clone();
         let summary = serve(
@@ -111,15 +116,16 @@ fn run(args: Args) -> anyhow::Result<()> {
             watcher,
         )
         .await?;
-        eprintln!(
-            "tactbench-worker {name}: stopped after {} jobs ({} acknowledged)",
-            summary.jobs_run, summary.jobs_acked
+        tracing::info!(
+            "stopped after {} jobs ({} acknowledged)",
+            summary.jobs_run,
+            summary.jobs_acked
         );
         session.close(Duration::from_secs(5)).await;
         Ok::<(), anyhow::Error>(())
     })?;
     if stop.load(Ordering::SeqCst) {
-        eprintln!("tactbench-worker {name}: stopped by signal");
+        tracing::info!(worker = name, "stopped by signal");
     }
     Ok(())
 }

@@ -1,0 +1,52 @@
+//! Logging for the three binaries: `tracing` events on standard error, filtered by
+//! `RUST_LOG` (e.g. `RUST_LOG=debug`, `RUST_LOG=tactbench_service=debug,zenoh=info`), as
+//! text lines or JSON lines (`--log-format json`, one object per event, for collectors).
+//! It lives in this crate because Zenoh logs through `tracing` too: one subscriber
+//! decides what of both is shown (by default Zenoh's warnings and errors only).
+//!
+//! Levels: `info` for what an operator follows (sweeps submitted, completed, cancelled;
+//! workers joined and lost, with the jobs handed to others; refused messages), `debug`
+//! for leases and flushes.
+
+use tracing_subscriber::EnvFilter;
+
+/// How log events are written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    /// One human-readable line per event.
+    #[default]
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+/// What is shown when `RUST_LOG` is not set: tactbench's crates at `level`, everything
+/// else (Zenoh) at `warn`.
+fn default_filter(level: &str) -> String {
+    let ours = [
+        "tactbench",
+        "tactbench_bus",
+        "tactbench_service",
+        "tactbench_worker",
+    ];
+    let mut filter = String::from("warn");
+    for target in ours {
+        filter.push_str(&format!(",{target}={level}"));
+    }
+    filter
+}
+
+/// Installs the subscriber (once per process; later calls do nothing).
+pub fn init(format: LogFormat, level: &str) {
+    let filter =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default_filter(level)));
+    use std::io::IsTerminal;
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(std::io::stderr().is_terminal())
+        .with_writer(std::io::stderr);
+    let _ = match format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder.json().flatten_event(true).try_init(),
+    };
+}
