@@ -57,8 +57,12 @@ pub trait Coordinate: Send {
     fn start_flush(&mut self, force: bool) -> Option<Self::Flush>;
     /// Writes a flush (on a blocking thread, while the loop goes on serving).
     fn write_flush(flush: Self::Flush) -> Self::Written;
-    /// Takes in a written flush; an error ends the loop (nothing of it is acknowledged).
-    fn finish_flush(&mut self, written: Self::Written) -> Result<()>;
+    /// Takes in a written flush. An error (the flush failed: nothing of it is durable)
+    /// is answered to the hand-ins that waited for it as `unavailable`, so their workers
+    /// hand them in again later; the loop goes on.
+    fn finish_flush(&mut self, written: Self::Written) -> Result<(), String>;
+    /// While results cannot be written, tries again now and then (called on every tick).
+    fn retry_paused(&mut self);
     /// Whether any accepted result is not yet in a flush.
     fn has_buffered(&self) -> bool;
     /// Requeues the jobs of expired leases; returns how many.
@@ -237,12 +241,15 @@ pub async fn serve<C: Coordinate>(
             }
             written = landed(&mut flight) => {
                 let acks = flight.take().map(|f| f.acks).unwrap_or_default();
-                state.finish_flush(written?)?;
-                release(acks).await;
+                match state.finish_flush(written?) {
+                    Ok(()) => release(acks).await,
+                    Err(reason) => refuse(acks, &reason).await,
+                }
                 publish(peer, keys, &state, &live_list(&live), &mut announced_final, false).await;
                 start_flush(&mut state, &mut flight, &mut parked, false).await;
             }
             _ = tick.tick() => {
+                state.retry_paused();
                 start_flush(&mut state, &mut flight, &mut parked, false).await;
                 if last_expiry.elapsed() >= EXPIRE_EVERY {
                     last_expiry = Instant::now();
@@ -259,11 +266,17 @@ pub async fn serve<C: Coordinate>(
         }
     }
     if let Some(written) = flight.take() {
-        state.finish_flush(written.task.await?)?;
-        release(written.acks).await;
+        let outcome = state.finish_flush(written.task.await?);
+        match &outcome {
+            Ok(()) => release(written.acks).await,
+            Err(reason) => refuse(written.acks, reason).await,
+        }
+        outcome.map_err(|reason| anyhow!("results could not be written: {reason}"))?;
     }
     if let Some(flush) = state.start_flush(true) {
-        state.finish_flush(C::write_flush(flush))?;
+        state
+            .finish_flush(C::write_flush(flush))
+            .map_err(|reason| anyhow!("results could not be written: {reason}"))?;
     }
     release(std::mem::take(&mut parked)).await;
     publish(
@@ -313,6 +326,14 @@ async fn start_flush<C: Coordinate>(
         });
     } else if !state.has_buffered() && !parked.is_empty() {
         release(std::mem::take(parked)).await;
+    }
+}
+
+/// Answers hand-ins whose flush failed: `unavailable`, to be handed in again.
+async fn refuse(acks: Vec<(Query, ResultAck)>, reason: &str) {
+    for (query, _) in acks {
+        let message = format!("results could not be written ({reason}); hand them in again later");
+        answer(query, Err(error("unavailable", message))).await;
     }
 }
 

@@ -459,7 +459,8 @@ async fn hand_in(session: &Peer, key: &str, batch: &HandIn) -> u64 {
                         .await
                 }
             },
-            Err(CallError::Remote(e)) if e.code != "version" => {
+            // `unavailable`: the coordinator cannot store results right now (paused).
+            Err(CallError::Remote(e)) if e.code != "version" && e.code != "unavailable" => {
                 let lease = &batch.header.lease;
                 tracing::error!(
                     sweep = lease.sweep,

@@ -276,8 +276,12 @@ impl Display {
     }
 
     fn message(status: &SweepStatus) -> String {
+        let paused = match &status.paused {
+            Some(reason) => format!(", paused: {reason}"),
+            None => String::new(),
+        };
         format!(
-            "{:.0} runs/s, {} workers, {} failed runs",
+            "{:.0} runs/s, {} workers, {} failed runs{paused}",
             status.runs_per_second,
             status.workers.len(),
             status.failed_runs
@@ -347,6 +351,9 @@ pub fn status(args: &StatusArgs) -> Result<()> {
                     s.rejected_hand_ins.values().sum::<u64>()
                 );
             }
+            if let Some(reason) = sweeps.iter().find_map(|s| s.paused.as_ref()) {
+                println!("paused: {reason}");
+            }
             for s in &sweeps {
                 for (worker, count) in &s.rejected_hand_ins {
                     println!("{}: {count} hand-ins of worker {worker} refused", s.sweep);
@@ -391,6 +398,9 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
             "{:<32} {:<20} {:>8} {:>10} {:>9}",
             "worker", "host", "leased", "done jobs", "rejected"
         );
+        if let Some(reason) = &reply.paused {
+            println!("coordinator paused: {reason}");
+        }
         for w in reply.workers {
             println!(
                 "{:<32} {:<20} {:>8} {:>10} {:>9}",

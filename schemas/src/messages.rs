@@ -272,6 +272,10 @@ pub struct SweepStatus {
     /// Hand-ins refused as invalid since the coordinator started, by worker.
     #[serde(default)]
     pub rejected_hand_ins: std::collections::BTreeMap<String, u64>,
+    /// Set while the coordinator cannot write results (e.g. `No space left on device`):
+    /// it leases nothing and takes no results until a write succeeds again.
+    #[serde(default)]
+    pub paused: Option<String>,
 }
 
 /// Reply of `<prefix>/sweeps/status` and `<prefix>/sweeps/submit`.
@@ -297,6 +301,9 @@ pub struct WorkerInfo {
 pub struct WorkersReply {
     pub v: u32,
     pub workers: Vec<WorkerInfo>,
+    /// Why the coordinator is paused, if it is (see `SweepStatus::paused`).
+    #[serde(default)]
+    pub paused: Option<String>,
 }
 
 /// An error reply, on any key.

@@ -84,15 +84,30 @@ pub enum Refusal {
     UnknownSweep(String),
     /// It does not fit its lease, its sweep or the tables.
     Invalid(String),
+    /// The coordinator cannot store results right now (paused): hand it in again later.
+    Unavailable(String),
 }
 
 impl std::fmt::Display for Refusal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Refusal::UnknownSweep(e) | Refusal::Invalid(e) => write!(f, "{e}"),
+            Refusal::UnknownSweep(e) | Refusal::Invalid(e) | Refusal::Unavailable(e) => {
+                write!(f, "{e}")
+            }
         }
     }
 }
+
+/// Why the coordinator stopped leasing and taking results, and when it tries again.
+struct Paused {
+    reason: String,
+    retry_at: Instant,
+    delay: Duration,
+}
+
+/// The first and the longest wait between attempts to write again after a failed flush.
+const RETRY_FIRST: Duration = Duration::from_millis(500);
+const RETRY_MOST: Duration = Duration::from_secs(10);
 
 /// What happened to a hand-in.
 #[derive(Debug, Default, PartialEq)]
@@ -275,6 +290,7 @@ impl Active {
             elapsed_seconds: self.seconds_before + elapsed,
             workers,
             rejected_hand_ins: self.rejected.clone(),
+            paused: None,
         }
     }
 }
@@ -300,6 +316,8 @@ pub struct Coordinator {
     flushing: bool,
     turn: usize,
     workers: BTreeMap<String, WorkerStats>,
+    /// Set while results cannot be written (disk full, permissions, I/O errors).
+    paused: Option<Paused>,
 }
 
 /// Planner specs are checked by the client against the worker's registry; the coordinator
@@ -343,6 +361,7 @@ impl Coordinator {
             flushing: false,
             turn: 0,
             workers: BTreeMap::new(),
+            paused: None,
         })
     }
 
@@ -418,6 +437,9 @@ impl Coordinator {
         stats.host = host.to_string();
         stats.threads = threads;
         stats.last_seen = Some(Instant::now());
+        if self.paused.is_some() {
+            return Vec::new();
+        }
         let names: Vec<String> = self
             .sweeps
             .iter()
@@ -452,6 +474,12 @@ impl Coordinator {
     /// Checks a hand-in against its lease, its sweep and the table schemas, drops the
     /// rows of jobs already stored or buffered, and buffers the rest.
     pub fn accept(&mut self, hand_in: HandIn) -> Result<Accepted, Refusal> {
+        if let Some(paused) = &self.paused {
+            return Err(Refusal::Unavailable(format!(
+                "paused: {}; hand it in again later",
+                paused.reason
+            )));
+        }
         let (worker, lease) = (hand_in.header.worker.clone(), hand_in.header.lease.clone());
         let outcome = self.take_in(hand_in);
         if outcome.is_err() {
@@ -598,11 +626,21 @@ impl Coordinator {
         })
     }
 
-    /// Takes in a written flush: its jobs are stored now. An error (nothing of that flush
-    /// may be acknowledged) is passed on.
+    /// Takes in a written flush: its jobs are stored now. A flush that failed (nothing of
+    /// it may be acknowledged) pauses the coordinator: the files it wrote are deleted, its
+    /// jobs go back to the queue (their workers hand them in again, or others run them),
+    /// no lease goes out and no result comes in until a test write succeeds
+    /// ([`Coordinator::retry_paused`]). The error is passed on.
     pub fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<()> {
         self.flushing = false;
-        for written in written? {
+        let written = match written {
+            Ok(written) => written,
+            Err(e) => {
+                self.pause(&e);
+                return Err(e);
+            }
+        };
+        for written in written {
             let Some(active) = self.sweeps.get_mut(&written.name) else {
                 continue;
             };
@@ -663,6 +701,58 @@ impl Coordinator {
         renewed
     }
 
+    fn pause(&mut self, error: &anyhow::Error) {
+        let reason = format!("{error:#}");
+        for active in self.sweeps.values_mut() {
+            for range in std::mem::take(&mut active.flushing).into_iter().rev() {
+                active.requeue.push_front(range);
+            }
+            if let Err(e) = store::remove_uncommitted(&self.settings.results, &active.manifest) {
+                tracing::warn!(
+                    sweep = active.sweep.name,
+                    "could not remove a failed flush's files: {e:#}"
+                );
+            }
+        }
+        tracing::error!(
+            "paused: {reason}; results are neither taken nor acknowledged until a write succeeds"
+        );
+        self.paused = Some(Paused {
+            reason,
+            retry_at: Instant::now() + RETRY_FIRST,
+            delay: RETRY_FIRST,
+        });
+    }
+
+    /// Why the coordinator is paused, if it is.
+    pub fn paused(&self) -> Option<&str> {
+        self.paused.as_ref().map(|p| p.reason.as_str())
+    }
+
+    /// While paused, tries (with growing waits, 0.5 s to 10 s) to write and sync a test
+    /// file in the results folder; resumes when that works. Returns whether it resumed.
+    pub fn retry_paused(&mut self) -> bool {
+        let Some(paused) = &mut self.paused else {
+            return false;
+        };
+        if Instant::now() < paused.retry_at {
+            return false;
+        }
+        match store::probe_write(&self.settings.results) {
+            Ok(()) => {
+                tracing::info!("resumed: results can be written again");
+                self.paused = None;
+                true
+            }
+            Err(e) => {
+                paused.reason = format!("{e:#}");
+                paused.delay = (paused.delay * 2).min(RETRY_MOST);
+                paused.retry_at = Instant::now() + paused.delay;
+                false
+            }
+        }
+    }
+
     /// Hands the jobs of a worker that went away to others.
     pub fn worker_gone(&mut self, worker: &str) -> u64 {
         self.requeue_leases(|g| g.worker == worker)
@@ -718,14 +808,18 @@ impl Coordinator {
 
     /// Status of one sweep, or of all.
     pub fn status(&self, name: Option<&str>) -> Result<Vec<SweepStatus>, String> {
-        match name {
+        let mut statuses = match name {
             Some(n) => self
                 .sweeps
                 .get(n)
                 .map(|a| vec![a.status()])
-                .ok_or_else(|| format!("no sweep named {n:?}")),
-            None => Ok(self.sweeps.values().map(Active::status).collect()),
+                .ok_or_else(|| format!("no sweep named {n:?}"))?,
+            None => self.sweeps.values().map(Active::status).collect(),
+        };
+        for status in &mut statuses {
+            status.paused = self.paused().map(String::from);
         }
+        Ok(statuses)
     }
 
     /// Workers seen, with leased and finished jobs.

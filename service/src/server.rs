@@ -63,6 +63,7 @@ impl Coordinate for Coordinator {
                 Err(match refusal {
                     Refusal::UnknownSweep(e) => error("unknown_sweep", e),
                     Refusal::Invalid(e) => error("invalid", e),
+                    Refusal::Unavailable(e) => error("unavailable", e),
                 })
             }
         }
@@ -88,6 +89,7 @@ impl Coordinate for Coordinator {
         WorkersReply {
             v: PROTOCOL_VERSION,
             workers: Coordinator::workers(self, live),
+            paused: self.paused().map(String::from),
         }
     }
 
@@ -111,11 +113,12 @@ impl Coordinate for Coordinator {
         flush.run()
     }
 
-    fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<()> {
-        Coordinator::finish_flush(self, written).map_err(|e| {
-            tracing::error!("writing results failed: {e:#}; not acknowledging");
-            e
-        })
+    fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<(), String> {
+        Coordinator::finish_flush(self, written).map_err(|e| format!("{e:#}"))
+    }
+
+    fn retry_paused(&mut self) {
+        Coordinator::retry_paused(self);
     }
 
     fn has_buffered(&self) -> bool {

@@ -127,17 +127,24 @@ fn write_file_with(
         .context("a results file has a name")?
         .to_string_lossy();
     let temporary = folder.join(format!(".{name}.tmp"));
-    let file = File::create(&temporary)
-        .with_context(|| format!("cannot create {}", temporary.display()))?;
-    let mut writer = ArrowWriter::try_new(file, schema, Some(properties))?;
-    for batch in batches {
-        writer.write(batch)?;
+    let written = (|| -> Result<()> {
+        let file = File::create(&temporary)
+            .with_context(|| format!("cannot create {}", temporary.display()))?;
+        let mut writer = ArrowWriter::try_new(file, schema, Some(properties))?;
+        for batch in batches {
+            writer.write(batch)?;
+        }
+        let file = writer.into_inner()?;
+        file.sync_all()?;
+        std::fs::rename(&temporary, path)?;
+        File::open(folder)?.sync_all()?;
+        Ok(())
+    })();
+    if written.is_err() {
+        // A full disk must not keep the half-written file (nor its space).
+        let _ = std::fs::remove_file(&temporary);
     }
-    let file = writer.into_inner()?;
-    file.sync_all()?;
-    std::fs::rename(&temporary, path)?;
-    File::open(folder)?.sync_all()?;
-    Ok(())
+    written.with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// The folder of a table partition.

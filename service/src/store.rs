@@ -211,13 +211,29 @@ fn remove_parts(results: &Path, name: &str, doomed: impl Fn(u64) -> bool) -> Res
 }
 
 /// Deletes files of flushes the manifest has not committed.
-fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<()> {
+pub fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<()> {
     remove_parts(results, &manifest.name, |seq| {
         seq > manifest.committed_flush
     })
 }
 
 /// Deletes files that a committed compaction replaced.
+/// Writes, syncs and removes a small file in the results folder: whether results can be
+/// written there again (after a disk filled up, say).
+pub fn probe_write(results: &Path) -> Result<()> {
+    use std::io::Write;
+    let path = results.join(".tactbench-probe");
+    let outcome = (|| -> Result<()> {
+        let mut file = std::fs::File::create(&path)
+            .with_context(|| format!("cannot write in {}", results.display()))?;
+        file.write_all(&[0u8; 64 * 1024])
+            .and_then(|()| file.sync_all())
+            .with_context(|| format!("cannot write in {}", results.display()))
+    })();
+    let _ = std::fs::remove_file(&path);
+    outcome
+}
+
 pub fn remove_superseded(results: &Path, manifest: &Manifest) -> Result<()> {
     remove_parts(results, &manifest.name, |seq| {
         seq < manifest.superseded_below
