@@ -749,3 +749,95 @@ fn the_service_logs_json_lines_that_rust_log_filters() {
         "RUST_LOG let other targets through"
     );
 }
+
+/// Seconds since the epoch of a JSON log event's `timestamp` (RFC 3339, UTC).
+fn event_seconds(event: &serde_json::Value) -> f64 {
+    let stamp = event["timestamp"].as_str().unwrap();
+    let (date, time) = stamp.trim_end_matches('Z').split_once('T').unwrap();
+    let day: Vec<i64> = date.split('-').map(|p| p.parse().unwrap()).collect();
+    let (y, m, d) = (day[0] - i64::from(day[1] <= 2), day[1], day[2]);
+    // Days from the civil date (Howard Hinnant's algorithm).
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + d - 1;
+    let days = era * 146_097 + yoe * 365 + yoe / 4 - yoe / 100 + doy - 719_468;
+    let clock: Vec<f64> = time.split(':').map(|p| p.parse().unwrap()).collect();
+    days as f64 * 86_400.0 + clock[0] * 3600.0 + clock[1] * 60.0 + clock[2]
+}
+
+#[test]
+fn the_slow_jobs_of_a_killed_worker_are_leased_again_within_three_seconds() {
+    const SLOW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/slow.toml");
+    let dir = TempDir::new("release");
+    let deployment = Deployment::new("release", dir.join("results"));
+    let log = std::fs::File::create(dir.join("service.log")).unwrap();
+    let child = std::process::Command::new(binary("tactbench-service"))
+        .args([
+            "--listen",
+            &deployment.endpoint(),
+            "--prefix",
+            &deployment.prefix,
+        ])
+        .args(["--lease-seconds", "2", "--log-format", "json", "--results"])
+        .arg(&deployment.results)
+        .env(
+            "RUST_LOG",
+            "tactbench_service=debug,tactbench_bus=info,zenoh=error",
+        )
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    let _service = Process {
+        child,
+        name: "service".into(),
+    };
+    wait_for(Duration::from_secs(20), "the service answers", || {
+        deployment.status(None).is_some()
+    });
+    let mut doomed = deployment.worker("doomed");
+    assert!(deployment.client(&["submit", SLOW]).status.success());
+    wait_for(Duration::from_secs(30), "doomed holds every job", || {
+        deployment
+            .status(Some("slow"))
+            .is_some_and(|s| s[0]["leased_jobs"] == 3)
+    });
+    let _heir = deployment.worker("heir");
+    std::thread::sleep(Duration::from_secs(3)); // longer than a lease: renewals keep it
+    let killed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    doomed.kill();
+    wait_for(Duration::from_secs(180), "slow completes", || {
+        deployment.state("slow") == "completed"
+    });
+    let text = std::fs::read_to_string(dir.join("service.log")).unwrap();
+    let events: Vec<serde_json::Value> = text
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    let leases_to = |worker: &str| -> Vec<f64> {
+        events
+            .iter()
+            .filter(|e| e["message"] == "lease" && e["worker"] == worker)
+            .map(event_seconds)
+            .collect()
+    };
+    let heir = leases_to("heir");
+    assert!(
+        leases_to("doomed").len() == 3 && heir.iter().all(|&t| t >= killed - 0.5),
+        "a job of the living doomed worker went to another: {text}"
+    );
+    let first = heir.iter().copied().fold(f64::INFINITY, f64::min);
+    let delay = first - killed;
+    eprintln!("the killed worker's jobs were leased again {delay:.3} s after kill -9");
+    assert!(delay < 3.0, "{delay:.3} s");
+    assert!(
+        events.iter().any(|e| e["message"]
+            .as_str()
+            .is_some_and(|m| m.starts_with("worker lost"))
+            && e["worker"] == "doomed"
+            && e["requeued_jobs"].as_u64() > Some(0)),
+        "no info line for the lost worker"
+    );
+}
