@@ -841,3 +841,80 @@ fn the_slow_jobs_of_a_killed_worker_are_leased_again_within_three_seconds() {
         "no info line for the lost worker"
     );
 }
+
+/// `GET /metrics` from `address`: the body, as name → value (labels kept in the name).
+fn scrape(address: &str) -> BTreeMap<String, f64> {
+    use std::io::{Read, Write};
+    let mut stream = std::net::TcpStream::connect(address).unwrap();
+    stream
+        .write_all(b"GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n")
+        .unwrap();
+    let mut text = String::new();
+    stream.read_to_string(&mut text).unwrap();
+    let (head, body) = text.split_once("\r\n\r\n").unwrap();
+    assert!(
+        head.starts_with("HTTP/1.1 200") && head.contains("text/plain; version=0.0.4"),
+        "{head}"
+    );
+    body.lines()
+        .filter(|l| !l.starts_with('#') && !l.is_empty())
+        .map(|l| {
+            let (name, value) = l.rsplit_once(' ').unwrap();
+            (name.to_string(), value.parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn a_metrics_scrape_shows_the_counters_moving_during_a_sweep() {
+    let dir = TempDir::new("metrics");
+    let mut deployment = Deployment::new("metrics", dir.join("results"));
+    let address = format!("127.0.0.1:{}", free_port());
+    deployment.service_flags = vec!["--metrics".into(), address.clone()];
+    let _service = deployment.service();
+    let before = scrape(&address);
+    assert_eq!(before["tactbench_jobs_committed_total"], 0.0);
+    assert!(deployment.client(&["submit", E2E_LONG]).status.success());
+    let _worker = deployment.worker("m");
+    wait_for(Duration::from_secs(120), "some jobs are done", || {
+        deployment.done_jobs("e2e-long") >= 50
+    });
+    let during = scrape(&address);
+    wait_until_completed(&deployment, "e2e-long", Duration::from_secs(240));
+    let after = scrape(&address);
+    let series = |m: &BTreeMap<String, f64>, name: &str| m.get(name).copied().unwrap_or(-1.0);
+    for name in [
+        "tactbench_jobs_leased_total",
+        "tactbench_jobs_committed_total",
+        "tactbench_runs_committed_total",
+    ] {
+        assert!(
+            series(&before, name) < series(&during, name)
+                && series(&during, name) <= series(&after, name),
+            "{name}: {} {} {}",
+            series(&before, name),
+            series(&during, name),
+            series(&after, name)
+        );
+    }
+    assert_eq!(after["tactbench_jobs_committed_total"], JOBS as f64);
+    assert_eq!(
+        after["tactbench_runs_committed_total"],
+        (JOBS * PLANNERS) as f64
+    );
+    assert_eq!(
+        after["tactbench_sweep_done_jobs{sweep=\"e2e-long\"}"],
+        JOBS as f64
+    );
+    assert_eq!(
+        after["tactbench_sweep_total_jobs{sweep=\"e2e-long\"}"],
+        JOBS as f64
+    );
+    assert!(after["tactbench_flush_seconds_count"] >= 1.0);
+    assert_eq!(
+        after["tactbench_flush_seconds_bucket{le=\"+Inf\"}"],
+        after["tactbench_flush_seconds_count"]
+    );
+    assert_eq!(during["tactbench_active_workers"], 1.0);
+    assert_eq!(after["tactbench_paused"], 0.0);
+}

@@ -17,6 +17,7 @@
 //! is leased and buffered, independent of the number of jobs otherwise.
 
 use crate::jobset::JobSet;
+use crate::metrics::Metrics;
 #[cfg(test)]
 use crate::sink::write_compacted;
 use crate::sink::{compact, write_flush, Buffered};
@@ -26,6 +27,7 @@ use anyhow::Result;
 use arrow_array::RecordBatch;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
     HandIn, Lease, SweepState, SweepStatus, WorkerInfo, PROTOCOL_VERSION,
@@ -318,6 +320,7 @@ pub struct Coordinator {
     workers: BTreeMap<String, WorkerStats>,
     /// Set while results cannot be written (disk full, permissions, I/O errors).
     paused: Option<Paused>,
+    metrics: Arc<Metrics>,
 }
 
 /// Planner specs are checked by the client against the worker's registry; the coordinator
@@ -362,11 +365,26 @@ impl Coordinator {
             turn: 0,
             workers: BTreeMap::new(),
             paused: None,
-        })
+            metrics: Arc::new(Metrics::default()),
+        }
+        .with_progress_metrics())
     }
 
     pub fn settings(&self) -> &Settings {
         &self.settings
+    }
+
+    /// The counters this coordinator keeps (see [`crate::metrics`]).
+    pub fn metrics(&self) -> Arc<Metrics> {
+        self.metrics.clone()
+    }
+
+    fn with_progress_metrics(self) -> Self {
+        for active in self.sweeps.values() {
+            let m = &active.manifest;
+            self.metrics.sweep(&m.name, m.done_jobs, m.total_jobs);
+        }
+        self
     }
 
     /// Accepts a sweep file. Submitting the same text again is a no-op that returns its
@@ -394,6 +412,7 @@ impl Coordinator {
             jobs = status.total_jobs,
             "sweep submitted"
         );
+        self.metrics.sweep(&status.sweep, 0, status.total_jobs);
         self.sweeps.insert(status.sweep.clone(), active);
         Ok(status)
     }
@@ -437,6 +456,11 @@ impl Coordinator {
         stats.host = host.to_string();
         stats.threads = threads;
         stats.last_seen = Some(Instant::now());
+        let recent = |s: &WorkerStats| s.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER);
+        let active = self.workers.values().filter(|s| recent(s)).count() as u64;
+        self.metrics
+            .active_workers
+            .store(active, std::sync::atomic::Ordering::Relaxed);
         if self.paused.is_some() {
             return Vec::new();
         }
@@ -460,6 +484,7 @@ impl Coordinator {
                 };
                 active.leases.insert(start, granted);
                 tracing::debug!(worker, sweep = name, start, end, "lease");
+                Metrics::add(&self.metrics.jobs_leased, end - start);
                 return vec![Lease {
                     sweep: name.clone(),
                     sweep_hash: active.hash.clone(),
@@ -482,6 +507,10 @@ impl Coordinator {
         }
         let (worker, lease) = (hand_in.header.worker.clone(), hand_in.header.lease.clone());
         let outcome = self.take_in(hand_in);
+        match &outcome {
+            Ok(accepted) => Metrics::add(&self.metrics.duplicate_jobs, accepted.duplicates),
+            Err(_) => Metrics::add(&self.metrics.rejected_hand_ins, 1),
+        }
         if outcome.is_err() {
             self.workers.entry(worker.clone()).or_default().rejected += 1;
             if let Some(active) = self.sweeps.get_mut(&lease.sweep) {
@@ -663,6 +692,12 @@ impl Coordinator {
                     "sweep completed"
                 );
             }
+            let newly = manifest.done_jobs.saturating_sub(active.manifest.done_jobs);
+            Metrics::add(&self.metrics.jobs_committed, newly);
+            Metrics::add(&self.metrics.runs_committed, written.run_rows);
+            self.metrics.flushed(written.took);
+            self.metrics
+                .sweep(&manifest.name, manifest.done_jobs, manifest.total_jobs);
             active.manifest = manifest;
             active.runs_this_session += written.run_rows;
             for (start, end) in std::mem::take(&mut active.flushing) {
@@ -717,6 +752,9 @@ impl Coordinator {
         tracing::error!(
             "paused: {reason}; results are neither taken nor acknowledged until a write succeeds"
         );
+        self.metrics
+            .paused
+            .store(1, std::sync::atomic::Ordering::Relaxed);
         self.paused = Some(Paused {
             reason,
             retry_at: Instant::now() + RETRY_FIRST,
@@ -741,6 +779,9 @@ impl Coordinator {
         match store::probe_write(&self.settings.results) {
             Ok(()) => {
                 tracing::info!("resumed: results can be written again");
+                self.metrics
+                    .paused
+                    .store(0, std::sync::atomic::Ordering::Relaxed);
                 self.paused = None;
                 true
             }
@@ -921,6 +962,7 @@ pub struct Written {
     name: String,
     manifest: Manifest,
     run_rows: u64,
+    took: Duration,
 }
 
 impl FlushJob {
@@ -950,6 +992,7 @@ impl FlushJob {
                 name,
                 manifest,
                 run_rows: part.buffer.run_rows() as u64,
+                took: started.elapsed(),
             });
         }
         Ok(out)

@@ -3,6 +3,7 @@
 //! - [`coordinator`]: sweeps, range leases sized to the job time, deduplication,
 //!   buffering, flushes, compaction (no bus code);
 //! - [`jobset`]: the done bitset of a sweep;
+//! - [`metrics`]: counters in the Prometheus text format, served on `--metrics`;
 //! - [`sink`]: the runs and scenes tables as hive-partitioned, atomically written Parquet,
 //!   and their compaction;
 //! - [`store`]: `sweep.toml` and `manifest.json` per sweep, and resuming after a restart;
@@ -15,6 +16,7 @@
 
 pub mod coordinator;
 pub mod jobset;
+pub mod metrics;
 pub mod server;
 pub mod sink;
 pub mod store;

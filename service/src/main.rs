@@ -56,6 +56,9 @@ struct Args {
     /// RUST_LOG=debug for leases and flushes.
     #[arg(long, value_enum, default_value_t = LogFormat::Text)]
     log_format: LogFormat,
+    /// Serve Prometheus metrics at http://ADDR/metrics (e.g. 127.0.0.1:9464).
+    #[arg(long, value_name = "ADDR")]
+    metrics: Option<std::net::SocketAddr>,
     /// Listen on other machines' networks without --users (anyone who reaches the port
     /// may submit, cancel and hand in results).
     #[arg(long)]
@@ -152,6 +155,16 @@ fn run(args: Args) -> Result<()> {
         settings.flush_interval = Duration::from_millis(args.flush_ms);
         settings.lease = Duration::from_secs(args.lease_seconds.max(1));
         let coordinator = Coordinator::open(settings)?;
+        if let Some(address) = args.metrics {
+            let listener = tokio::net::TcpListener::bind(address)
+                .await
+                .map_err(|e| anyhow::anyhow!("--metrics {address}: {e}"))?;
+            tracing::info!("metrics on http://{address}/metrics");
+            tokio::spawn(tactbench_service::metrics::serve(
+                listener,
+                coordinator.metrics(),
+            ));
+        }
         let resumed = coordinator.status(None).unwrap_or_default();
         let session = session::open(session::router(&args.listen, &security)?).await?;
         let access = match &security.users {
