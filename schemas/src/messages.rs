@@ -40,8 +40,27 @@ impl std::fmt::Display for DecodeError {
 
 impl std::error::Error for DecodeError {}
 
+/// The largest JSON message taken (a sweep text is a few kilobytes): anything larger is
+/// refused before it is parsed, so a peer cannot make the coordinator hold or parse more.
+pub const MAX_MESSAGE_BYTES: usize = 4 << 20;
+
+/// The largest hand-in taken (a lease's Arrow streams; a 100,000-job lease of the tiny
+/// sweep is about 60 MB uncompressed). Zenoh itself drops messages over 1 GiB.
+pub const MAX_HAND_IN_BYTES: usize = 512 << 20;
+
+fn within(payload: &[u8], limit: usize, what: &str) -> Result<(), DecodeError> {
+    if payload.len() > limit {
+        return Err(DecodeError::Malformed(format!(
+            "a {what} of {} bytes is larger than the limit of {limit} bytes",
+            payload.len()
+        )));
+    }
+    Ok(())
+}
+
 /// Checks the `v` field of a raw message before it is decoded as a whole.
 pub fn check_version(payload: &[u8]) -> Result<(), DecodeError> {
+    within(payload, MAX_MESSAGE_BYTES, "message")?;
     #[derive(Deserialize)]
     struct Versioned {
         v: u32,
@@ -190,6 +209,7 @@ impl HandIn {
 
     /// Parses the wire form; checks the version and that the lengths add up.
     pub fn decode(payload: &[u8]) -> Result<HandIn, DecodeError> {
+        within(payload, MAX_HAND_IN_BYTES, "hand-in")?;
         let malformed = |reason: String| DecodeError::Malformed(reason);
         let Some((length, rest)) = payload.split_first_chunk::<4>() else {
             return Err(malformed(

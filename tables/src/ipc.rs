@@ -170,4 +170,35 @@ mod tests {
         }
         let _ = decode("runs", &flipped, &run_schema());
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 500, ..Default::default() })]
+
+        /// Mutated streams (bytes replaced, the stream cut short), compressed or not, are
+        /// an error or batches of the table's schema, never a panic.
+        #[test]
+        fn mutated_streams_never_panic_the_decoder(
+            compression in 0usize..3,
+            edits in proptest::collection::vec((proptest::prelude::any::<usize>(), proptest::prelude::any::<u8>()), 1..6),
+            cut in proptest::option::of(proptest::prelude::any::<usize>()),
+        ) {
+            let records = rows(4);
+            let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
+            let how = [Compression::None, Compression::Lz4, Compression::Zstd][compression];
+            let mut bytes = encode(&run_schema(), &[batch], how).unwrap();
+            for (at, byte) in edits {
+                let at = at % bytes.len();
+                bytes[at] = byte;
+            }
+            if let Some(cut) = cut {
+                bytes.truncate(cut % (bytes.len() + 1));
+            }
+            if let Ok(batches) = decode("runs", &bytes, &run_schema()) {
+                for batch in batches {
+                    let (got, want) = (batch.schema(), run_schema());
+                    proptest::prop_assert_eq!(got.fields(), want.fields());
+                }
+            }
+        }
+    }
 }
