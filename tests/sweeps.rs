@@ -918,3 +918,35 @@ fn a_metrics_scrape_shows_the_counters_moving_during_a_sweep() {
     assert_eq!(during["tactbench_active_workers"], 1.0);
     assert_eq!(after["tactbench_paused"], 0.0);
 }
+
+#[test]
+fn a_coordinator_stopped_by_sigterm_commits_what_it_holds_exits_0_and_resumes() {
+    let dir = TempDir::new("termservice");
+    let deployment = Deployment::new("termservice", dir.join("results"));
+    let mut service = deployment.service();
+    let _workers: Vec<Process> = (1..=2)
+        .map(|i| deployment.worker(&format!("t{i}")))
+        .collect();
+    assert!(deployment.client(&["submit", E2E_LONG]).status.success());
+    wait_for(
+        Duration::from_secs(120),
+        "a third of the jobs are done",
+        || deployment.done_jobs("e2e-long") >= (JOBS / 3) as u64,
+    );
+    let status = service.terminate(Duration::from_secs(30));
+    assert!(status.is_some_and(|s| s.success()), "SIGTERM: {status:?}");
+    // Everything it took in is committed: the manifest and the files agree.
+    let manifest: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(deployment.results.join("sweeps/e2e-long/manifest.json")).unwrap(),
+    )
+    .unwrap();
+    let rows = read_table(&deployment.results, "runs", "e2e-long").len() as u64;
+    assert_eq!(manifest["runs_rows"].as_u64(), Some(rows));
+    assert!(
+        rows < (JOBS * PLANNERS) as u64,
+        "the sweep ended before SIGTERM"
+    );
+    let _service = deployment.service();
+    wait_until_completed(&deployment, "e2e-long", Duration::from_secs(180));
+    assert_exact(&deployment.results, "e2e-long");
+}
