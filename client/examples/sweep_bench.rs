@@ -178,15 +178,16 @@ fn chunk_batches(outputs: &[JobOutput]) -> Batches {
 }
 
 fn run_and_store(sweep: &Sweep, pool: &rayon::ThreadPool, scratch: &Path) -> Duration {
-    const CHUNK: u64 = 512;
+    // Chunks as a worker's lease has them: at least 8 per thread, at most 512 jobs.
+    let chunk = (sweep.jobs() / (8 * pool.current_num_threads() as u64)).clamp(1, 512);
     let started = Instant::now();
     let planners = sweep_planners(sweep);
-    let starts: Vec<u64> = (0..sweep.jobs()).step_by(CHUNK as usize).collect();
+    let starts: Vec<u64> = (0..sweep.jobs()).step_by(chunk as usize).collect();
     pool.install(|| {
         let chunks: Vec<Batches> = starts
             .into_par_iter()
             .map(|from| {
-                let to = (from + CHUNK).min(sweep.jobs());
+                let to = (from + chunk).min(sweep.jobs());
                 let outputs: Vec<JobOutput> = (from..to)
                     .map(|index| execute(sweep, index, &planners, "stored", "localhost"))
                     .collect();
