@@ -243,21 +243,26 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
         .build()
         .unwrap();
     runtime.block_on(async {
-        let config = tactbench_bus::session::client(
-            &[deployment.endpoint()],
-            false,
-            3000,
-            &Default::default(),
-        )
-        .unwrap();
-        let session = tactbench_bus::session::open(config).await.unwrap();
+        // As worker x for the worker keys and as the client for the others (when the run
+        // logs in, each may use only its own).
+        let open = |user: &str| {
+            let config = tactbench_bus::session::client(
+                &[deployment.endpoint()],
+                false,
+                3000,
+                &deployment.credentials(user),
+            )
+            .unwrap();
+            tactbench_bus::session::open(config)
+        };
+        let (worker, client) = (open("x").await.unwrap(), open("tester").await.unwrap());
         let keys = tactbench_bus::Keys::new(&deployment.prefix);
         let targets = [
-            keys.jobs_next("x"),
-            keys.results_submit("x"),
-            keys.sweeps_text(),
-            keys.sweeps_submit(),
-            keys.sweeps_cancel(),
+            (&worker, keys.jobs_next("x")),
+            (&worker, keys.results_submit("x")),
+            (&worker, keys.sweeps_text()),
+            (&client, keys.sweeps_submit()),
+            (&client, keys.sweeps_cancel()),
         ];
         let garbage: [&[u8]; 5] = [
             b"\xff\xfe not json",
@@ -266,7 +271,7 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
             br#"{"v":2}"#,
             b"",
         ];
-        for key in &targets {
+        for (session, key) in &targets {
             for payload in garbage {
                 let reply = session
                     .request(key, payload.to_vec(), Duration::from_secs(5))
@@ -283,9 +288,10 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
             }
         }
         // A bogus liveliness token coming and going must not disturb anything either.
-        let token = session.announce(&keys.worker_token("ghost")).await.unwrap();
+        let token = worker.announce(&keys.worker_token("ghost")).await.unwrap();
         drop(token);
-        session.close(Duration::from_secs(5)).await;
+        worker.close(Duration::from_secs(5)).await;
+        client.close(Duration::from_secs(5)).await;
     });
     assert!(
         deployment.status(None).is_some(),
@@ -568,7 +574,7 @@ fn forged_results_are_refused_counted_and_redone_by_honest_workers() {
     let deployment = Deployment::new("forged", dir.join("results"));
     let _service = deployment.service();
     assert!(deployment.client(&["submit", E2E]).status.success());
-    let refusals = forge_hand_ins(&deployment, "forger", &Default::default(), 3);
+    let refusals = forge_hand_ins(&deployment, "forger", &deployment.credentials("forger"), 3);
     assert_forgeries_refused(&refusals, "forger");
     let status = deployment.status(Some("e2e")).unwrap();
     assert_eq!(status[0]["rejected_hand_ins"]["forger"], 4);
@@ -617,7 +623,9 @@ fn leases_of_jobs_longer_than_the_lease_time_are_renewed_and_never_run_twice() {
     const SLOW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/slow.toml");
     let dir = TempDir::new("renew");
     let mut deployment = Deployment::new("renew", dir.join("results"));
-    deployment.service_flags = vec!["--lease-seconds".into(), "1".into()];
+    deployment
+        .service_flags
+        .extend(["--lease-seconds".into(), "1".into()]);
     let _service = deployment.service();
     let workers: Vec<Process> = ["a", "b"]
         .iter()
@@ -653,6 +661,7 @@ fn the_service_logs_json_lines_that_rust_log_filters() {
         ])
         .args(["--log-format", "json", "--results"])
         .arg(&deployment.results)
+        .args(&deployment.service_flags)
         .env(
             "RUST_LOG",
             "tactbench_service=debug,tactbench_bus=info,zenoh=error",
@@ -747,6 +756,7 @@ fn the_slow_jobs_of_a_killed_worker_are_leased_again_within_three_seconds() {
         ])
         .args(["--lease-seconds", "2", "--log-format", "json", "--results"])
         .arg(&deployment.results)
+        .args(&deployment.service_flags)
         .env(
             "RUST_LOG",
             "tactbench_service=debug,tactbench_bus=info,zenoh=error",
@@ -837,7 +847,9 @@ fn a_metrics_scrape_shows_the_counters_moving_during_a_sweep() {
     let dir = TempDir::new("metrics");
     let mut deployment = Deployment::new("metrics", dir.join("results"));
     let address = format!("127.0.0.1:{}", free_port());
-    deployment.service_flags = vec!["--metrics".into(), address.clone()];
+    deployment
+        .service_flags
+        .extend(["--metrics".into(), address.clone()]);
     let _service = deployment.service();
     let before = scrape(&address);
     assert_eq!(before["tactbench_jobs_committed_total"], 0.0);

@@ -107,15 +107,78 @@ pub struct Deployment {
     pub client_login: Vec<String>,
 }
 
+/// Worker names the end-to-end suites use. With `TACTBENCH_TEST_AUTH=1` a deployment's
+/// service takes each as a `worker` user, its clients log in as the `client` user
+/// `tester`, and its workers as themselves (`.ci/run` runs the sweeps suite both ways).
+pub const TEST_WORKERS: &[&str] = &[
+    "w1", "w2", "w3", "doomed", "steady", "late", "polite", "next", "left", "right", "honest",
+    "forger", "a", "b", "heir", "m", "logged", "t1", "t2", "x", "w",
+];
+
+/// Whether this run of the suites logs in (see [`TEST_WORKERS`]).
+pub fn with_auth() -> bool {
+    std::env::var_os("TACTBENCH_TEST_AUTH").is_some()
+}
+
 impl Deployment {
     pub fn new(tag: &str, results: PathBuf) -> Self {
-        Deployment {
+        let mut deployment = Deployment {
             port: free_port(),
             prefix: format!("test-{tag}-{}", std::process::id()),
             results,
             scheme: "tcp",
             service_flags: Vec::new(),
             client_login: Vec::new(),
+        };
+        if with_auth() {
+            let mut users = String::new();
+            for (name, role) in TEST_WORKERS
+                .iter()
+                .map(|w| (*w, "worker"))
+                .chain([("tester", "client")])
+            {
+                users.push_str(&format!(
+                    "[[users]]\nname = \"{name}\"\nrole = \"{role}\"\npassword = \"{name}-pw\"\n"
+                ));
+                std::fs::write(deployment.password_file(name), format!("{name}-pw\n")).unwrap();
+            }
+            let file = deployment.auth_folder().join("users.toml");
+            std::fs::write(&file, users).unwrap();
+            deployment.service_flags = vec!["--users".into(), file.to_string_lossy().into_owned()];
+            deployment.client_login = deployment.login_flags("tester");
+        }
+        deployment
+    }
+
+    /// Where the users and password files of an authenticated run live.
+    fn auth_folder(&self) -> PathBuf {
+        let folder = self
+            .results
+            .parent()
+            .expect("results inside a test folder")
+            .join("auth");
+        std::fs::create_dir_all(&folder).unwrap();
+        folder
+    }
+
+    fn password_file(&self, user: &str) -> PathBuf {
+        self.auth_folder().join(format!("{user}.pw"))
+    }
+
+    /// `--user USER --password-file FILE` when the run logs in, else nothing.
+    pub fn login_flags(&self, user: &str) -> Vec<String> {
+        if !with_auth() {
+            return Vec::new();
+        }
+        let file = self.password_file(user).to_string_lossy().into_owned();
+        vec!["--user".into(), user.into(), "--password-file".into(), file]
+    }
+
+    /// The credentials of `user` when the run logs in, else none.
+    pub fn credentials(&self, user: &str) -> tactbench_bus::session::Credentials {
+        tactbench_bus::session::Credentials {
+            user: with_auth().then(|| (user.to_string(), format!("{user}-pw"))),
+            ..Default::default()
         }
     }
 
@@ -158,8 +221,17 @@ impl Deployment {
         self.worker_with(name, &[], stderr)
     }
 
-    /// A worker with more flags (a login).
+    /// A worker with more flags (a login; without one, it logs in as itself when the run
+    /// logs in).
     pub fn worker_with(&self, name: &str, flags: &[String], stderr: Stdio) -> Process {
+        let mut flags = flags.to_vec();
+        if with_auth() && !flags.iter().any(|f| f == "--user") {
+            assert!(
+                TEST_WORKERS.contains(&name),
+                "add worker {name:?} to TEST_WORKERS"
+            );
+            flags.extend(self.login_flags(name));
+        }
         let child = Command::new(binary("tactbench-worker"))
             .args(["--connect", &self.endpoint(), "--prefix", &self.prefix])
             .args(["--threads", "1", "--name", name])
