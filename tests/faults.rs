@@ -4,15 +4,12 @@
 
 mod support;
 
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 use support::*;
 
 const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
-const JOBS: usize = 520;
-const PLANNERS: usize = 4;
 
 /// A tmpfs mounted on a folder, unmounted when dropped.
 struct Mount(PathBuf);
@@ -88,16 +85,6 @@ fn a_full_disk_pauses_the_service_which_resumes_by_itself_and_loses_nothing() {
         || deployment.state("e2e") == "completed",
     );
     assert_eq!(paused(), None);
-    let runs = read_table(&deployment.results, "runs", "e2e");
-    let scenes = read_table(&deployment.results, "scenes", "e2e");
-    let pairs: BTreeSet<(String, String)> = runs
-        .iter()
-        .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
-        .collect();
-    assert_eq!(
-        (runs.len(), pairs.len()),
-        (JOBS * PLANNERS, JOBS * PLANNERS)
-    );
-    assert_eq!(scenes.len(), JOBS);
+    assert_exact(&deployment.results, "e2e");
     drop(mount);
 }

@@ -5,7 +5,6 @@
 
 mod support;
 
-use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -185,16 +184,8 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
     wait_for(Duration::from_secs(120), "e2e completes", || {
         deployment.state("e2e") == "completed"
     });
+    assert_exact(&deployment.results, "e2e");
     let runs = read_table(&deployment.results, "runs", "e2e");
-    let pairs: BTreeSet<(String, String)> = runs
-        .iter()
-        .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
-        .collect();
-    assert_eq!(
-        (runs.len(), pairs.len()),
-        (520 * 4, 520 * 4),
-        "each run once"
-    );
     assert!(
         runs.iter().all(|r| r["worker"] == "w1"),
         "a forged row was stored"
@@ -210,11 +201,7 @@ fn impersonation_is_denied(
 ) -> bool {
     use tactbench_bus::call::CallError;
     use tactbench_bus::{session, Keys};
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let runtime = runtime();
     runtime.block_on(async {
         let config = session::client(&[deployment.endpoint()], false, 2000, credentials).unwrap();
         let peer = session::open(config).await.unwrap();

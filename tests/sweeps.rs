@@ -7,38 +7,11 @@
 mod support;
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::Path;
 use std::time::{Duration, Instant};
 use support::*;
 
 const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
 const E2E_LONG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e-long.toml");
-const JOBS: usize = 520;
-const PLANNERS: usize = 4;
-
-/// Exactly jobs × planners runs rows and jobs scenes rows, no (job, planner) twice, every
-/// applicable run correct, partition columns only in the path.
-fn assert_exact(results: &Path, sweep: &str) {
-    let runs = read_table(results, "runs", sweep);
-    let scenes = read_table(results, "scenes", sweep);
-    assert_eq!(runs.len(), JOBS * PLANNERS, "runs rows");
-    assert_eq!(scenes.len(), JOBS, "scenes rows");
-    let pairs: BTreeSet<(String, String)> = runs
-        .iter()
-        .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
-        .collect();
-    assert_eq!(pairs.len(), runs.len(), "a (job, planner) appears twice");
-    let jobs: BTreeSet<&String> = scenes.iter().map(|s| &s["job_id"]).collect();
-    assert_eq!(jobs.len(), JOBS, "a scene appears twice");
-    for row in &runs {
-        if row["status"] == "not_applicable" {
-            assert!(row["planner"] == "bug2" && row["dim"] != "2", "{row:?}");
-        } else {
-            assert_eq!(row["correct"], "true", "{row:?}");
-        }
-    }
-}
-
 fn wait_until_completed(deployment: &Deployment, sweep: &str, limit: Duration) {
     wait_for(limit, &format!("{sweep} completes"), || {
         deployment.state(sweep) == "completed"
@@ -237,11 +210,7 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
     let dir = TempDir::new("malformed");
     let deployment = Deployment::new("malformed", dir.join("results"));
     let _service = deployment.service();
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let runtime = runtime();
     runtime.block_on(async {
         // As worker x for the worker keys and as the client for the others (when the run
         // logs in, each may use only its own).
@@ -651,31 +620,8 @@ fn leases_of_jobs_longer_than_the_lease_time_are_renewed_and_never_run_twice() {
 fn the_service_logs_json_lines_that_rust_log_filters() {
     let dir = TempDir::new("logs");
     let deployment = Deployment::new("logs", dir.join("results"));
-    let log = std::fs::File::create(dir.join("service.log")).unwrap();
-    let service = std::process::Command::new(binary("tactbench-service"))
-        .args([
-            "--listen",
-            &deployment.endpoint(),
-            "--prefix",
-            &deployment.prefix,
-        ])
-        .args(["--log-format", "json", "--results"])
-        .arg(&deployment.results)
-        .args(&deployment.service_flags)
-        .env(
-            "RUST_LOG",
-            "tactbench_service=debug,tactbench_bus=info,zenoh=error",
-        )
-        .stderr(log)
-        .spawn()
-        .unwrap();
-    let mut service = Process {
-        child: service,
-        name: "service".into(),
-    };
-    wait_for(Duration::from_secs(20), "the service answers", || {
-        deployment.status(None).is_some()
-    });
+    const RUST_LOG: &str = "tactbench_service=debug,tactbench_bus=info,zenoh=error";
+    let mut service = deployment.service_logging(&dir.join("service.log"), RUST_LOG, &[]);
     let worker = deployment.worker("logged");
     assert!(deployment
         .client(&["submit", E2E, "--wait"])
@@ -746,31 +692,9 @@ fn the_slow_jobs_of_a_killed_worker_are_leased_again_within_three_seconds() {
     const SLOW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/slow.toml");
     let dir = TempDir::new("release");
     let deployment = Deployment::new("release", dir.join("results"));
-    let log = std::fs::File::create(dir.join("service.log")).unwrap();
-    let child = std::process::Command::new(binary("tactbench-service"))
-        .args([
-            "--listen",
-            &deployment.endpoint(),
-            "--prefix",
-            &deployment.prefix,
-        ])
-        .args(["--lease-seconds", "2", "--log-format", "json", "--results"])
-        .arg(&deployment.results)
-        .args(&deployment.service_flags)
-        .env(
-            "RUST_LOG",
-            "tactbench_service=debug,tactbench_bus=info,zenoh=error",
-        )
-        .stderr(log)
-        .spawn()
-        .unwrap();
-    let _service = Process {
-        child,
-        name: "service".into(),
-    };
-    wait_for(Duration::from_secs(20), "the service answers", || {
-        deployment.status(None).is_some()
-    });
+    const RUST_LOG: &str = "tactbench_service=debug,tactbench_bus=info,zenoh=error";
+    let log = dir.join("service.log");
+    let _service = deployment.service_logging(&log, RUST_LOG, &["--lease-seconds", "2"]);
     let mut doomed = deployment.worker("doomed");
     assert!(deployment.client(&["submit", SLOW]).status.success());
     wait_for(Duration::from_secs(30), "doomed holds every job", || {

@@ -8,6 +8,7 @@ use arrow_array::{
     UInt64Array,
 };
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -201,6 +202,29 @@ impl Deployment {
             .args(&self.service_flags)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
+            .spawn()
+            .expect("the service starts");
+        let process = Process {
+            child,
+            name: "service".into(),
+        };
+        wait_for(Duration::from_secs(20), "the service answers", || {
+            self.status(None).is_some()
+        });
+        process
+    }
+
+    /// The service with its log written to `log` as JSON lines, `RUST_LOG` as given, and
+    /// more flags.
+    pub fn service_logging(&self, log: &Path, rust_log: &str, flags: &[&str]) -> Process {
+        let child = Command::new(binary("tactbench-service"))
+            .args(["--listen", &self.endpoint(), "--prefix", &self.prefix])
+            .args(flags)
+            .args(["--log-format", "json", "--results"])
+            .arg(&self.results)
+            .args(&self.service_flags)
+            .env("RUST_LOG", rust_log)
+            .stderr(std::fs::File::create(log).unwrap())
             .spawn()
             .expect("the service starts");
         let process = Process {
@@ -431,11 +455,7 @@ pub fn forge_hand_ins(
     use tactbench_schemas::sweep::Sweep;
     use tactbench_schemas::Status;
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .unwrap();
+    let runtime = runtime();
     runtime.block_on(async {
         let config = session::client(&[deployment.endpoint()], false, 2000, credentials).unwrap();
         let peer = session::open(config).await.unwrap();
@@ -516,4 +536,40 @@ pub fn assert_forgeries_refused(refusals: &[(String, String)], worker: &str) {
     }
     let not_leased = format!("not leased to worker \"{worker}\"");
     assert!(refusals[3].1.contains(&not_leased), "{refusals:?}");
+}
+
+/// Jobs and planners of the end-to-end sweeps (`tests/data/e2e.toml`, `e2e-long.toml`).
+pub const JOBS: usize = 520;
+pub const PLANNERS: usize = 4;
+
+/// Exactly jobs × planners runs rows and jobs scenes rows, no (job, planner) twice, every
+/// applicable run correct, partition columns only in the path.
+pub fn assert_exact(results: &Path, sweep: &str) {
+    let runs = read_table(results, "runs", sweep);
+    let scenes = read_table(results, "scenes", sweep);
+    assert_eq!(runs.len(), JOBS * PLANNERS, "runs rows");
+    assert_eq!(scenes.len(), JOBS, "scenes rows");
+    let pairs: BTreeSet<(String, String)> = runs
+        .iter()
+        .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
+        .collect();
+    assert_eq!(pairs.len(), runs.len(), "a (job, planner) appears twice");
+    let jobs: BTreeSet<&String> = scenes.iter().map(|s| &s["job_id"]).collect();
+    assert_eq!(jobs.len(), JOBS, "a scene appears twice");
+    for row in &runs {
+        if row["status"] == "not_applicable" {
+            assert!(row["planner"] == "bug2" && row["dim"] != "2", "{row:?}");
+        } else {
+            assert_eq!(row["correct"], "true", "{row:?}");
+        }
+    }
+}
+
+/// A multi-thread tokio runtime for a test's own bus sessions (Zenoh needs one).
+pub fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap()
 }
