@@ -188,43 +188,32 @@ impl Deployment {
     }
 
     pub fn service(&self) -> Process {
-        let child = Command::new(binary("tactbench-service"))
-            .args([
-                "--listen",
-                &self.endpoint(),
-                "--prefix",
-                &self.prefix,
-                "--flush-ms",
-                "200",
-            ])
-            .arg("--results")
-            .arg(&self.results)
-            .args(&self.service_flags)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("the service starts");
-        let process = Process {
-            child,
-            name: "service".into(),
-        };
-        wait_for(Duration::from_secs(20), "the service answers", || {
-            self.status(None).is_some()
-        });
-        process
+        let mut command = Command::new(binary("tactbench-service"));
+        command.args(["--flush-ms", "200"]).stderr(Stdio::null());
+        self.start_service(command)
     }
 
     /// The service with its log written to `log` as JSON lines, `RUST_LOG` as given, and
     /// more flags.
     pub fn service_logging(&self, log: &Path, rust_log: &str, flags: &[&str]) -> Process {
-        let child = Command::new(binary("tactbench-service"))
-            .args(["--listen", &self.endpoint(), "--prefix", &self.prefix])
+        let mut command = Command::new(binary("tactbench-service"));
+        command
             .args(flags)
-            .args(["--log-format", "json", "--results"])
+            .args(["--log-format", "json"])
+            .env("RUST_LOG", rust_log)
+            .stderr(std::fs::File::create(log).unwrap());
+        self.start_service(command)
+    }
+
+    /// Adds this deployment's endpoint, prefix, results and flags to `command`, starts it
+    /// and waits (bounded) until it answers.
+    fn start_service(&self, mut command: Command) -> Process {
+        let child = command
+            .args(["--listen", &self.endpoint(), "--prefix", &self.prefix])
+            .arg("--results")
             .arg(&self.results)
             .args(&self.service_flags)
-            .env("RUST_LOG", rust_log)
-            .stderr(std::fs::File::create(log).unwrap())
+            .stdout(Stdio::null())
             .spawn()
             .expect("the service starts");
         let process = Process {
