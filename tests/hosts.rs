@@ -11,7 +11,8 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 use support::*;
 
-const E2E_LONG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e-long.toml");
+const SWEEP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/hosts.toml");
+const JOBS: u64 = 2_080;
 
 /// Runs `ip ARGS`; its output.
 fn ip(args: &[&str]) -> Output {
@@ -147,7 +148,7 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
             .unwrap()
     };
     let done = || -> Option<(u64, String)> {
-        let out = client(&["status", "--json", "e2e-long"]);
+        let out = client(&["status", "--json", "hosts"]);
         let line = String::from_utf8_lossy(&out.stdout)
             .lines()
             .next()?
@@ -188,11 +189,11 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
             Process { child, name }
         })
         .collect();
-    assert!(client(&["submit", E2E_LONG]).status.success());
+    assert!(client(&["submit", SWEEP]).status.success());
     wait_for(
         Duration::from_secs(120),
-        "a third of the jobs are done",
-        || done().is_some_and(|(n, _)| n >= 520 / 3),
+        "a tenth of the jobs are done",
+        || done().is_some_and(|(n, _)| n >= JOBS / 10),
     );
     // Cut worker 1 off for 10 s; meanwhile kill the coordinator and start it again.
     let link = network.link(1);
@@ -201,7 +202,7 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
         .command(1, Path::new("ip"), &["link", "set", &link, "down"])
         .status();
     assert!(down.unwrap().success());
-    std::thread::sleep(Duration::from_secs(3));
+    std::thread::sleep(Duration::from_secs(1));
     coordinator.kill();
     let before = done();
     coordinator = service();
@@ -212,7 +213,7 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
     );
     let (so_far, _) = done().expect("the restarted coordinator knows the sweep");
     assert!(
-        so_far < 520,
+        so_far < JOBS,
         "the sweep ended before the faults; make it longer ({before:?})"
     );
     std::thread::sleep(Duration::from_secs(10).saturating_sub(cut.elapsed()));
@@ -220,21 +221,21 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
         .command(1, Path::new("ip"), &["link", "set", &link, "up"])
         .status();
     assert!(up.unwrap().success());
-    wait_for(Duration::from_secs(240), "e2e-long completes", || {
+    wait_for(Duration::from_secs(240), "the sweep completes", || {
         done().is_some_and(|(_, state)| state == "completed")
     });
     drop(coordinator);
 
     let local = dir.join("local");
-    let run = tactbench(&["run", E2E_LONG, "--results", local.to_str().unwrap()]);
+    let run = tactbench(&["run", SWEEP, "--results", local.to_str().unwrap()]);
     assert!(
         run.status.success(),
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
     for table in ["runs", "scenes"] {
-        let across = comparable(read_table(&results, table, "e2e-long"));
-        let here = comparable(read_table(&local, table, "e2e-long"));
+        let across = comparable(read_table(&results, table, "hosts"));
+        let here = comparable(read_table(&local, table, "hosts"));
         assert_eq!(across.len(), here.len(), "{table}");
         assert!(
             across == here,
