@@ -853,3 +853,48 @@ fn a_coordinator_stopped_by_sigterm_commits_what_it_holds_exits_0_and_resumes() 
     wait_until_completed(&deployment, "e2e-long", Duration::from_secs(180));
     assert_exact(&deployment.results, "e2e-long");
 }
+
+#[test]
+fn an_idle_worker_is_told_when_there_is_work_again() {
+    use tactbench_bus::{session, Keys};
+    use tactbench_schemas::messages::{decode, encode, WorkReply, WorkRequest, PROTOCOL_VERSION};
+    let dir = TempDir::new("wake");
+    let deployment = Deployment::new("wake", dir.join("results"));
+    let _service = deployment.service();
+    runtime().block_on(async {
+        let credentials = deployment.credentials("w");
+        let config = session::client(&[deployment.endpoint()], false, 2000, &credentials).unwrap();
+        let peer = session::open(config).await.unwrap();
+        let keys = Keys::new(&deployment.prefix);
+        let hints = peer
+            .subscribe_latest(&keys.jobs_available(), 4)
+            .await
+            .unwrap();
+        let ask = encode(&WorkRequest {
+            v: PROTOCOL_VERSION,
+            worker: "w".into(),
+            host: "h".into(),
+            threads: 1,
+        });
+        let timeout = Duration::from_secs(10);
+        let pull = async || {
+            let reply = peer
+                .request(&keys.jobs_next("w"), ask.clone(), timeout)
+                .await;
+            decode::<WorkReply>(&reply.unwrap()).unwrap().leases
+        };
+        assert!(pull().await.is_empty(), "nothing submitted, nothing leased");
+        assert!(
+            tokio::time::timeout(Duration::from_millis(500), hints.next())
+                .await
+                .is_err(),
+            "no hint while there is no work"
+        );
+        // Blocking here is fine: Zenoh runs the session on its own threads.
+        assert!(deployment.client(&["submit", E2E]).status.success());
+        let hint = tokio::time::timeout(timeout, hints.next()).await;
+        assert!(matches!(hint, Ok(Some(_))), "no hint after the submit");
+        assert_eq!(pull().await.len(), 1, "the hint came with work to lease");
+        peer.close(Duration::from_secs(2)).await;
+    });
+}

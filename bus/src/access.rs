@@ -4,8 +4,9 @@
 //! Every message is denied unless a rule of the sender's role allows it:
 //! - `worker` NAME: pull jobs on `P/jobs/next/NAME` (and renew them on
 //!   `P/jobs/renew/NAME`), hand in on `P/results/submit/NAME`,
-//!   hold the token `P/alive/workers/NAME`, and read sweep texts and status. The name
-//!   in the keys is the user name, so a worker cannot pull or hand in as another;
+//!   hold the token `P/alive/workers/NAME`, hear `P/jobs/available`, and read sweep
+//!   texts and status. The name in the keys is the user name, so a worker cannot pull
+//!   or hand in as another;
 //! - `client`: submit, cancel, status, workers, sweep texts, progress;
 //! - `reader`: status, workers, sweep texts, progress.
 //!
@@ -76,6 +77,17 @@ fn progress(id: &str, keys: &Keys) -> Value {
 }
 
 /// The keys every role may query: status, workers, sweep texts.
+/// Workers hear the coordinator's "there is work again" hint.
+fn wake(id: &str, keys: &Keys) -> Value {
+    json!({
+        "id": id,
+        "permission": "allow",
+        "flows": ["ingress", "egress"],
+        "messages": ["declare_subscriber", "put"],
+        "key_exprs": [keys.jobs_available()],
+    })
+}
+
 fn readable(keys: &Keys) -> Vec<String> {
     vec![
         keys.sweeps_status(),
@@ -100,6 +112,7 @@ pub fn policy(keys: &Keys, users: &[User]) -> Value {
         queries("read", readable(keys)),
         queries("client", client_keys),
         progress("progress", keys),
+        wake("wake", keys),
     ];
     let mut subjects = vec![
         json!({"id": "clients", "usernames": names(Role::Client)}),
@@ -127,7 +140,7 @@ pub fn policy(keys: &Keys, users: &[User]) -> Value {
         }));
         subjects.push(json!({"id": subject, "usernames": [name]}));
         policies
-            .push(json!({"rules": [rule.clone(), format!("{rule}-token")], "subjects": [subject]}));
+            .push(json!({"rules": [rule.clone(), format!("{rule}-token"), "wake".to_string()], "subjects": [subject]}));
     }
     // Zenoh refuses a subject without any matching attribute: drop empty roles.
     let empty: Vec<String> = subjects

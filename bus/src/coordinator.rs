@@ -67,6 +67,9 @@ pub trait Coordinate: Send {
     fn has_buffered(&self) -> bool;
     /// Requeues the jobs of expired leases; returns how many.
     fn expire_leases(&mut self) -> u64;
+    /// Whether a work request now would get a lease (idle workers are told when this
+    /// turns true).
+    fn has_work(&self) -> bool;
 }
 
 /// An error reply.
@@ -169,14 +172,18 @@ pub async fn serve<C: Coordinate>(
     let mut tick = tokio::time::interval(TICK);
     let (mut last_progress, mut last_expiry) = (Instant::now(), Instant::now());
     let live_list = |live: &BTreeSet<String>| live.iter().cloned().collect::<Vec<_>>();
+    // A worker was sent away empty while there was no work: tell idle workers when
+    // there is some again (they poll too, slowly).
+    let mut idle_asked = false;
     loop {
         tokio::select! {
             _ = shutdown.changed() => if *shutdown.borrow() { break },
             Ok(query) = jobs.recv_async() => {
                 let reply = decode_query::<WorkRequest>(&query)
                     .and_then(|ask| same_worker(keys, &query, &ask.worker).map(|()| ask))
-                    .map(|ask| encode(&state.work(ask)));
-                answer(query, reply).await;
+                    .map(|ask| state.work(ask));
+                idle_asked |= reply.as_ref().is_ok_and(|r| r.leases.is_empty()) && !state.has_work();
+                answer(query, reply.map(|r| encode(&r))).await;
             }
             Ok(query) = renewals.recv_async() => {
                 let reply = decode_query::<RenewRequest>(&query)
@@ -191,7 +198,11 @@ pub async fn serve<C: Coordinate>(
                     .and_then(|hand_in| state.hand_in(hand_in));
                 match outcome {
                     Ok(HandInOutcome::Now(ack)) => answer(query, Ok(encode(&ack))).await,
-                    Ok(HandInOutcome::AfterFlush(ack)) => parked.push((query, ack)),
+                    Ok(HandInOutcome::AfterFlush(ack)) => {
+                        parked.push((query, ack));
+                        // The last jobs of a sweep are flushed at once, not on the next tick.
+                        start_flush(&mut state, &mut flight, &mut parked, false).await;
+                    }
                     Err(e) => answer(query, Err(e)).await,
                 }
             }
@@ -263,6 +274,13 @@ pub async fn serve<C: Coordinate>(
                     publish(peer, keys, &state, &live_list(&live), &mut announced_final, true).await;
                 }
             }
+        }
+        if idle_asked && state.has_work() {
+            idle_asked = false;
+            let _ = peer
+                .session
+                .put(keys.jobs_available(), Vec::<u8>::new())
+                .await;
         }
     }
     if let Some(written) = flight.take() {

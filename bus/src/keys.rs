@@ -101,6 +101,12 @@ impl Keys {
             .strip_prefix("/alive/workers/")
     }
 
+    /// The coordinator's hint to idle workers that there is work again (an empty
+    /// publication; workers also poll, so a lost hint costs only latency).
+    pub fn jobs_available(&self) -> String {
+        self.key("jobs/available")
+    }
+
     /// Progress publications of one sweep.
     pub fn progress(&self, sweep: &str) -> String {
         self.key(&format!("progress/{sweep}"))

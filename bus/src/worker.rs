@@ -4,18 +4,21 @@
 //! A lease names a sweep by its content hash; the loop fetches the sweep text once
 //! (`<prefix>/sweeps/text`), checks the hash, parses it and expands the jobs itself. Work
 //! follows each worker's pace and never waits on a round trip: two leases run at once on
-//! the executor's pool (the tail of one overlaps the next) while a third is in hand, and hand-ins run concurrently, each retried until the
-//! coordinator acknowledges it as durable; the leases in hand are renewed three times per
-//! lease time until their results are handed over, so a long job keeps its lease (the session reconnects and re-declares the
-//! worker's liveliness token by itself). When `stop` is set the loop takes no new work,
-//! runs the leases it holds, hands them in, and returns.
+//! the executor's pool (the tail of one overlaps the next) while a third is in hand, and
+//! hand-ins run concurrently, each retried until the coordinator acknowledges it as
+//! durable. The leases in hand are renewed three times per lease time until their
+//! results are handed over, so a long job keeps its lease (the session reconnects and
+//! re-declares the worker's liveliness token by itself). An idle worker asks again when
+//! the coordinator says there is work (`P/jobs/available`), or after 250 ms. When a
+//! [`Stop`] is requested the loop takes no new work, runs the leases it holds, hands
+//! them in, and returns.
 
 use crate::call::CallError;
 use crate::keys::Keys;
 use crate::session::Peer;
 use anyhow::{anyhow, Result};
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
 use tactbench_schemas::messages::{
@@ -23,7 +26,35 @@ use tactbench_schemas::messages::{
     SweepText, SweepTextRequest, WorkReply, WorkRequest, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
-use tokio::sync::{mpsc, OwnedSemaphorePermit, Semaphore};
+use tokio::sync::{mpsc, watch, OwnedSemaphorePermit, Semaphore};
+
+/// Tells a worker loop to stop taking work (cheap to clone; every clone is the same
+/// signal). The loop notices at once, also while it waits for work.
+#[derive(Clone, Debug)]
+pub struct Stop(Arc<watch::Sender<bool>>);
+
+impl Default for Stop {
+    fn default() -> Self {
+        Stop(Arc::new(watch::channel(false).0))
+    }
+}
+
+impl Stop {
+    /// Asks the loop to stop (it still runs and hands in what it holds).
+    pub fn request(&self) {
+        self.0.send_replace(true);
+    }
+
+    pub fn is_requested(&self) -> bool {
+        *self.0.borrow()
+    }
+
+    /// Returns once a stop is requested.
+    pub async fn requested(&self) {
+        let mut seen = self.0.subscribe();
+        let _ = seen.wait_for(|stop| *stop).await;
+    }
+}
 
 /// The results of one lease, packed by the executor (Arrow IPC streams built by the
 /// worker crate; this crate only frames them).
@@ -80,7 +111,9 @@ pub struct WorkerSummary {
     pub jobs_acked: u64,
 }
 
-const IDLE: Duration = Duration::from_millis(50);
+/// How long an idle worker waits before asking again when no "there is work" hint
+/// (`P/jobs/available`) comes first.
+const IDLE: Duration = Duration::from_millis(250);
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
 const SUBMIT_TIMEOUT: Duration = Duration::from_secs(30);
 /// Leases in hand at once: up to [`RUNNING_LEASES`] running, one ready.
@@ -180,7 +213,7 @@ pub async fn serve(
     keys: &Keys,
     options: &WorkerOptions,
     execute: Executor,
-    stop: Arc<AtomicBool>,
+    stop: Stop,
 ) -> Result<WorkerSummary> {
     let _presence = session.announce(&keys.worker_token(&options.name)).await?;
     let (to_hand_in, handed) = mpsc::channel::<HandIn>(1);
@@ -235,10 +268,15 @@ async fn pull_loop(
     session: &Peer,
     keys: &Keys,
     options: &WorkerOptions,
-    stop: &AtomicBool,
+    stop: &Stop,
     to_run: mpsc::Sender<Ready>,
     in_hand: &InHand,
 ) -> Result<u64> {
+    let wake = session
+        .subscribe_latest(&keys.jobs_available(), 1)
+        .await
+        .inspect_err(|e| tracing::warn!("polling for work only: {e}"))
+        .ok();
     let held = Arc::new(Semaphore::new(HELD_LEASES));
     let mut refused = 0;
     let mut sweeps: HashMap<String, Arc<Sweep>> = HashMap::new();
@@ -250,8 +288,11 @@ async fn pull_loop(
         host: options.host.clone(),
         threads: options.threads,
     });
-    while !stop.load(Ordering::SeqCst) {
-        let slot = held.clone().acquire_owned().await.expect("never closed");
+    while !stop.is_requested() {
+        let slot = tokio::select! {
+            slot = held.clone().acquire_owned() => slot.expect("never closed"),
+            () = stop.requested() => break,
+        };
         let reply = match session
             .request(&keys.jobs_next(&options.name), ask.clone(), REQUEST_TIMEOUT)
             .await
@@ -285,7 +326,11 @@ async fn pull_loop(
         };
         if leases.is_empty() {
             drop(slot);
-            tokio::time::sleep(IDLE).await;
+            tokio::select! {
+                () = tokio::time::sleep(IDLE) => {}
+                _ = async { wake.as_ref()?.next().await }, if wake.is_some() => {}
+                () = stop.requested() => {}
+            }
             continue;
         }
         let mut slot = Some(slot);
@@ -479,7 +524,10 @@ async fn hand_in(session: &Peer, key: &str, batch: &HandIn) -> u64 {
     }
 }
 
-/// Exponential backoff between failed calls, 100 ms to 2 s.
+/// The first wait after a failed call (a coordinator starting up answers soon).
+const FIRST_BACKOFF: Duration = Duration::from_millis(20);
+
+/// Exponential backoff between failed calls, [`FIRST_BACKOFF`] to 2 s.
 struct Backoff {
     delay: Duration,
     reported: bool,
@@ -488,7 +536,7 @@ struct Backoff {
 impl Backoff {
     fn new() -> Self {
         Backoff {
-            delay: Duration::from_millis(100),
+            delay: FIRST_BACKOFF,
             reported: false,
         }
     }
@@ -497,7 +545,7 @@ impl Backoff {
         if self.reported {
             tracing::info!("coordinator reachable again");
         }
-        self.delay = Duration::from_millis(100);
+        self.delay = FIRST_BACKOFF;
         self.reported = false;
     }
 

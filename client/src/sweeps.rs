@@ -7,12 +7,10 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_bus::access::Login;
 use tactbench_bus::call::CallError;
-use tactbench_bus::worker::{serve as serve_worker, WorkerOptions};
+use tactbench_bus::worker::{serve as serve_worker, Stop, WorkerOptions};
 use tactbench_bus::{session, Keys, Peer};
 use tactbench_schemas::messages::{
     decode, encode, CancelRequest, StatusReply, SubmitRequest, SweepState, SweepStatus,
@@ -137,6 +135,7 @@ async fn connect(connection: &Connection) -> Result<Peer> {
 async fn call(session: &Peer, keys: &Keys, key: &str, payload: Vec<u8>) -> Result<Vec<u8>> {
     let started = Instant::now();
     let mut refusals = 0;
+    let mut pause = Duration::from_millis(5);
     loop {
         match session.request(key, payload.clone(), CALL_TIMEOUT).await {
             Err(CallError::NoResponder) if started.elapsed() < Duration::from_secs(3) => {
@@ -150,7 +149,8 @@ async fn call(session: &Peer, keys: &Keys, key: &str, payload: Vec<u8>) -> Resul
                          (workers pull and hand in; clients submit, cancel and read; readers only read)"
                     );
                 }
-                tokio::time::sleep(Duration::from_millis(100)).await
+                tokio::time::sleep(pause).await;
+                pause = (pause * 2).min(Duration::from_millis(100));
             }
             other => return other.map_err(|e| anyhow!("{e}")),
         }
@@ -411,6 +411,18 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
     })
 }
 
+/// Returns once the coordinator's queryables answer (they are declared by a spawned task).
+async fn wait_for_coordinator(session: &Peer, keys: &Keys) -> Result<()> {
+    let started = Instant::now();
+    while !session.coordinator_answers(keys).await {
+        if started.elapsed() > Duration::from_secs(10) {
+            bail!("the embedded coordinator did not start within 10 s");
+        }
+        tokio::time::sleep(Duration::from_millis(2)).await;
+    }
+    Ok(())
+}
+
 fn free_loopback_port() -> Result<u16> {
     let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
     Ok(listener.local_addr()?.port())
@@ -438,6 +450,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             server_stopped,
         ));
         let client = router.clone();
+        wait_for_coordinator(&client, &keys).await?;
         let host = host_name();
         let name = format!("{host}-{}-embedded", std::process::id());
         let options = WorkerOptions {
@@ -452,7 +465,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             compression: Compression::None,
         };
         let executor = pool_executor(threads, packing)?;
-        let stop_worker = Arc::new(AtomicBool::new(false));
+        let stop_worker = Stop::default();
         let worker = {
             let (session, keys, stop) = (client.clone(), keys.clone(), stop_worker.clone());
             tokio::spawn(
@@ -468,7 +481,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             args.results.display()
         );
         let last = watch_until_done(&client, &keys, &sweep.name, true).await?;
-        stop_worker.store(true, std::sync::atomic::Ordering::SeqCst);
+        stop_worker.request();
         worker.await??;
         let _ = stop_server.send(true);
         server.await??;

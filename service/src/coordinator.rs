@@ -252,7 +252,10 @@ impl Active {
             return Some((first, stop));
         }
         loop {
-            let first = self.done.first_absent(self.cursor)?;
+            let Some(first) = self.done.first_absent(self.cursor) else {
+                self.cursor = self.sweep.jobs();
+                return None;
+            };
             if self.is_pending(first) {
                 self.cursor = first + 1;
                 continue;
@@ -447,6 +450,16 @@ impl Coordinator {
         wanted
             .min(share.max(threads))
             .clamp(1, self.settings.max_lease_jobs)
+    }
+
+    /// Whether [`Coordinator::lease`] would lease anything now (not paused, a running
+    /// sweep with jobs not yet leased).
+    pub fn has_work(&self) -> bool {
+        self.paused.is_none()
+            && self
+                .sweeps
+                .values()
+                .any(|a| a.running() && a.unleased() > 0)
     }
 
     /// Leases a range of jobs to a worker, taking turns across running sweeps.

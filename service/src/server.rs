@@ -128,6 +128,10 @@ impl Coordinate for Coordinator {
     fn expire_leases(&mut self) -> u64 {
         Coordinator::expire_leases(self)
     }
+
+    fn has_work(&self) -> bool {
+        Coordinator::has_work(self)
+    }
 }
 
 /// Serves `coordinator` on the bus until `shutdown` turns true; then flushes what is

@@ -5,12 +5,10 @@
 
 use clap::Parser;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Duration;
 use tactbench_bus::access::Login;
 use tactbench_bus::logging::{self, LogFormat};
-use tactbench_bus::worker::{serve, WorkerOptions};
+use tactbench_bus::worker::{serve, Stop, WorkerOptions};
 use tactbench_bus::{keys::sanitize, session, Keys};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
 
@@ -87,7 +85,7 @@ fn run(args: Args) -> anyhow::Result<()> {
         compression,
     };
     let executor = pool_executor(threads, packing)?;
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Stop::default();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -124,14 +122,14 @@ fn run(args: Args) -> anyhow::Result<()> {
         session.close(Duration::from_secs(5)).await;
         Ok::<(), anyhow::Error>(())
     })?;
-    if stop.load(Ordering::SeqCst) {
+    if stop.is_requested() {
         tracing::info!(worker = name, "stopped by signal");
     }
     Ok(())
 }
 
-/// Sets `flag` on the first SIGINT or SIGTERM.
-async fn flag_on_signal(flag: Arc<AtomicBool>) {
+/// Requests a stop on the first SIGINT or SIGTERM.
+async fn flag_on_signal(stop: Stop) {
     use tokio::signal::unix::{signal, SignalKind};
     let (Ok(mut interrupt), Ok(mut terminate)) = (
         signal(SignalKind::interrupt()),
@@ -143,5 +141,5 @@ async fn flag_on_signal(flag: Arc<AtomicBool>) {
         _ = interrupt.recv() => {}
         _ = terminate.recv() => {}
     }
-    flag.store(true, Ordering::SeqCst);
+    stop.request();
 }
