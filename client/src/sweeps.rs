@@ -14,7 +14,7 @@ use tactbench_bus::worker::{serve as serve_worker, Stop, WorkerOptions};
 use tactbench_bus::{session, Keys, Peer};
 use tactbench_schemas::messages::{
     decode, encode, CancelRequest, StatusReply, SubmitRequest, SweepState, SweepStatus,
-    WorkersReply, PROTOCOL_VERSION,
+    Verification, WorkersReply, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::Sweep;
 use tactbench_service::coordinator::{Coordinator, Settings};
@@ -358,10 +358,34 @@ pub fn status(args: &StatusArgs) -> Result<()> {
                 for (worker, count) in &s.rejected_hand_ins {
                     println!("{}: {count} hand-ins of worker {worker} refused", s.sweep);
                 }
+                if let Some(v) = &s.verification {
+                    print_verification(&s.sweep, v);
+                }
             }
         }
         Ok(())
     })
+}
+
+/// The verification lines of `tactbench status`: counts, then one line per mismatch.
+fn print_verification(sweep: &str, v: &Verification) {
+    println!(
+        "{sweep}: verify {}: {} jobs agreed on by two workers, {} waiting for another worker, {} mismatches",
+        v.share,
+        v.agreed_jobs,
+        v.waiting_jobs,
+        v.mismatches.len()
+    );
+    for m in &v.mismatches {
+        let decided = m.kept.as_ref().map_or_else(
+            || "undecided: neither stored yet".to_string(),
+            |k| format!("kept {k}'s result"),
+        );
+        println!(
+            "{sweep}: mismatch in job {}: workers {} and {} differ in {}; {decided}",
+            m.job_id, m.workers[0], m.workers[1], m.field
+        );
+    }
 }
 
 /// `tactbench cancel`.
@@ -395,16 +419,22 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
             decode(&call(&session, &keys, &keys.workers_list(), Vec::new()).await?)
                 .map_err(|e| anyhow!(e))?;
         println!(
-            "{:<32} {:<20} {:>8} {:>10} {:>9}",
-            "worker", "host", "leased", "done jobs", "rejected"
+            "{:<32} {:<20} {:>8} {:>10} {:>9} {:>10} {:>8}",
+            "worker", "host", "leased", "done jobs", "rejected", "mismatches", "outvoted"
         );
         if let Some(reason) = &reply.paused {
             println!("coordinator paused: {reason}");
         }
         for w in reply.workers {
             println!(
-                "{:<32} {:<20} {:>8} {:>10} {:>9}",
-                w.worker, w.host, w.leased_jobs, w.done_jobs, w.rejected_hand_ins
+                "{:<32} {:<20} {:>8} {:>10} {:>9} {:>10} {:>8}",
+                w.worker,
+                w.host,
+                w.leased_jobs,
+                w.done_jobs,
+                w.rejected_hand_ins,
+                w.mismatches,
+                w.outvoted
             );
         }
         Ok(())
@@ -439,8 +469,19 @@ pub fn run(args: &RunArgs) -> Result<bool> {
         .max(1);
     let endpoint = vec![format!("tcp/127.0.0.1:{}", free_loopback_port()?)];
     let keys = Keys::new("tactbench");
+    if sweep.verify > 0.0 {
+        eprintln!(
+            "verify = {} is not used by tactbench run: it has one worker, and verification \
+             compares two (submit the sweep to a service with several workers)",
+            sweep.verify
+        );
+    }
     let last = runtime()?.block_on(async {
-        let coordinator = Coordinator::open(Settings::new(args.results.clone()))?;
+        let settings = Settings {
+            verify: false,
+            ..Settings::new(args.results.clone())
+        };
+        let coordinator = Coordinator::open(settings)?;
         let router = session::open(session::router(&endpoint, &Default::default())?).await?;
         let (stop_server, server_stopped) = tokio::sync::watch::channel(false);
         let server = tokio::spawn(tactbench_service::server::serve(

@@ -296,6 +296,36 @@ pub struct SweepStatus {
     /// it leases nothing and takes no results until a write succeeds again.
     #[serde(default)]
     pub paused: Option<String>,
+    /// Redundant verification (`verify` in the sweep), when the sweep has it.
+    #[serde(default)]
+    pub verification: Option<Verification>,
+}
+
+/// Redundant verification of a sweep: the share of jobs run on two workers and compared.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Verification {
+    /// The sweep's `verify` share.
+    pub share: f64,
+    /// Verified jobs whose results two workers agreed on (stored).
+    pub agreed_jobs: u64,
+    /// Verified jobs with a result in hand, waiting for another worker's.
+    pub waiting_jobs: u64,
+    /// Every disagreement (kept in the manifest).
+    pub mismatches: Vec<Mismatch>,
+}
+
+/// Two workers' results of one job that differ (apart from timing, worker and host).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Mismatch {
+    pub job_id: String,
+    /// The worker whose result was in hand, and the worker whose result differs.
+    pub workers: [String; 2],
+    /// The first difference: `table.column` (`runs.moves`), or `failed`.
+    pub field: String,
+    /// The worker whose result a later run agreed with and that was stored (`None` until
+    /// a run decides).
+    #[serde(default)]
+    pub kept: Option<String>,
 }
 
 /// Reply of `<prefix>/sweeps/status` and `<prefix>/sweeps/submit`.
@@ -315,6 +345,12 @@ pub struct WorkerInfo {
     /// Hand-ins refused (invalid, or for an unknown sweep) since the coordinator started.
     #[serde(default)]
     pub rejected_hand_ins: u64,
+    /// Verification runs of this worker that disagreed with another worker's.
+    #[serde(default)]
+    pub mismatches: u64,
+    /// Of those, the ones decided against this worker (a third run agreed with the other).
+    #[serde(default)]
+    pub outvoted: u64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

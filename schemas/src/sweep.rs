@@ -19,6 +19,9 @@
 //! placement = "corners"
 //! ```
 //!
+//! `verify = 0.02` (optional) runs that share of the jobs twice, on different workers, and
+//! compares the results ([`Sweep::verifies`] picks them).
+//!
 //! Scene seeds: `scene_seed(seed, point, trial)` = SplitMix64-finalise(seed ⊕
 //! SplitMix64-finalise(point · 2^32 + trial)), so every (point, trial) has its own stream.
 
@@ -59,6 +62,8 @@ struct RawSweep {
     planners: Spanned<Vec<Spanned<String>>>,
     #[serde(default)]
     limits: RawLimits,
+    #[serde(default)]
+    verify: Option<Spanned<f64>>,
     grid: Spanned<Vec<Spanned<RawGrid>>>,
 }
 
@@ -164,6 +169,8 @@ pub struct Sweep {
     pub trials: u32,
     pub planners: Vec<String>,
     pub limits: SweepLimits,
+    /// The share of jobs run twice, on different workers, and compared (0: none).
+    pub verify: f64,
     grids: Vec<Grid>,
     points: u64,
 }
@@ -284,6 +291,17 @@ impl Sweep {
             planners.push(spec.get_ref().clone());
         }
         let limits = parse_limits(&raw.limits, &at)?;
+        let verify = match &raw.verify {
+            None => 0.0,
+            Some(share) if (0.0..=1.0).contains(share.get_ref()) => *share.get_ref(),
+            Some(share) => {
+                return Err(at(
+                    share.span(),
+                    "verify",
+                    format!("{}: must be a share from 0 to 1", share.get_ref()),
+                ))
+            }
+        };
         if raw.grid.get_ref().is_empty() {
             return Err(at(
                 raw.grid.span(),
@@ -313,9 +331,21 @@ impl Sweep {
             trials: raw.trials.into_inner(),
             planners,
             limits,
+            verify,
             grids,
             points,
         })
+    }
+
+    /// Whether job `index` is one of the verified share: SplitMix64-finalise(seed ⊕
+    /// SplitMix64-finalise(index)) below `verify` · 2^64, so the same jobs on every
+    /// machine.
+    pub fn verifies(&self, index: u64) -> bool {
+        if self.verify <= 0.0 {
+            return false;
+        }
+        let draw = splitmix_finalise(self.seed ^ splitmix_finalise(index));
+        (draw as f64) < self.verify * 18_446_744_073_709_551_616.0
     }
 
     /// Number of grid points (all grids).
@@ -787,5 +817,21 @@ boundary = ["open", "walled"]
             content_hash(GOOD),
             content_hash(&GOOD.replace("seed", "seed "))
         );
+    }
+
+    #[test]
+    fn verify_picks_about_its_share_of_jobs_and_refuses_shares_outside_0_to_1() {
+        let text = GOOD.replace("trials = 2", "trials = 2000\nverify = 0.05");
+        let sweep = Sweep::parse(&text, &known).unwrap();
+        let picked = (0..sweep.jobs()).filter(|&j| sweep.verifies(j)).count();
+        assert!(
+            (800..1200).contains(&picked),
+            "{picked} of 20000 jobs verified"
+        );
+        assert!((0..sweep.jobs()).all(|j| !Sweep::parse(GOOD, &known).unwrap().verifies(j)));
+        for bad in ["1.5", "-0.1"] {
+            let e = error(&GOOD.replace("trials = 2", &format!("trials = 2\nverify = {bad}")));
+            assert_eq!((e.line, e.field.as_str()), (5, "verify"), "{e}");
+        }
     }
 }

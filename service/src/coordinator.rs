@@ -23,6 +23,7 @@ use crate::sink::write_compacted;
 use crate::sink::{compact, write_flush, Buffered};
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
 use crate::validate::{check, error_runs, Checked};
+use crate::verify::{JobResult, Verdict, Verifier, MAX_HELD};
 use anyhow::Result;
 use arrow_array::RecordBatch;
 use std::collections::{BTreeMap, VecDeque};
@@ -30,7 +31,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    HandIn, Lease, SweepState, SweepStatus, WorkerInfo, PROTOCOL_VERSION,
+    HandIn, Lease, SweepState, SweepStatus, Verification, WorkerInfo, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tactbench_tables::rows;
@@ -46,6 +47,9 @@ pub struct Settings {
     pub lease_target: Duration,
     /// The most jobs in one lease.
     pub max_lease_jobs: u64,
+    /// Whether sweeps' `verify` shares run twice on different workers (off where there is
+    /// only one worker, as in `tactbench run`).
+    pub verify: bool,
 }
 
 impl Settings {
@@ -57,6 +61,7 @@ impl Settings {
             lease: Duration::from_secs(300),
             lease_target: Duration::from_millis(150),
             max_lease_jobs: 100_000,
+            verify: true,
         }
     }
 }
@@ -148,6 +153,10 @@ struct Active {
     buffered_since: Option<Instant>,
     buffered_failed_runs: u64,
     buffered_failed_jobs: Vec<(String, String)>,
+    /// Verified jobs with results in hand and no agreement yet.
+    verifier: Verifier,
+    /// Whether this sweep's `verify` share is verified here.
+    verifying: bool,
     /// Observed thread-nanoseconds per job (moving average), once known.
     job_ns: Option<f64>,
     started: Instant,
@@ -156,9 +165,11 @@ struct Active {
 }
 
 impl Active {
-    fn new(sweep: Sweep, toml: String, manifest: Manifest) -> Self {
+    fn new(sweep: Sweep, toml: String, manifest: Manifest, verify: bool) -> Self {
         let seconds_before = manifest.running_seconds;
         Active {
+            verifier: Verifier::default(),
+            verifying: verify && sweep.verify > 0.0,
             done: JobSet::new(sweep.jobs()),
             hash: content_hash(&toml),
             sweep,
@@ -213,6 +224,31 @@ impl Active {
         holds || held || self.resumed.is_some_and(|t| t.elapsed() < grace)
     }
 
+    /// Buffers taken jobs (their rows and whole-job failures), credited to `worker` on
+    /// `host`; returns how many jobs.
+    fn buffer(&mut self, taken: Taken, worker: &str, host: &str) -> u64 {
+        let jobs: u64 = taken.ranges.iter().map(|(s, e)| e - s).sum();
+        if jobs == 0 {
+            return 0;
+        }
+        self.pending.extend(taken.ranges);
+        self.buffered_jobs += jobs;
+        self.buffered_since.get_or_insert_with(Instant::now);
+        self.buffered_failed_runs += taken.rows.failed_runs;
+        for (job, error) in taken.failed {
+            let id = self
+                .sweep
+                .job(job)
+                .map_or_else(|| job.to_string(), |j| j.job_id);
+            self.buffered_failed_jobs.push((id, error));
+        }
+        self.buffer.add_runs(taken.rows.runs);
+        self.buffer.add_scenes(taken.rows.scenes);
+        *self.manifest.hosts.entry(host.to_string()).or_default() += jobs;
+        *self.manifest.workers.entry(worker.to_string()).or_default() += jobs;
+        jobs
+    }
+
     fn flushing_jobs(&self) -> u64 {
         self.flushing.iter().map(|(s, e)| e - s).sum()
     }
@@ -227,10 +263,26 @@ impl Active {
         !self.done.contains(job) && !self.is_pending(job)
     }
 
+    /// Buffered, being flushed, or held for verification: not to be leased as usual.
+    fn is_taken(&self, job: u64) -> bool {
+        self.is_pending(job) || self.verifier.is_held(job)
+    }
+
+    /// Whether a result of `job` goes to verification rather than to the buffer.
+    fn is_verified(&self, job: u64) -> bool {
+        self.verifying && self.sweep.verifies(job)
+    }
+
     /// The end of the run of open jobs from `from`, at most `limit`.
     fn open_run_end(&self, from: u64, limit: u64) -> u64 {
         let end = self.done.absent_run_end(from, limit);
-        (from..end).find(|&j| self.is_pending(j)).unwrap_or(end)
+        (from..end).find(|&j| self.is_taken(j)).unwrap_or(end)
+    }
+
+    /// A one-job lease of a held verified job that `worker` has not run.
+    fn verification_job(&self, worker: &str) -> Option<u64> {
+        self.verifier
+            .next_for(worker, |job| self.leases.contains_key(&job))
     }
 
     /// Jobs not yet leased (an upper bound: requeued ranges may hold stored jobs).
@@ -242,7 +294,7 @@ impl Active {
     /// The next range of at most `size` open jobs: from the requeue first, else fresh.
     fn next_range(&mut self, size: u64) -> Option<(u64, u64)> {
         while let Some((start, end)) = self.requeue.pop_front() {
-            let Some(first) = (start..end).find(|&j| self.is_open(j)) else {
+            let Some(first) = (start..end).find(|&j| self.is_open(j) && !self.is_taken(j)) else {
                 continue;
             };
             let stop = self.open_run_end(first, end.min(first + size));
@@ -256,7 +308,7 @@ impl Active {
                 self.cursor = self.sweep.jobs();
                 return None;
             };
-            if self.is_pending(first) {
+            if self.is_taken(first) {
                 self.cursor = first + 1;
                 continue;
             }
@@ -296,6 +348,12 @@ impl Active {
             workers,
             rejected_hand_ins: self.rejected.clone(),
             paused: None,
+            verification: self.verifying.then(|| Verification {
+                share: self.sweep.verify,
+                agreed_jobs: self.manifest.verified_jobs,
+                waiting_jobs: self.verifier.held_jobs() as u64,
+                mismatches: self.manifest.mismatches.clone(),
+            }),
         }
     }
 }
@@ -339,7 +397,7 @@ impl Coordinator {
         for stored in store::load_all(&settings.results)? {
             let sweep = Sweep::parse(&stored.toml, &any_planner)
                 .map_err(|e| anyhow::anyhow!("stored sweep {}: {e}", stored.manifest.name))?;
-            let mut active = Active::new(sweep, stored.toml, stored.manifest);
+            let mut active = Active::new(sweep, stored.toml, stored.manifest, settings.verify);
             active.resumed = Some(Instant::now());
             let failed: Vec<String> = active.manifest.failed_jobs.keys().cloned().collect();
             let (sweep, done) = (&active.sweep, &mut active.done);
@@ -408,7 +466,7 @@ impl Coordinator {
         let manifest = Manifest::new(&sweep.name, sweep.jobs());
         save_sweep_text(&self.settings.results, &sweep.name, toml).map_err(|e| format!("{e:#}"))?;
         save_manifest(&self.settings.results, &manifest).map_err(|e| format!("{e:#}"))?;
-        let active = Active::new(sweep, toml.to_string(), manifest);
+        let active = Active::new(sweep, toml.to_string(), manifest, self.settings.verify);
         let status = active.status();
         tracing::info!(
             sweep = status.sweep,
@@ -489,7 +547,12 @@ impl Coordinator {
             let size = self.lease_size(&self.sweeps[name], threads);
             let deadline = Instant::now() + self.settings.lease;
             let active = self.sweeps.get_mut(name).expect("listed");
-            if let Some((start, end)) = active.next_range(size) {
+            let range = match active.verification_job(worker) {
+                Some(job) => Some((job, job + 1)),
+                None if active.verifier.held_jobs() >= MAX_HELD => None,
+                None => active.next_range(size),
+            };
+            if let Some((start, end)) = range {
                 let granted = Granted {
                     worker: worker.to_string(),
                     end,
@@ -567,7 +630,7 @@ impl Coordinator {
         let mut accepted = Accepted {
             stored: fresh,
             duplicates: lease.jobs() - fresh,
-            wait_for_flush: (lease.start..lease.end).any(|j| active.is_pending(j)),
+            wait_for_flush: false,
         };
         let handed_in: Vec<u64> = active
             .leases
@@ -579,43 +642,72 @@ impl Coordinator {
             let granted = active.leases.remove(&start).expect("listed");
             active.remember_ended(start, granted.end, &granted.worker);
         }
-        if fresh == 0 {
-            return Ok(accepted);
-        }
-        let checked = if fresh == lease.jobs() {
-            checked
-        } else {
-            keep_open_jobs(active, checked, lease, &open).map_err(Refusal::Invalid)?
-        };
-        accepted.wait_for_flush = true;
-        record_job_time(active, header.busy_ns, lease.jobs());
-        for (offset, run) in runs_of(&open) {
-            let start = lease.start + offset;
-            active.pending.push((start, start + run));
-        }
-        active.buffered_jobs += fresh;
-        active.buffered_since.get_or_insert_with(Instant::now);
-        active.buffered_failed_runs += checked.failed_runs;
-        for failed in &header.failed {
-            if open[(failed.job - lease.start) as usize] {
-                let id = active.sweep.job(failed.job).map(|j| j.job_id);
-                let id = id.unwrap_or_else(|| failed.job.to_string());
-                active.buffered_failed_jobs.push((id, failed.error.clone()));
+        if fresh > 0 {
+            record_job_time(active, header.busy_ns, lease.jobs());
+            let verified: Vec<bool> = (lease.start..lease.end)
+                .zip(&open)
+                .map(|(j, &o)| o && active.is_verified(j))
+                .collect();
+            let to_buffer: Vec<bool> = open.iter().zip(&verified).map(|(&o, &v)| o && !v).collect();
+            let (rows, held) = if fresh == lease.jobs() && !verified.contains(&true) {
+                (checked, BTreeMap::new())
+            } else {
+                split_rows(active, checked, lease, &to_buffer, &verified)
+                    .map_err(Refusal::Invalid)?
+            };
+            let failed: BTreeMap<u64, String> = header
+                .failed
+                .iter()
+                .map(|f| (f.job, f.error.clone()))
+                .collect();
+            let buffered = Taken {
+                ranges: runs_of(&to_buffer)
+                    .into_iter()
+                    .map(|(offset, run)| (lease.start + offset, lease.start + offset + run))
+                    .collect(),
+                rows,
+                failed: failed
+                    .iter()
+                    .filter(|(j, _)| to_buffer[(**j - lease.start) as usize])
+                    .map(|(j, e)| (*j, e.clone()))
+                    .collect(),
+            };
+            let worker = &mut self.workers.entry(header.worker.clone()).or_default().done;
+            *worker += active.buffer(buffered, &header.worker, &header.host);
+            for (job, rows) in held {
+                let result = JobResult {
+                    worker: header.worker.clone(),
+                    host: header.host.clone(),
+                    rows,
+                    failed: failed.get(&job).cloned(),
+                };
+                let job_id = active
+                    .sweep
+                    .job(job)
+                    .map_or_else(|| job.to_string(), |j| j.job_id);
+                match active
+                    .verifier
+                    .offer(job, &job_id, result, &mut active.manifest.mismatches)
+                {
+                    Verdict::Held => {}
+                    Verdict::Repeat => {
+                        accepted.stored -= 1;
+                        accepted.duplicates += 1;
+                    }
+                    Verdict::Agreed(kept) => {
+                        active.manifest.verified_jobs += 1;
+                        let taken = Taken {
+                            ranges: vec![(job, job + 1)],
+                            failed: kept.failed.map(|e| vec![(job, e)]).unwrap_or_default(),
+                            rows: kept.rows,
+                        };
+                        let done = active.buffer(taken, &kept.worker, &kept.host);
+                        self.workers.entry(kept.worker).or_default().done += done;
+                    }
+                }
             }
         }
-        active.buffer.add_runs(checked.runs);
-        active.buffer.add_scenes(checked.scenes);
-        *active
-            .manifest
-            .hosts
-            .entry(header.host.clone())
-            .or_default() += fresh;
-        *active
-            .manifest
-            .workers
-            .entry(header.worker.clone())
-            .or_default() += fresh;
-        self.workers.entry(header.worker.clone()).or_default().done += fresh;
+        accepted.wait_for_flush = (lease.start..lease.end).any(|j| active.is_pending(j));
         Ok(accepted)
     }
 
@@ -877,6 +969,19 @@ impl Coordinator {
     }
 
     /// Workers seen, with leased and finished jobs.
+    /// Verification mismatches that `worker` was part of (only those decided against it,
+    /// with `outvoted`), over all sweeps.
+    fn mismatches_of(&self, worker: &str, outvoted: bool) -> u64 {
+        let counts = |m: &&tactbench_schemas::messages::Mismatch| {
+            m.workers.iter().any(|w| w == worker)
+                && (!outvoted || m.kept.as_deref().is_some_and(|k| k != worker))
+        };
+        self.sweeps
+            .values()
+            .map(|a| a.manifest.mismatches.iter().filter(counts).count() as u64)
+            .sum()
+    }
+
     pub fn workers(&self, live: &[String]) -> Vec<WorkerInfo> {
         live.iter()
             .map(|w| {
@@ -887,46 +992,80 @@ impl Coordinator {
                     leased_jobs: self.sweeps.values().map(|a| a.leased_jobs(Some(w))).sum(),
                     done_jobs: stats.map_or(0, |s| s.done),
                     rejected_hand_ins: stats.map_or(0, |s| s.rejected),
+                    mismatches: self.mismatches_of(w, false),
+                    outvoted: self.mismatches_of(w, true),
                 }
             })
             .collect()
     }
 }
 
-/// Keeps only the rows of the lease's jobs that are open (`open[job - start]`).
-fn keep_open_jobs(
+/// Jobs taken into a sweep's buffer: their ranges, rows and whole-job failures.
+struct Taken {
+    ranges: Vec<(u64, u64)>,
+    rows: Checked,
+    failed: Vec<(u64, String)>,
+}
+
+/// Splits a hand-in's rows by job (`to_buffer[job - start]`, `verified[job - start]`):
+/// the rows to buffer, and each verified job's rows on their own (an entry for every
+/// verified job, empty when it failed as a whole). Rows of other jobs are dropped.
+fn split_rows(
     active: &Active,
     checked: Checked,
     lease: &Lease,
-    open: &[bool],
-) -> Result<Checked, String> {
+    to_buffer: &[bool],
+    verified: &[bool],
+) -> Result<(Checked, BTreeMap<u64, Checked>), String> {
     let index_of = |id: &str| active.sweep.job_index(id);
-    let filter = |table: &'static str, batches: Vec<(u32, RecordBatch)>| {
-        batches
-            .into_iter()
-            .map(|(dim, batch)| {
-                let jobs =
-                    rows::job_indices(table, &batch, &index_of).map_err(|e| e.to_string())?;
-                let keep = jobs
-                    .iter()
-                    .map(|&j| {
-                        (lease.start..lease.end)
-                            .contains(&j)
-                            .then(|| open[(j - lease.start) as usize])
-                            .ok_or_else(|| format!("{table}: job {j} is not in the lease"))
-                    })
-                    .collect::<Result<Vec<bool>, String>>()?;
-                let kept = rows::keep_rows(&batch, &keep).map_err(|e| e.to_string())?;
-                Ok((dim, kept))
-            })
-            .collect::<Result<Vec<_>, String>>()
+    let mut held: BTreeMap<u64, Checked> = (lease.start..lease.end)
+        .filter(|j| verified[(j - lease.start) as usize])
+        .map(|j| (j, Checked::default()))
+        .collect();
+    let mut split = |table: &'static str, batches: Vec<(u32, RecordBatch)>| {
+        let mut kept = Vec::new();
+        for (dim, batch) in batches {
+            let offsets = rows::job_indices(table, &batch, &index_of)
+                .map_err(|e| e.to_string())?
+                .into_iter()
+                .map(|j| {
+                    (lease.start..lease.end)
+                        .contains(&j)
+                        .then(|| (j - lease.start) as usize)
+                        .ok_or_else(|| format!("{table}: job {j} is not in the lease"))
+                })
+                .collect::<Result<Vec<usize>, String>>()?;
+            let mask = |wanted: &dyn Fn(usize) -> bool| -> Result<RecordBatch, String> {
+                let keep: Vec<bool> = offsets.iter().map(|&o| wanted(o)).collect();
+                rows::keep_rows(&batch, &keep).map_err(|e| e.to_string())
+            };
+            kept.push((dim, mask(&|o| to_buffer[o])?));
+            let mut jobs: Vec<usize> = offsets.iter().copied().filter(|&o| verified[o]).collect();
+            jobs.dedup();
+            for offset in jobs {
+                let rows = (dim, mask(&|o| o == offset)?);
+                let entry = held
+                    .get_mut(&(lease.start + offset as u64))
+                    .expect("verified");
+                match table {
+                    "runs" => entry.runs.push(rows),
+                    _ => entry.scenes.push(rows),
+                }
+            }
+        }
+        Ok::<_, String>(kept)
     };
-    let runs = filter("runs", checked.runs)?;
-    Ok(Checked {
+    let runs = split("runs", checked.runs)?;
+    let scenes = split("scenes", checked.scenes)?;
+    for job in held.values_mut() {
+        job.failed_runs = job.runs.iter().map(|(_, b)| error_runs(b)).sum();
+    }
+    let buffered = Checked {
         failed_runs: runs.iter().map(|(_, b)| error_runs(b)).sum(),
         runs,
-        scenes: filter("scenes", checked.scenes)?,
-    })
+        scenes,
+    };
+    Ok((buffered, held))
 }
 
 /// Maximal runs of `true` in `flags`, as (offset, length).
@@ -1128,6 +1267,111 @@ generator = ["empty", "uniform"]
             start,
             end,
         }
+    }
+
+    /// The hand-in `worker` would send for `lease`; with `corrupt`, every run row reports
+    /// one more sensed cube (a field no consistency check can catch).
+    fn hand_in_as(c: &Coordinator, lease: &Lease, worker: &str, corrupt: bool) -> HandIn {
+        let sweep = &c.sweeps[&lease.sweep].sweep;
+        let planners = sweep_planners(sweep);
+        let mut outputs: Vec<JobOutput> = (lease.start..lease.end)
+            .map(|job| execute(sweep, job, &planners, worker, "h"))
+            .collect();
+        for run in outputs.iter_mut().flat_map(|o| o.runs.iter_mut()) {
+            run.sensed_cubes += u64::from(corrupt);
+        }
+        let packed = pack(
+            lease.start,
+            &outputs,
+            1_000 * lease.jobs(),
+            Compression::Lz4,
+        )
+        .unwrap();
+        packed.into_hand_in(worker, "h", lease.clone())
+    }
+
+    #[test]
+    fn verified_jobs_are_stored_only_when_two_workers_agree_and_a_third_run_decides() {
+        let mut f = fixture("verify", Duration::from_secs(60));
+        f.c.submit(&SWEEP.replace("trials = 3", "trials = 3\nverify = 0.5"))
+            .unwrap();
+        let sweep = f.c.sweeps["unit"].sweep.clone();
+        let verified: Vec<u64> = (0..6).filter(|&j| sweep.verifies(j)).collect();
+        assert!(!verified.is_empty() && verified.len() < 6, "{verified:?}");
+        let first = f.c.lease("w1", "h", 6);
+        assert_eq!((first[0].start, first[0].end), (0, 6));
+        f.c.accept(hand_in_as(&f.c, &first[0], "w1", false))
+            .unwrap();
+        f.c.flush().unwrap();
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert_eq!(
+            status.done_jobs,
+            6 - verified.len() as u64,
+            "the others are stored"
+        );
+        let verification = status.verification.as_ref().unwrap();
+        assert_eq!(verification.waiting_jobs, verified.len() as u64);
+        assert!(
+            f.c.lease("w1", "h", 1).is_empty(),
+            "w1 never verifies itself"
+        );
+        // w2 disagrees about the first verified job: neither result is stored.
+        let second = f.c.lease("w2", "h", 1);
+        assert_eq!(
+            (second[0].start, second[0].end),
+            (verified[0], verified[0] + 1)
+        );
+        let ack =
+            f.c.accept(hand_in_as(&f.c, &second[0], "w2", true))
+                .unwrap();
+        assert_eq!((ack.stored, ack.wait_for_flush), (1, false));
+        f.c.flush().unwrap();
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        let mismatches = &status.verification.as_ref().unwrap().mismatches;
+        assert_eq!(mismatches.len(), 1);
+        assert_eq!(mismatches[0].workers, ["w1".to_string(), "w2".to_string()]);
+        assert_eq!(mismatches[0].field, "runs.sensed_cubes");
+        assert_eq!(mismatches[0].kept, None);
+        assert_eq!(status.done_jobs, 6 - verified.len() as u64);
+        // w3 runs every verified job; it agrees with w1, which is kept.
+        while let Some(lease) = f.c.lease("w3", "h", 1).pop() {
+            assert_eq!(lease.jobs(), 1);
+            assert!(verified.contains(&lease.start));
+            f.c.accept(hand_in_as(&f.c, &lease, "w3", false)).unwrap();
+        }
+        f.c.flush().unwrap();
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert_eq!(status.state, SweepState::Completed);
+        let verification = status.verification.as_ref().unwrap();
+        assert_eq!(verification.agreed_jobs, verified.len() as u64);
+        assert_eq!(verification.mismatches[0].kept.as_deref(), Some("w1"));
+        let live = ["w1".to_string(), "w2".to_string(), "w3".to_string()];
+        let counts: Vec<(u64, u64)> =
+            f.c.workers(&live)
+                .iter()
+                .map(|w| (w.mismatches, w.outvoted))
+                .collect();
+        assert_eq!(counts, [(1, 0), (1, 1), (0, 0)]);
+        let manifest = store::load_all(&f.dir).unwrap().remove(0).manifest;
+        assert_eq!(
+            manifest.mismatches, verification.mismatches,
+            "the manifest keeps them"
+        );
+        let mut workers = Vec::new();
+        for part in store::part_files(&f.dir, "runs", "unit").unwrap() {
+            for batch in crate::sink::read_parquet(&part.path).unwrap() {
+                let column = batch.column_by_name("worker").unwrap();
+                let column = column
+                    .as_any()
+                    .downcast_ref::<arrow_array::StringArray>()
+                    .unwrap();
+                workers.extend(
+                    (0..arrow_array::Array::len(column)).map(|i| column.value(i).to_string()),
+                );
+            }
+        }
+        assert_eq!(workers.len(), 12);
+        assert!(workers.iter().all(|w| w == "w1"), "{workers:?}");
     }
 
     #[test]

@@ -22,3 +22,4 @@ pub mod sink;
 pub mod store;
 pub mod users;
 mod validate;
+mod verify;

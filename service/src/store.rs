@@ -51,6 +51,12 @@ pub struct Manifest {
     /// with this manifest) and are deleted (0: none).
     #[serde(default)]
     pub superseded_below: u64,
+    /// Verified jobs (`verify` in the sweep) whose results two workers agreed on.
+    #[serde(default)]
+    pub verified_jobs: u64,
+    /// Disagreements between two workers' results of a verified job.
+    #[serde(default)]
+    pub mismatches: Vec<tactbench_schemas::messages::Mismatch>,
 }
 
 impl Manifest {
@@ -74,6 +80,8 @@ impl Manifest {
             running_seconds: 0.0,
             failed_jobs: BTreeMap::new(),
             superseded_below: 0,
+            verified_jobs: 0,
+            mismatches: Vec::new(),
         }
     }
 }

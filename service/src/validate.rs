@@ -40,6 +40,7 @@ use tactbench_schemas::Status;
 use tactbench_tables::{ipc, run_schema, scene_schema};
 
 /// A hand-in's record batches, checked.
+#[derive(Default)]
 pub(crate) struct Checked {
     pub runs: Vec<(u32, RecordBatch)>,
     pub scenes: Vec<(u32, RecordBatch)>,
