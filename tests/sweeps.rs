@@ -898,3 +898,121 @@ fn an_idle_worker_is_told_when_there_is_work_again() {
         peer.close(Duration::from_secs(2)).await;
     });
 }
+
+const E2E_VERIFY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e-verify.toml");
+
+#[test]
+fn verification_catches_every_corruption_among_verified_jobs_and_stores_none() {
+    use tactbench_schemas::sweep::Sweep;
+    let dir = TempDir::new("verify");
+    let deployment = Deployment::new("verify", dir.join("results"));
+    let _service = deployment.service();
+    assert!(deployment.client(&["submit", E2E_VERIFY]).status.success());
+    // The forger starts alone (so it runs many first results), the honest workers join
+    // once it has results stored; from then on all three run first results and checks.
+    let credentials = deployment.credentials("forger");
+    let (corrupted, _honest) = std::thread::scope(|scope| {
+        let forger = scope.spawn(|| {
+            corrupting_worker(
+                &deployment,
+                "forger",
+                &credentials,
+                10,
+                Duration::from_secs(240),
+            )
+        });
+        wait_for(
+            Duration::from_secs(120),
+            "the forger stores 150 jobs",
+            || deployment.done_jobs("e2e") >= 150,
+        );
+        let honest = [deployment.worker("honest"), deployment.worker("steady")];
+        (forger.join().unwrap(), honest)
+    });
+    wait_until_completed(&deployment, "e2e", Duration::from_secs(120));
+    assert_exact(&deployment.results, "e2e");
+
+    let text = std::fs::read_to_string(E2E_VERIFY).unwrap();
+    let sweep = Sweep::parse(&text, &|_| Ok(())).unwrap();
+    let verified = |id: &String| sweep.job_index(id).is_some_and(|j| sweep.verifies(j));
+    let should_be_caught: BTreeSet<String> = corrupted
+        .iter()
+        .filter(|id| verified(id))
+        .cloned()
+        .collect();
+    assert!(
+        !should_be_caught.is_empty(),
+        "the forger corrupted no verified job: {corrupted:?}"
+    );
+
+    let status = deployment.status(Some("e2e")).unwrap();
+    let mismatches = status[0]["verification"]["mismatches"]
+        .as_array()
+        .unwrap()
+        .clone();
+    let caught: BTreeSet<String> = mismatches
+        .iter()
+        .map(|m| m["job_id"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        caught, should_be_caught,
+        "each corrupted verified job is caught, no other"
+    );
+    eprintln!(
+        "the forger corrupted {} jobs, {} of them verified; {} mismatches, all decided",
+        corrupted.len(),
+        should_be_caught.len(),
+        mismatches.len()
+    );
+    for m in &mismatches {
+        assert!(
+            m["workers"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|w| w == "forger"),
+            "{m}"
+        );
+        assert_eq!(m["field"], "runs.sensed_cubes", "{m}");
+        assert!(
+            m["kept"].is_string() && m["kept"] != "forger",
+            "decided for an honest worker: {m}"
+        );
+    }
+    for row in read_table(&deployment.results, "runs", "e2e") {
+        if should_be_caught.contains(&row["job_id"]) {
+            assert_ne!(
+                row["worker"], "forger",
+                "a mismatched row was stored: {row:?}"
+            );
+        }
+    }
+    let manifest =
+        std::fs::read_to_string(deployment.results.join("sweeps/e2e/manifest.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    assert_eq!(manifest["mismatches"].as_array().unwrap(), &mismatches);
+
+    let shown = deployment.client(&["status", "e2e"]);
+    let shown = String::from_utf8_lossy(&shown.stdout);
+    for id in &caught {
+        assert!(
+            shown.contains(&format!("mismatch in job {id}: workers")),
+            "{shown}"
+        );
+    }
+    let listed = deployment.client(&["workers"]);
+    let listed = String::from_utf8_lossy(&listed.stdout);
+    let mismatches_of = |worker: &str| -> u64 {
+        let line = listed
+            .lines()
+            .find(|l| l.starts_with(worker))
+            .unwrap_or_else(|| panic!("{listed}"));
+        let columns: Vec<&str> = line.split_whitespace().collect();
+        columns[columns.len() - 2].parse().unwrap()
+    };
+    assert_eq!(
+        mismatches_of("honest") + mismatches_of("steady"),
+        caught.len() as u64,
+        "each mismatch is between the forger and one honest worker: {listed}"
+    );
+}

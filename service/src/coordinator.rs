@@ -511,13 +511,15 @@ impl Coordinator {
     }
 
     /// Whether [`Coordinator::lease`] would lease anything now (not paused, a running
-    /// sweep with jobs not yet leased).
+    /// sweep with jobs not yet leased, or a held verified job not leased again yet: some
+    /// worker may take it).
     pub fn has_work(&self) -> bool {
+        let waiting = |a: &Active| a.verification_job("").is_some();
         self.paused.is_none()
             && self
                 .sweeps
                 .values()
-                .any(|a| a.running() && a.unleased() > 0)
+                .any(|a| a.running() && (a.unleased() > 0 || waiting(a)))
     }
 
     /// Leases a range of jobs to a worker, taking turns across running sweeps.

@@ -562,3 +562,74 @@ pub fn runtime() -> tokio::runtime::Runtime {
         .build()
         .unwrap()
 }
+
+/// A worker (a test client, logged in with `credentials`) that runs the leases it gets of
+/// sweep `e2e` like a real worker but adds one sensed cube to every `every`-th runs row it
+/// produces (a corruption no consistency check can see). It holds a liveliness token, and
+/// stops when the sweep completes or after `limit`. Returns the ids of the jobs whose
+/// results it corrupted.
+pub fn corrupting_worker(
+    deployment: &Deployment,
+    worker: &str,
+    credentials: &tactbench_bus::session::Credentials,
+    every: u64,
+    limit: Duration,
+) -> BTreeSet<String> {
+    use tactbench_bus::{session, Keys};
+    use tactbench_schemas::messages::{
+        decode, encode, ResultAck, SweepText, SweepTextRequest, WorkReply, WorkRequest,
+        PROTOCOL_VERSION,
+    };
+    use tactbench_schemas::sweep::Sweep;
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
+    let started = Instant::now();
+    runtime().block_on(async {
+        let config = session::client(&[deployment.endpoint()], true, 2000, credentials).unwrap();
+        let peer = session::open(config).await.unwrap();
+        let keys = Keys::new(&deployment.prefix);
+        let _token = peer.announce(&keys.worker_token(worker)).await.unwrap();
+        let timeout = Duration::from_secs(30);
+        let ask_text = encode(&SweepTextRequest {
+            v: PROTOCOL_VERSION,
+            sweep: "e2e".into(),
+        });
+        let reply = peer.request(&keys.sweeps_text(), ask_text, timeout).await;
+        let text: SweepText = decode(&reply.unwrap()).unwrap();
+        let sweep = Sweep::parse(&text.toml, &|_| Ok(())).unwrap();
+        let planners = sweep_planners(&sweep);
+        let ask = encode(&WorkRequest {
+            v: PROTOCOL_VERSION,
+            worker: worker.into(),
+            host: "h".into(),
+            threads: 1,
+        });
+        let (mut rows, mut corrupted) = (0u64, BTreeSet::new());
+        while started.elapsed() < limit && deployment.state("e2e") != "completed" {
+            let reply = peer
+                .request(&keys.jobs_next(worker), ask.clone(), timeout)
+                .await;
+            let Some(lease) = decode::<WorkReply>(&reply.unwrap()).unwrap().leases.pop() else {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                continue;
+            };
+            let mut outputs: Vec<JobOutput> = (lease.start..lease.end)
+                .map(|j| execute(&sweep, j, &planners, worker, "h"))
+                .collect();
+            for run in outputs.iter_mut().flat_map(|o| o.runs.iter_mut()) {
+                rows += 1;
+                if rows % every == 0 {
+                    run.sensed_cubes += 1;
+                    corrupted.insert(run.scene.job_id.clone());
+                }
+            }
+            let packed = pack(lease.start, &outputs, 1, Compression::None).unwrap();
+            let message = packed.into_hand_in(worker, "h", lease).encode();
+            let reply = peer
+                .request(&keys.results_submit(worker), message, timeout)
+                .await;
+            decode::<ResultAck>(&reply.expect("the corrupted hand-in is taken")).unwrap();
+        }
+        peer.close(Duration::from_secs(2)).await;
+        corrupted
+    })
+}
