@@ -337,14 +337,21 @@ impl Sweep {
         })
     }
 
-    /// Whether job `index` is one of the verified share: SplitMix64-finalise(seed ⊕
-    /// SplitMix64-finalise(index)) below `verify` · 2^64, so the same jobs on every
-    /// machine.
+    /// Verified jobs come in blocks of this many consecutive jobs (jobs / 4,096, from 1
+    /// to 64), so that a large sweep checks them in leases of several jobs.
+    pub fn verify_block(&self) -> u64 {
+        (self.jobs() / 4096).clamp(1, 64)
+    }
+
+    /// Whether job `index` is one of the verified share: its block `b` (`index /
+    /// verify_block`) has SplitMix64-finalise(seed ⊕ SplitMix64-finalise(b)) below
+    /// `verify` · 2^64, so the same jobs on every machine.
     pub fn verifies(&self, index: u64) -> bool {
         if self.verify <= 0.0 {
             return false;
         }
-        let draw = splitmix_finalise(self.seed ^ splitmix_finalise(index));
+        let block = index / self.verify_block();
+        let draw = splitmix_finalise(self.seed ^ splitmix_finalise(block));
         (draw as f64) < self.verify * 18_446_744_073_709_551_616.0
     }
 

@@ -279,10 +279,17 @@ impl Active {
         (from..end).find(|&j| self.is_taken(j)).unwrap_or(end)
     }
 
-    /// A one-job lease of a held verified job that `worker` has not run.
-    fn verification_job(&self, worker: &str) -> Option<u64> {
-        self.verifier
-            .next_for(worker, |job| self.leases.contains_key(&job))
+    /// A lease of held verified jobs that `worker` has not run (consecutive, not leased).
+    fn verification_range(&self, worker: &str) -> Option<(u64, u64)> {
+        self.verifier.next_for(worker, |job| self.is_leased(job))
+    }
+
+    /// Whether a lease out covers `job`.
+    fn is_leased(&self, job: u64) -> bool {
+        self.leases
+            .range(..=job)
+            .next_back()
+            .is_some_and(|(_, granted)| granted.end > job)
     }
 
     /// Jobs not yet leased (an upper bound: requeued ranges may hold stored jobs).
@@ -514,7 +521,7 @@ impl Coordinator {
     /// sweep with jobs not yet leased, or a held verified job not leased again yet: some
     /// worker may take it).
     pub fn has_work(&self) -> bool {
-        let waiting = |a: &Active| a.verification_job("").is_some();
+        let waiting = |a: &Active| a.verification_range("").is_some();
         self.paused.is_none()
             && self
                 .sweeps
@@ -549,8 +556,8 @@ impl Coordinator {
             let size = self.lease_size(&self.sweeps[name], threads);
             let deadline = Instant::now() + self.settings.lease;
             let active = self.sweeps.get_mut(name).expect("listed");
-            let range = match active.verification_job(worker) {
-                Some(job) => Some((job, job + 1)),
+            let range = match active.verification_range(worker) {
+                Some(range) => Some(range),
                 None if active.verifier.held_jobs() >= MAX_HELD => None,
                 None => active.next_range(size),
             };
@@ -1011,7 +1018,8 @@ struct Taken {
 
 /// Splits a hand-in's rows by job (`to_buffer[job - start]`, `verified[job - start]`):
 /// the rows to buffer, and each verified job's rows on their own (an entry for every
-/// verified job, empty when it failed as a whole). Rows of other jobs are dropped.
+/// verified job, empty when it failed as a whole). Rows of other jobs are dropped. A job's
+/// rows are next to each other (checked), so every part is a zero-copy slice.
 fn split_rows(
     active: &Active,
     checked: Checked,
@@ -1037,22 +1045,35 @@ fn split_rows(
                         .ok_or_else(|| format!("{table}: job {j} is not in the lease"))
                 })
                 .collect::<Result<Vec<usize>, String>>()?;
-            let mask = |wanted: &dyn Fn(usize) -> bool| -> Result<RecordBatch, String> {
-                let keep: Vec<bool> = offsets.iter().map(|&o| wanted(o)).collect();
-                rows::keep_rows(&batch, &keep).map_err(|e| e.to_string())
+            // Maximal runs of rows that go to the same place: the buffer, one verified
+            // job, or nowhere.
+            let place = |offset: usize| match (to_buffer[offset], verified[offset]) {
+                (true, _) => Some(None),
+                (_, true) => Some(Some(offset)),
+                _ => None,
             };
-            kept.push((dim, mask(&|o| to_buffer[o])?));
-            let mut jobs: Vec<usize> = offsets.iter().copied().filter(|&o| verified[o]).collect();
-            jobs.dedup();
-            for offset in jobs {
-                let rows = (dim, mask(&|o| o == offset)?);
-                let entry = held
-                    .get_mut(&(lease.start + offset as u64))
-                    .expect("verified");
-                match table {
-                    "runs" => entry.runs.push(rows),
-                    _ => entry.scenes.push(rows),
+            let mut row = 0;
+            while row < offsets.len() {
+                let here = place(offsets[row]);
+                let mut end = row + 1;
+                while end < offsets.len() && place(offsets[end]) == here {
+                    end += 1;
                 }
+                let part = (dim, batch.slice(row, end - row));
+                match here {
+                    Some(None) => kept.push(part),
+                    Some(Some(offset)) => {
+                        let job = held
+                            .get_mut(&(lease.start + offset as u64))
+                            .expect("verified");
+                        match table {
+                            "runs" => job.runs.push(part),
+                            _ => job.scenes.push(part),
+                        }
+                    }
+                    None => {}
+                }
+                row = end;
             }
         }
         Ok::<_, String>(kept)
@@ -1319,26 +1340,24 @@ generator = ["empty", "uniform"]
         );
         // w2 disagrees about the first verified job: neither result is stored.
         let second = f.c.lease("w2", "h", 1);
-        assert_eq!(
-            (second[0].start, second[0].end),
-            (verified[0], verified[0] + 1)
-        );
+        assert_eq!(second[0].start, verified[0]);
+        let checked = second[0].jobs();
+        assert!((second[0].start..second[0].end).all(|j| verified.contains(&j)));
         let ack =
             f.c.accept(hand_in_as(&f.c, &second[0], "w2", true))
                 .unwrap();
-        assert_eq!((ack.stored, ack.wait_for_flush), (1, false));
+        assert_eq!((ack.stored, ack.wait_for_flush), (checked, false));
         f.c.flush().unwrap();
         let status = &f.c.status(Some("unit")).unwrap()[0];
         let mismatches = &status.verification.as_ref().unwrap().mismatches;
-        assert_eq!(mismatches.len(), 1);
+        assert_eq!(mismatches.len() as u64, checked);
         assert_eq!(mismatches[0].workers, ["w1".to_string(), "w2".to_string()]);
         assert_eq!(mismatches[0].field, "runs.sensed_cubes");
         assert_eq!(mismatches[0].kept, None);
         assert_eq!(status.done_jobs, 6 - verified.len() as u64);
         // w3 runs every verified job; it agrees with w1, which is kept.
         while let Some(lease) = f.c.lease("w3", "h", 1).pop() {
-            assert_eq!(lease.jobs(), 1);
-            assert!(verified.contains(&lease.start));
+            assert!((lease.start..lease.end).all(|j| verified.contains(&j)));
             f.c.accept(hand_in_as(&f.c, &lease, "w3", false)).unwrap();
         }
         f.c.flush().unwrap();
@@ -1353,7 +1372,7 @@ generator = ["empty", "uniform"]
                 .iter()
                 .map(|w| (w.mismatches, w.outvoted))
                 .collect();
-        assert_eq!(counts, [(1, 0), (1, 1), (0, 0)]);
+        assert_eq!(counts, [(checked, 0), (checked, checked), (0, 0)]);
         let manifest = store::load_all(&f.dir).unwrap().remove(0).manifest;
         assert_eq!(
             manifest.mismatches, verification.mismatches,

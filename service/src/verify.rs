@@ -4,7 +4,7 @@
 //! `gen_ns`), `worker` and `host`, which the comparison leaves out.
 //!
 //! A verified job's first result is held here, not buffered; the job is then leased
-//! alone (a one-job lease) to a worker that has not run it. When a result agrees with
+//! again (with the held jobs next to it, at most 64) to a worker that has not run it. When a result agrees with
 //! one held, the held one is stored (its worker's rows) and the job is done; when it
 //! agrees with none, the disagreement is recorded (the manifest's `mismatches`, with both
 //! workers and the first differing field) and the result is held too, so the job's rows
@@ -23,6 +23,9 @@ use tactbench_schemas::messages::Mismatch;
 
 /// Jobs of one sweep held for verification at most, before its fresh jobs wait.
 pub(crate) const MAX_HELD: usize = 4096;
+
+/// The most jobs in one verification lease.
+const MAX_RUN: u64 = 64;
 
 /// Columns that differ between honest runs of the same job.
 const NOT_COMPARED: &[&str] = &["wall_ns", "gen_ns", "worker", "host"];
@@ -64,13 +67,21 @@ impl Verifier {
         self.held.len()
     }
 
-    /// The first held job that `worker` has not run and that `leased` does not say is out
-    /// already.
-    pub fn next_for(&self, worker: &str, leased: impl Fn(u64) -> bool) -> Option<u64> {
-        self.held
-            .iter()
-            .find(|(&job, results)| !leased(job) && results.iter().all(|r| r.worker != worker))
-            .map(|(&job, _)| job)
+    /// The first run of consecutive held jobs (at most [`MAX_RUN`]) that `worker` has not
+    /// run and that `leased` does not say are out already, as a range.
+    pub fn next_for(&self, worker: &str, leased: impl Fn(u64) -> bool) -> Option<(u64, u64)> {
+        let eligible = |job: u64, results: &[JobResult]| {
+            !leased(job) && results.iter().all(|r| r.worker != worker)
+        };
+        let (&first, _) = self.held.iter().find(|(&job, r)| eligible(job, r))?;
+        let mut end = first + 1;
+        for (&job, results) in self.held.range(end..) {
+            if job != end || end - first == MAX_RUN || !eligible(job, results) {
+                break;
+            }
+            end += 1;
+        }
+        Some((first, end))
     }
 
     /// Takes one result of verified `job`; a disagreement is appended to `mismatches`,
@@ -218,7 +229,7 @@ mod tests {
             Verdict::Repeat
         ));
         assert_eq!(verifier.next_for("a", |_| false), None);
-        assert_eq!(verifier.next_for("b", |_| false), Some(0));
+        assert_eq!(verifier.next_for("b", |_| false), Some((0, 1)));
         assert_eq!(verifier.next_for("b", |_| true), None, "already out");
         assert!(matches!(
             offer(&mut verifier, &mut mismatches, result("b", 6, 1)),
