@@ -107,7 +107,14 @@ pub struct RunRecord {
     pub surface_face: u64,
     pub surface_start: u64,
     pub bound: u64,
+    /// `moves − bound` (negative: under the bound).
+    pub excess: i64,
+    /// `excess ≤ 0`, for tactile planners: on finished runs; on limit runs only `false`
+    /// (once moves exceed the bound), else null.
     pub within_bound: Option<bool>,
+    /// Search moves into cubes that are not boundary cubes (counted by the harness from
+    /// the scene; `None` where moves are not split).
+    pub probe_moves: Option<u64>,
     pub wall_ns: u64,
     pub worker: String,
     pub host: String,
@@ -149,7 +156,9 @@ pub const RUN_COLUMNS: &[&str] = &[
     "surface_face",
     "surface_start",
     "bound",
+    "excess",
     "within_bound",
+    "probe_moves",
     "wall_ns",
     "worker",
     "host",
@@ -175,6 +184,7 @@ mod tests {
             line_moves: None,
             search_moves: None,
             backtrack_moves: None,
+            probe_moves: None,
             surface_searches: None,
             sensed_cubes: 0,
             memory_cubes: 0,
@@ -185,6 +195,7 @@ mod tests {
             surface_face: 0,
             surface_start: 0,
             bound: 4,
+            excess: -4,
             within_bound: None,
             wall_ns: 1,
             worker: String::new(),

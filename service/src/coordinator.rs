@@ -1510,6 +1510,25 @@ generator = ["empty", "uniform"]
                     (run.moves, run.line_moves, run.search_moves) = (1, Some(1), Some(0));
                     (run.backtrack_moves, run.status) = (Some(0), Status::Reached);
                     (run.correct, run.within_bound) = (Some(true), Some(true));
+                    (run.probe_moves, run.excess) = (Some(0), 1 - run.bound as i64);
+                }),
+            ),
+            (
+                "excess is not moves - bound",
+                Box::new(move |o| o[job].runs[1].excess += 1),
+            ),
+            (
+                "probe_moves is more than search_moves",
+                Box::new(move |o| {
+                    let run = &mut o[job].runs[1];
+                    run.probe_moves = run.search_moves.map(|s| s + 1);
+                }),
+            ),
+            (
+                "within_bound does not say moves <= bound",
+                Box::new(move |o| {
+                    let run = &mut o[job].runs[1];
+                    run.within_bound = run.within_bound.map(|w| !w);
                 }),
             ),
             (

@@ -35,7 +35,7 @@ use tactbench_schemas::TACTBENCH_VERSION;
 use tactbench_tables::rows;
 
 /// Version of the table schemas; bumped when a (nullable) column is added.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Rows per row group of compacted files.
 pub const ROW_GROUP_ROWS: usize = 100_000;

@@ -15,8 +15,10 @@
 //! - every runs row is consistent in itself and with its scene: `planner` is the name
 //!   of `planner_spec`, whose parameters are among the sweep's spec (a worker drops
 //!   defaults); `status` is one of the statuses; `moves` is the sum of the line, search
-//!   and backtrack moves where they are split; `bound` = 2 `surface` + `manhattan`;
-//!   `within_bound` is set only on finished runs and says `moves < bound`; the scene
+//!   and backtrack moves where they are split, and `probe_moves` (set exactly then) at
+//!   most `search_moves`; `bound` = 2 `surface` + `manhattan` and `excess` = `moves` −
+//!   `bound`; `within_bound` says `moves ≤ bound`, is set only on finished and limit
+//!   runs, and on a limit run only once over the bound; the scene
 //!   statistics equal the scene row's; `correct` follows from the status and the
 //!   scene's reachability; a reached run has a reachable scene and at least `shortest`
 //!   moves; `worker` and `host` are the hand-in's;
@@ -28,8 +30,8 @@
 //! The checks cost about as much per row as decoding it (see `ingest_bench`).
 
 use arrow_array::{
-    Array, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array,
-    UInt64Array,
+    Array, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
+    UInt32Array, UInt64Array,
 };
 use std::sync::Arc;
 use tactbench_schemas::messages::{HandIn, Lease};
@@ -457,12 +459,14 @@ struct RunColumnsOf<'b> {
     line: &'b UInt64Array,
     search: &'b UInt64Array,
     backtrack: &'b UInt64Array,
+    probe: &'b UInt64Array,
     manhattan: &'b UInt64Array,
     shortest: &'b UInt64Array,
     surface: &'b UInt64Array,
     surface_face: &'b UInt64Array,
     surface_start: &'b UInt64Array,
     bound: &'b UInt64Array,
+    excess: &'b Int64Array,
     within: &'b BooleanArray,
     worker: &'b StringArray,
     host: &'b StringArray,
@@ -480,12 +484,14 @@ impl<'b> RunColumnsOf<'b> {
             line: column(t, batch, "line_moves")?,
             search: column(t, batch, "search_moves")?,
             backtrack: column(t, batch, "backtrack_moves")?,
+            probe: column(t, batch, "probe_moves")?,
             manhattan: column(t, batch, "manhattan")?,
             shortest: column(t, batch, "shortest")?,
             surface: column(t, batch, "surface")?,
             surface_face: column(t, batch, "surface_face")?,
             surface_start: column(t, batch, "surface_start")?,
             bound: column(t, batch, "bound")?,
+            excess: column(t, batch, "excess")?,
             within: column(t, batch, "within_bound")?,
             worker: column(t, batch, "worker")?,
             host: column(t, batch, "host")?,
@@ -580,6 +586,8 @@ fn check_run(
     let moves = run.moves.value(row);
     let split = [run.line, run.search, run.backtrack].map(|c| opt_u64(c, row));
     let finished = matches!(status, Status::Reached | Status::NoPath);
+    let limit = matches!(status, Status::StepLimit | Status::TimeLimit);
+    let probe = opt_u64(run.probe, row);
     let correct = match status {
         Status::Reached | Status::NoPath => Some((status == Status::Reached) == scene.reachable),
         Status::Error => Some(false),
@@ -610,12 +618,28 @@ fn check_run(
                 == Some(bound),
         ),
         (
-            "within_bound is set on a run that did not finish",
-            finished || within.is_none(),
+            "probe_moves is set exactly where the moves are split",
+            probe.is_some() == split[1].is_some(),
         ),
         (
-            "within_bound does not say moves < bound",
-            within.is_none_or(|w| w == (moves < bound)),
+            "probe_moves is more than search_moves",
+            probe.is_none_or(|p| split[1].is_some_and(|s| p <= s)),
+        ),
+        (
+            "excess is not moves - bound",
+            i128::from(run.excess.value(row)) == i128::from(moves) - i128::from(bound),
+        ),
+        (
+            "within_bound is set on a run that neither finished nor stopped at a limit",
+            finished || limit || within.is_none(),
+        ),
+        (
+            "within_bound does not say moves <= bound",
+            within.is_none_or(|w| w == (moves <= bound)),
+        ),
+        (
+            "within_bound is missing on a limit run over the bound",
+            !limit || moves <= bound || within.is_some() || split[1].is_none(),
         ),
         (
             "manhattan is not the scene's",

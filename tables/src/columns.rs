@@ -4,8 +4,8 @@
 
 use crate::TableError;
 use arrow_array::{
-    ArrayRef, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array,
-    UInt64Array,
+    ArrayRef, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
+    UInt32Array, UInt64Array,
 };
 use arrow_buffer::{OffsetBuffer, ScalarBuffer};
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
@@ -137,9 +137,14 @@ pub fn run_batch(rows: &[&RunRecord]) -> Result<RecordBatch, TableError> {
         ("surface_start", u64s(rows.iter().map(|r| r.surface_start))),
         ("bound", u64s(rows.iter().map(|r| r.bound))),
         (
+            "excess",
+            Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.excess))) as ArrayRef,
+        ),
+        (
             "within_bound",
             Arc::new(BooleanArray::from_iter(rows.iter().map(|r| r.within_bound))) as ArrayRef,
         ),
+        ("probe_moves", opt_u64s(rows.iter().map(|r| r.probe_moves))),
         ("wall_ns", u64s(rows.iter().map(|r| r.wall_ns))),
         ("worker", strings(rows.iter().map(|r| r.worker.as_str()))),
         ("host", strings(rows.iter().map(|r| r.host.as_str()))),
@@ -183,6 +188,7 @@ const NULLABLE: &[&str] = &[
     "line_moves",
     "search_moves",
     "backtrack_moves",
+    "probe_moves",
     "surface_searches",
     "expanded",
     "shortest",
@@ -231,6 +237,7 @@ pub(crate) fn sample_run(job_id: &str) -> RunRecord {
         line_moves: None,
         search_moves: None,
         backtrack_moves: None,
+        probe_moves: None,
         surface_searches: None,
         sensed_cubes: 0,
         memory_cubes: 0,
@@ -241,6 +248,7 @@ pub(crate) fn sample_run(job_id: &str) -> RunRecord {
         surface_face: 0,
         surface_start: 0,
         bound: 0,
+        excess: 0,
         within_bound: None,
         wall_ns: 0,
         worker: String::new(),

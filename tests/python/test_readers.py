@@ -24,8 +24,8 @@ RUN_COLUMNS = [
     "density", "generator_params", "boundary", "placement", "planner", "planner_spec",
     "status", "correct", "error", "moves", "line_moves", "search_moves", "backtrack_moves",
     "surface_searches", "sensed_cubes", "memory_cubes", "expanded", "manhattan", "shortest",
-    "surface", "surface_face", "surface_start", "bound", "within_bound", "wall_ns", "worker",
-    "host", "tactbench_version",
+    "surface", "surface_face", "surface_start", "bound", "excess", "within_bound",
+    "probe_moves", "wall_ns", "worker", "host", "tactbench_version",
 ]
 SCENE_COLUMNS = RUN_COLUMNS[:12] + [
     "start", "goal", "blocked_cubes", "reachable", "shortest", "manhattan", "surface",

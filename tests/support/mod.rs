@@ -4,8 +4,8 @@
 #![allow(dead_code)]
 
 use arrow_array::{
-    Array, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray, UInt32Array,
-    UInt64Array,
+    Array, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
+    UInt32Array, UInt64Array,
 };
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::collections::BTreeSet;
@@ -369,6 +369,8 @@ fn cell(column: &dyn Array, i: usize) -> String {
         a.value(i).to_string()
     } else if let Some(a) = any.downcast_ref::<UInt32Array>() {
         a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<Int64Array>() {
+        a.value(i).to_string()
     } else if let Some(a) = any.downcast_ref::<Float64Array>() {
         a.value(i).to_string()
     } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
@@ -492,7 +494,9 @@ pub fn forge_hand_ins(
                 (run.line_moves, run.search_moves, run.backtrack_moves) = run
                     .line_moves
                     .map_or((None, None, None), |_| (Some(1), Some(0), Some(0)));
-                run.within_bound = run.within_bound.map(|_| run.moves < run.bound);
+                run.probe_moves = run.probe_moves.map(|_| 0);
+                run.excess = 1 - run.bound as i64;
+                run.within_bound = run.within_bound.map(|_| run.moves <= run.bound);
             }
             hand_in(lease, outputs).await;
         }

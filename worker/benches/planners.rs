@@ -23,7 +23,7 @@ use tactbench_worker::robot::{Limits, Phase, Robot};
 use tactbench_worker::run::run_planner;
 use tactbench_worker::scene::Scene;
 use tactbench_worker::search::{self, reach, reach_with, reference, Method, Until};
-use tactbench_worker::stats::{self, scene_stats};
+use tactbench_worker::stats::{self, scene_stats, scene_stats_and_surface};
 
 fn scene_with(dim: u32, side: u32, density: f64, boundary: Boundary, seed: u64) -> Scene {
     generate(&SceneSpec {
@@ -52,14 +52,23 @@ fn planners_by_dimension(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(2));
     for dim in 2..=8u32 {
         let scene = scene(dim, side_for(20_000.0, dim), 0.2);
-        let stats = scene_stats(&scene);
+        let (stats, surface) = scene_stats_and_surface(&scene);
         for spec in ["bfs", "makepath", "makepath:backtrack=tree", "bug2"] {
             if spec == "bug2" && dim != 2 {
                 continue;
             }
             let planner = planner_from_spec(spec).unwrap();
             group.bench_with_input(BenchmarkId::new(spec, dim), &scene, |b, scene| {
-                b.iter(|| run_planner(scene, &stats, planner.as_ref(), Limits::default(), false, 1))
+                b.iter(|| {
+                    run_planner(
+                        scene,
+                        (&stats, &surface.edge_or_face),
+                        planner.as_ref(),
+                        Limits::default(),
+                        false,
+                        1,
+                    )
+                })
             });
         }
     }
@@ -74,10 +83,10 @@ fn makepath_on_2m_cells(c: &mut Criterion) {
     let planner = planner_from_spec("makepath").unwrap();
     for dim in 2..=8u32 {
         let scene = scene_with(dim, side_for(2e6, dim), 0.2, Boundary::Open, 3);
-        let stats = scene_stats(&scene);
+        let (stats, surface) = scene_stats_and_surface(&scene);
         let run = run_planner(
             &scene,
-            &stats,
+            (&stats, &surface.edge_or_face),
             planner.as_ref(),
             Limits::default(),
             false,
@@ -85,7 +94,16 @@ fn makepath_on_2m_cells(c: &mut Criterion) {
         );
         eprintln!("makepath_2m/{dim}: {} moves", run.record.moves);
         group.bench_with_input(BenchmarkId::from_parameter(dim), &scene, |b, scene| {
-            b.iter(|| run_planner(scene, &stats, planner.as_ref(), Limits::default(), false, 3))
+            b.iter(|| {
+                run_planner(
+                    scene,
+                    (&stats, &surface.edge_or_face),
+                    planner.as_ref(),
+                    Limits::default(),
+                    false,
+                    3,
+                )
+            })
         });
     }
     group.finish();
@@ -113,10 +131,10 @@ fn stats_and_bfs(c: &mut Criterion) {
     assert_eq!(scene_stats(&scene), stats::reference::scene_stats(&scene));
     group.bench_function("tactbench/n8_side6", |b| {
         b.iter(|| {
-            let stats = scene_stats(&scene);
+            let (stats, surface) = scene_stats_and_surface(&scene);
             black_box(run_planner(
                 &scene,
-                &stats,
+                (&stats, &surface.edge_or_face),
                 bfs.as_ref(),
                 Limits::default(),
                 false,

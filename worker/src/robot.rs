@@ -6,6 +6,7 @@
 //! that is not a face move into a free cube. What it knows beyond that is public problem
 //! data: the goal's coordinates, the box extent (the [`Frame`]) and the boundary rule.
 
+use crate::bitset::BitSet;
 use crate::cubeset::CubeSet;
 use crate::frame::Frame;
 use crate::scene::Scene;
@@ -60,6 +61,9 @@ pub struct Odometer {
     pub line_moves: u64,
     pub search_moves: u64,
     pub backtrack_moves: u64,
+    /// Search moves into cubes that are not boundary cubes (only with
+    /// [`Robot::count_probes`]).
+    pub probe_moves: u64,
     pub sensed_cubes: u64,
 }
 
@@ -81,6 +85,10 @@ pub struct Robot<'s> {
     sensed: CubeSet,
     buffer: Vec<Sensed>,
     path: Option<Vec<usize>>,
+    /// With the path: whether each move was a line move.
+    line_steps: Option<Vec<bool>>,
+    /// The scene's boundary cubes, from the harness, to count probe moves.
+    boundary: Option<&'s BitSet>,
     limits: Limits,
     started: Instant,
 }
@@ -109,9 +117,23 @@ impl<'s> Robot<'s> {
             sensed: CubeSet::new(scene.frame().len()),
             buffer: Vec::new(),
             path: record_path.then(|| vec![scene.start()]),
+            line_steps: record_path.then(Vec::new),
+            boundary: None,
             limits,
             started: Instant::now(),
         }
+    }
+
+    /// Counts search moves into cubes outside `boundary` (the scene's boundary cubes, from
+    /// the harness: the planner never sees them) as `probe_moves`.
+    pub fn count_probes(mut self, boundary: &'s BitSet) -> Self {
+        self.boundary = Some(boundary);
+        self
+    }
+
+    /// With `record_path`: whether each move was a line move, in order.
+    pub fn take_line_steps(&mut self) -> Option<Vec<bool>> {
+        self.line_steps.take()
     }
 
     pub fn position(&self) -> usize {
@@ -223,7 +245,15 @@ impl<'s> Robot<'s> {
         match phase {
             Phase::Line => self.odometer.line_moves += 1,
             Phase::Surface if self.entered.contains(target) => self.odometer.backtrack_moves += 1,
-            Phase::Surface => self.odometer.search_moves += 1,
+            Phase::Surface => {
+                self.odometer.search_moves += 1;
+                if self.boundary.is_some_and(|b| !b.get(target)) {
+                    self.odometer.probe_moves += 1;
+                }
+            }
+        }
+        if let Some(steps) = &mut self.line_steps {
+            steps.push(phase == Phase::Line);
         }
         self.entered.insert(target);
         self.previous = self.position;

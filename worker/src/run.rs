@@ -6,13 +6,14 @@
 //! thread that runs them. A planner that panics ends in `error` with its message; the
 //! next planner still runs.
 
+use crate::bitset::BitSet;
 use crate::generate::generate;
 use crate::planners::{Finish, Knowledge, Planner, RunContext};
 use crate::rng::{self, derive, hash_str};
 use crate::robot::{Halt, Limits, Robot};
 use crate::scene::Scene;
 use crate::scene_file::fingerprint;
-use crate::stats::scene_stats;
+use crate::stats::scene_stats_and_surface;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
 use tactbench_schemas::record::{SceneColumns, SceneStats};
@@ -25,6 +26,8 @@ pub struct RunOutput {
     /// Every cube occupied, start first, as box coordinates (−1 and `side` are the
     /// padding layer of open scenes).
     pub path: Option<Vec<Vec<i64>>>,
+    /// With the path: whether each move was a line move (`false`: search or backtrack).
+    pub line_steps: Option<Vec<bool>>,
 }
 
 /// A scene with its row and the rows of its planner runs.
@@ -94,14 +97,14 @@ pub fn run_scene(
     record_paths: bool,
     key: &JobKey,
 ) -> SceneRun {
-    let stats = scene_stats(scene);
+    let (stats, surface) = scene_stats_and_surface(scene);
     let dim = scene.dim() as u32;
     let runs = planners
         .iter()
         .map(|planner| {
             let mut output = run_planner(
                 scene,
-                &stats,
+                (&stats, &surface.edge_or_face),
                 planner.as_ref(),
                 limits,
                 record_paths,
@@ -133,17 +136,18 @@ pub fn run_scene(
     }
 }
 
-/// Runs one planner with a fresh robot and turns the outcome into a row.
+/// Runs one planner with a fresh robot and turns the outcome into a row. `stats` are the
+/// scene's statistics and boundary cubes.
 pub fn run_planner(
     scene: &Scene,
-    stats: &SceneStats,
+    (stats, boundary): (&SceneStats, &BitSet),
     planner: &dyn Planner,
     limits: Limits,
     record_path: bool,
     scene_seed: u64,
 ) -> RunOutput {
     let spec = planner.spec();
-    let mut robot = Robot::new(scene, limits, record_path);
+    let mut robot = Robot::new(scene, limits, record_path).count_probes(boundary);
     let started = Instant::now();
     let (status, error, report) = match planner.applicable(scene.dim()) {
         Err(reason) => (Status::NotApplicable, Some(reason), Default::default()),
@@ -158,7 +162,6 @@ pub fn run_planner(
     };
     let wall_ns = started.elapsed().as_nanos() as u64;
     let odometer = robot.odometer().clone();
-    let finished = matches!(status, Status::Reached | Status::NoPath);
     let correct = match status {
         Status::Reached | Status::NoPath => Some((status == Status::Reached) == stats.reachable),
         Status::Error => Some(false),
@@ -180,6 +183,7 @@ pub fn run_planner(
         line_moves: split(odometer.line_moves),
         search_moves: split(odometer.search_moves),
         backtrack_moves: split(odometer.backtrack_moves),
+        probe_moves: split(odometer.probe_moves),
         surface_searches: report.surface_searches,
         sensed_cubes: odometer.sensed_cubes,
         memory_cubes: report.memory_cubes,
@@ -190,7 +194,8 @@ pub fn run_planner(
         surface_face: stats.surface_face,
         surface_start: stats.surface_start,
         bound,
-        within_bound: (tactile && finished).then_some(odometer.moves < bound),
+        excess: excess(odometer.moves, bound),
+        within_bound: within_bound(tactile, status, odometer.moves, bound),
         wall_ns,
         worker: String::new(),
         host: String::new(),
@@ -200,7 +205,32 @@ pub fn run_planner(
     let path = robot
         .take_path()
         .map(|cubes| cubes.into_iter().map(|c| frame.coords(c)).collect());
-    RunOutput { record, path }
+    let line_steps = robot.take_line_steps();
+    RunOutput {
+        record,
+        path,
+        line_steps,
+    }
+}
+
+/// `moves − bound`, saturating at the ends of `i64`.
+fn excess(moves: u64, bound: u64) -> i64 {
+    let difference = i128::from(moves) - i128::from(bound);
+    difference.clamp(i128::from(i64::MIN), i128::from(i64::MAX)) as i64
+}
+
+/// Whether a run kept `moves ≤ bound` (2S + d). Only tactile planners are held to the
+/// bound. A finished run is within or not; a run stopped at a limit is known to miss once
+/// its moves exceed the bound, and is unknown (`None`) before. `≤`, not the paper's `<`:
+/// on a scene without obstacles S = 0 and every planner's optimal run has exactly d
+/// moves.
+fn within_bound(tactile: bool, status: Status, moves: u64, bound: u64) -> Option<bool> {
+    match status {
+        _ if !tactile => None,
+        Status::Reached | Status::NoPath => Some(moves <= bound),
+        Status::StepLimit | Status::TimeLimit if moves > bound => Some(false),
+        _ => None,
+    }
 }
 
 /// Maps a planner's outcome (or panic) to a status and error message.

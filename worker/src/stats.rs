@@ -58,9 +58,15 @@ pub fn boundary_cubes(scene: &Scene) -> Surface {
 
 /// Everything the scenes table records about a scene's geometry.
 pub fn scene_stats(scene: &Scene) -> SceneStats {
+    scene_stats_and_surface(scene).0
+}
+
+/// [`scene_stats`], and the boundary cubes it counted (the harness counts probe moves
+/// with them).
+pub fn scene_stats_and_surface(scene: &Scene) -> (SceneStats, Surface) {
     let component = start_component(scene);
     let surface = boundary_cubes(scene);
-    SceneStats {
+    let stats = SceneStats {
         manhattan: scene.manhattan(),
         shortest: component.shortest,
         reachable: component.shortest.is_some(),
@@ -68,7 +74,8 @@ pub fn scene_stats(scene: &Scene) -> SceneStats {
         surface: surface.edge_or_face.count_ones(),
         surface_face: surface.face.count_ones(),
         surface_start: surface.edge_or_face.count_and(&component.reached),
-    }
+    };
+    (stats, surface)
 }
 
 /// The first, cube-by-cube statistics, kept as the reference for tests and benchmarks.

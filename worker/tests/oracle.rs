@@ -1,18 +1,23 @@
 //! Property test: on thousands of generated scenes (n = 2..6, every generator, both
 //! boundaries, densities up to mostly-unreachable), every makepath variant and bug2 in
 //! 2-D report `reached` exactly when BFS finds a path and `no_path` exactly when it does
-//! not, within the default limits, and every path is valid cube by cube.
+//! not, within the default limits, and every path is valid cube by cube. Every run's
+//! `probe_moves` and `excess` are recounted from its path against the cube-by-cube
+//! boundary set, and `makepath` with the default `candidates=known` never enters a cube
+//! that is neither a boundary cube nor on the line.
 //!
-//! Run with `--nocapture` to see the share of makepath runs within `moves < 2S + d`, per
+//! Run with `--nocapture` to see the share of makepath runs within `moves <= 2S + d`, per
 //! variant and dimension (a finding, not an assertion).
 
 mod common;
 
-use common::{generator_for, problems, run_all};
+use common::{accounting_problems, generator_for, problems, run_all};
 use rayon::prelude::*;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use tactbench_schemas::{Boundary, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
+use tactbench_worker::line::line_cubes;
+use tactbench_worker::stats::reference;
 
 /// Side ranges per dimension: small enough for thousands of runs, large enough for
 /// non-trivial obstacles.
@@ -80,11 +85,18 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
         .map(|spec| {
             let scene = generate(spec).unwrap();
             let run = run_all(spec);
+            let boundary = reference::boundary_cubes(&scene).edge_or_face;
+            let line: HashSet<usize> = line_cubes(scene.frame(), scene.start(), scene.goal())
+                .0
+                .into_iter()
+                .collect();
             let found: Vec<String> = run
                 .runs
                 .iter()
                 .flat_map(|r| {
-                    problems(&scene, r)
+                    let mut found = problems(&scene, r);
+                    found.extend(accounting_problems(&scene, &boundary, &line, r));
+                    found
                         .into_iter()
                         .map(move |p| format!("{}: {p}", r.record.planner_spec))
                 })
@@ -95,7 +107,7 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
 
     let mut failures = Vec::new();
     let mut reachable = [0usize; 2];
-    let mut within: BTreeMap<(String, u32), (u64, u64, u64)> = BTreeMap::new();
+    let mut within: BTreeMap<(String, u32), (u64, u64, u64, i64)> = BTreeMap::new();
     let mut by_generator: BTreeMap<(&'static str, bool), usize> = BTreeMap::new();
     let mut by_density: BTreeMap<(String, &'static str), (usize, usize)> = BTreeMap::new();
     let mut misses_without_obstacles = 0u64;
@@ -120,6 +132,11 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
                     .or_default();
                 entry.0 += u64::from(ok);
                 entry.1 += 1;
+                entry.3 = if entry.1 == 1 {
+                    r.record.excess
+                } else {
+                    entry.3.max(r.record.excess)
+                };
                 if !ok && r.record.surface == 0 {
                     misses_without_obstacles += 1;
                 } else if !ok {
@@ -139,11 +156,11 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
     for ((density, boundary), (yes, total)) in &by_density {
         eprintln!("  {density} {boundary:<6}: {yes:>3}/{total:<3} reachable");
     }
-    eprintln!("share of runs with moves < 2S + d ({misses_without_obstacles} misses are scenes with S = 0, where moves = d):");
-    eprintln!("  (last column: misses on scenes with S > 0, the real exceptions to the claim)");
-    for ((spec, dim), (ok, total, real_misses)) in &within {
+    eprintln!("share of runs with moves <= 2S + d ({misses_without_obstacles} misses on scenes with S = 0):");
+    eprintln!("  (then misses on scenes with S > 0, and the largest excess = moves - 2S - d)");
+    for ((spec, dim), (ok, total, real_misses, max_excess)) in &within {
         eprintln!(
-            "  {spec:<40} dim {dim}: {ok:>4}/{total:<4} = {:5.1}%   misses with S > 0: {real_misses}",
+            "  {spec:<40} dim {dim}: {ok:>4}/{total:<4} = {:5.1}%   misses with S > 0: {real_misses:>3}   max excess {max_excess:>5}",
             100.0 * *ok as f64 / *total as f64
         );
     }

@@ -2,26 +2,36 @@
 //! surface of boundary cubes depth-first until an exit (a free cube of `l` beyond the entry)
 //! is found; repeat. The record of sensed and visited cubes persists across searches.
 //!
-//! # Which neighbours count as boundary cubes
+//! # Which neighbours count as boundary cubes (`candidates=known|maybe`)
 //! From a cube `p` the robot senses only the cubes within one step of `p`, so for a free
 //! face neighbour `q = p ± e_i` it cannot always tell whether `q` is a boundary cube: the
 //! blocked cube that would make it one may lie at `q ± e_i (± e_j)`, two steps from `p`.
-//! The rule here: a neighbour is a *candidate* when the record shows a blocked cube sharing
-//! an edge or a face with it (known boundary), or when it shows none but some of those
-//! cubes are still unknown (possible boundary). Known candidates are preferred. Entering a
-//! possible one senses all its witnesses; if it turns out not to be a boundary cube it is a
-//! dead end and the search backtracks from it without expanding it. Every boundary cube
-//! that a face path of boundary cubes joins to a visited one is therefore entered
-//! eventually, which keeps the search complete; the probes are the price, counted in
-//! `search_moves` (and visible in `within_bound`).
+//! `known` (the default) moves only to neighbours the record proves to be boundary cubes:
+//! a blocked cube it has sensed shares an edge or a face with them. The search then enters
+//! only boundary cubes (and line cubes), as the paper's does. `maybe` prefers those too,
+//! but when none is left it also takes neighbours the record cannot rule out (some of their
+//! edge-or-face neighbours are still unknown). Entering such a *probe* senses all its
+//! witnesses; if it turns out not to be a boundary cube it is a dead end, and the search
+//! backtracks from it without expanding it. The probe moves are counted in
+//! `search_moves`, and by the harness in `probe_moves`; S does not cover them.
+//!
+//! Why `known` loses nothing in 2-D: follow `O`'s boundary with a hand on it (wall
+//! following). Each step of that ring of boundary cubes keeps the hand on a cube of `O` or
+//! turns around it, so the next cube touches a blocked cube that also touches the current
+//! one. The robot sensed that cube from the current one, so the next cube is a known
+//! candidate. The search over known candidates therefore reaches at least the ring, which
+//! passes every free cube sharing a face with `O` on the entry's side, the exit `l[k+1]`
+//! among them (below). This is an argument, not a checked proof. For n ≥ 3 there is no such ring, and the claim rests on the
+//! oracle test: `known` agrees with BFS on all of its scenes (n = 2..6, every variant).
 //!
 //! # Completeness
 //! Let `O` be the obstacle (vertex-connected) holding the blocked line cube after the
 //! entry, and `k` the last index of `l` inside `O`. If the goal is reachable, `l[k+1]` lies
 //! in the same component of the complement of `O` as the entry, and the free cubes sharing
 //! an edge or face with `O` on that side form one face-connected set (paper, section 7),
-//! so the search meets `l[k+1]` or an earlier exit. Exits only move forward along `l`, so
-//! the run ends. When no candidate is left next to any visited boundary cube, the goal is
+//! so the search meets `l[k+1]` or an earlier exit (with `maybe`, every boundary cube of
+//! that set is entered eventually; with `known`, see above). Exits only move forward
+//! along `l`, so the run ends. When no candidate is left next to any visited boundary cube, the goal is
 //! unreachable (`no_path`).
 
 use super::memory::{IndexMap, Known, Record};
@@ -44,6 +54,15 @@ pub enum Backtrack {
     Tree,
 }
 
+/// Which neighbours the surface search may enter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Candidates {
+    /// Only neighbours the record proves to be boundary cubes: no probes.
+    Known,
+    /// Known boundary cubes first, else neighbours that may be ones (probes).
+    Maybe,
+}
+
 /// How the robot picks among several candidates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Choice {
@@ -58,6 +77,7 @@ pub enum Choice {
 pub struct Makepath {
     backtrack: Backtrack,
     choice: Choice,
+    candidates: Candidates,
 }
 
 impl Makepath {
@@ -72,7 +92,15 @@ impl Makepath {
             "random" => Choice::Random,
             _ => Choice::Gradient,
         };
-        Makepath { backtrack, choice }
+        let candidates = match param_or_default(spec, "makepath", "candidates") {
+            "maybe" => Candidates::Maybe,
+            _ => Candidates::Known,
+        };
+        Makepath {
+            backtrack,
+            choice,
+            candidates,
+        }
     }
 }
 
@@ -91,7 +119,18 @@ impl Planner for Makepath {
             Choice::Ordered => "ordered",
             Choice::Random => "random",
         };
-        canonical("makepath", &[("backtrack", backtrack), ("choice", choice)])
+        let candidates = match self.candidates {
+            Candidates::Known => "known",
+            Candidates::Maybe => "maybe",
+        };
+        canonical(
+            "makepath",
+            &[
+                ("backtrack", backtrack),
+                ("choice", choice),
+                ("candidates", candidates),
+            ],
+        )
     }
 
     fn knowledge(&self) -> Knowledge {
@@ -322,7 +361,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
                 Boundaryness::No => {}
             }
         }
-        if known.is_empty() {
+        if known.is_empty() && self.planner.candidates == Candidates::Maybe {
             possible
         } else {
             known

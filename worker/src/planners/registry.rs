@@ -29,6 +29,7 @@ pub const CATALOGUE: &[Entry] = &[
         params: &[
             ("backtrack", &["nearest", "tree"]),
             ("choice", &["gradient", "ordered", "random"]),
+            ("candidates", &["known", "maybe"]),
         ],
         build: |spec| Box::new(Makepath::from_spec(spec)),
     },

@@ -18,6 +18,9 @@ pub const ALL_SPECS: &[&str] = &[
     "makepath:backtrack=tree",
     "makepath:backtrack=tree,choice=ordered",
     "makepath:backtrack=tree,choice=random",
+    "makepath:candidates=maybe",
+    "makepath:candidates=maybe,choice=ordered",
+    "makepath:backtrack=tree,candidates=maybe",
     "bug2",
     "bug2:hand=right",
 ];
@@ -155,4 +158,69 @@ pub fn generator_for(kind: usize, density: f64, sides: &[u32]) -> Generator {
         5 => Generator::Shell { radius: small / 3 },
         _ => Generator::Empty,
     }
+}
+
+/// The accounting of one run recounted from its recorded path, independently of the
+/// robot: `probe_moves` (search moves into never-entered cubes that the cube-by-cube
+/// reference does not count as boundary cubes), `excess` (path length − 1 − 2S − d with
+/// S from the reference), and for the default candidate rule (`known`) that every cube
+/// entered is a boundary cube or a cube of the digitised line.
+pub fn accounting_problems(
+    scene: &Scene,
+    boundary: &tactbench_worker::bitset::BitSet,
+    line: &std::collections::HashSet<usize>,
+    run: &RunOutput,
+) -> Vec<String> {
+    let r = &run.record;
+    let mut out = Vec::new();
+    let (Some(path), Some(line_steps)) = (&run.path, &run.line_steps) else {
+        return vec!["no path or line steps recorded".into()];
+    };
+    let frame = scene.frame();
+    let cubes: Vec<usize> = path
+        .iter()
+        .map(|c| frame.index(c).expect("in the frame"))
+        .collect();
+    let surface = boundary.count_ones();
+    let bound = 2 * surface + scene.manhattan();
+    let excess = path.len() as i64 - 1 - bound as i64;
+    if r.excess != excess || r.bound != bound {
+        out.push(format!(
+            "excess {} (bound {}), recounted {excess} (bound {bound})",
+            r.excess, r.bound
+        ));
+    }
+    if r.line_moves.is_none() {
+        return out;
+    }
+    let mut entered = std::collections::HashSet::from([cubes[0]]);
+    let mut probes = 0u64;
+    for (step, &cube) in cubes[1..].iter().enumerate() {
+        let first = entered.insert(cube);
+        if first && !line_steps[step] && !boundary.get(cube) {
+            probes += 1;
+        }
+    }
+    if r.probe_moves != Some(probes) {
+        out.push(format!(
+            "probe_moves {:?}, recounted {probes}",
+            r.probe_moves
+        ));
+    }
+    let known = r.planner == "makepath" && !r.planner_spec.contains("candidates=maybe");
+    if known {
+        if let Some(&stray) = cubes
+            .iter()
+            .find(|&&c| !boundary.get(c) && !line.contains(&c))
+        {
+            out.push(format!(
+                "candidates=known entered {:?}, neither a boundary cube nor on the line",
+                frame.coords(stray)
+            ));
+        }
+        if probes != 0 {
+            out.push(format!("candidates=known made {probes} probe moves"));
+        }
+    }
+    out
 }
