@@ -1,0 +1,214 @@
+//! The smallest scenes found over the paper's bound `moves < 2S + d` (by
+//! `examples/bound_search.rs`, see `docs/findings.md`), with their move counts worked out
+//! from the path, move by move.
+//!
+//! The paper's argument (section 6): line moves ≤ d; search moves enter each boundary cube
+//! at most once, so ≤ S; and "the robot need never backtrack farther than the length of
+//! the path it has generated", hence backtracking ≤ S. The last step bounds *each*
+//! backtrack by the path so far, not their sum. The scenes below keep the first two
+//! parts and every single backtrack within the path so far, yet the backtracks add up to
+//! more than S. The third scene goes over the bound for another reason: probes
+//! (`candidates=maybe`), search moves into cubes that are not boundary cubes.
+
+use std::collections::HashSet;
+use tactbench_schemas::Status;
+use tactbench_worker::planners::planner_from_spec;
+use tactbench_worker::robot::Limits;
+use tactbench_worker::run::{run_planner, RunOutput};
+use tactbench_worker::scene::Scene;
+use tactbench_worker::scene_file;
+use tactbench_worker::stats::{reference, scene_stats_and_surface};
+
+fn scene(name: &str) -> Scene {
+    let path = format!("{}/tests/data/bound/{name}", env!("CARGO_MANIFEST_DIR"));
+    scene_file::parse(&std::fs::read_to_string(&path).unwrap()).unwrap()
+}
+
+fn run(scene: &Scene, spec: &str) -> RunOutput {
+    let (stats, surface) = scene_stats_and_surface(scene);
+    let planner = planner_from_spec(spec).unwrap();
+    run_planner(
+        scene,
+        (&stats, &surface.edge_or_face),
+        planner.as_ref(),
+        Limits::default(),
+        true,
+        1,
+    )
+}
+
+/// A run's moves recounted from its path: line, search (first entries), backtrack
+/// (re-entries), probes (search moves into non-boundary cubes), and the backtracks as
+/// maximal runs, each with the number of moves made before it.
+#[derive(Debug, PartialEq)]
+struct Recount {
+    line: u64,
+    search: u64,
+    backtrack: u64,
+    probes: u64,
+    /// (moves before it, its length) of every maximal run of backtrack moves.
+    backtracks: Vec<(u64, u64)>,
+}
+
+fn recount(scene: &Scene, run: &RunOutput) -> Recount {
+    let boundary = reference::boundary_cubes(scene).edge_or_face;
+    let frame = scene.frame();
+    let path: Vec<usize> = run
+        .path
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|c| frame.index(c).unwrap())
+        .collect();
+    let line_steps = run.line_steps.as_ref().unwrap();
+    let mut entered = HashSet::from([path[0]]);
+    let mut out = Recount {
+        line: 0,
+        search: 0,
+        backtrack: 0,
+        probes: 0,
+        backtracks: Vec::new(),
+    };
+    let mut current: Option<(u64, u64)> = None;
+    for (step, &cube) in path[1..].iter().enumerate() {
+        let first = entered.insert(cube);
+        let is_backtrack = !line_steps[step] && !first;
+        match (line_steps[step], first) {
+            (true, _) => out.line += 1,
+            (false, true) => {
+                out.search += 1;
+                out.probes += u64::from(!boundary.get(cube));
+            }
+            (false, false) => out.backtrack += 1,
+        }
+        current = match (current, is_backtrack) {
+            (Some((before, length)), true) => Some((before, length + 1)),
+            (None, true) => Some((step as u64, 1)),
+            (Some(done), false) => {
+                out.backtracks.push(done);
+                None
+            }
+            (None, false) => None,
+        };
+    }
+    out.backtracks.extend(current);
+    out
+}
+
+/// The checks every fixture shares: the recount matches the row, each backtrack is
+/// within the path so far (the paper's per-backtrack claim holds), and the run is over
+/// the bound by `excess`.
+fn worked_out(scene: &Scene, run: &RunOutput, excess: i64) -> Recount {
+    let r = &run.record;
+    let counted = recount(scene, run);
+    assert_eq!(
+        (
+            Some(counted.line),
+            Some(counted.search),
+            Some(counted.backtrack),
+            Some(counted.probes)
+        ),
+        (
+            r.line_moves,
+            r.search_moves,
+            r.backtrack_moves,
+            r.probe_moves
+        )
+    );
+    for &(before, length) in &counted.backtracks {
+        assert!(
+            length <= before,
+            "a backtrack of {length} after only {before} moves"
+        );
+    }
+    assert_eq!(r.bound, 2 * r.surface + r.manhattan);
+    assert_eq!((r.excess, r.within_bound), (excess, Some(false)));
+    counted
+}
+
+#[test]
+fn nearest_backtracking_without_probes_goes_over_the_bound_by_its_backtracks_alone() {
+    let scene = scene("known-gradient-11x9.json");
+    let run = run(&scene, "makepath");
+    let r = &run.record;
+    assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
+    // S = 59, d = 18: bound 136. 139 moves = 3 line + 54 search + 82 backtrack.
+    assert_eq!((r.surface, r.manhattan, r.moves), (59, 18, 139));
+    let counted = worked_out(&scene, &run, 3);
+    assert_eq!(
+        (
+            counted.line,
+            counted.search,
+            counted.backtrack,
+            counted.probes
+        ),
+        (3, 54, 82, 0)
+    );
+    // The paper's first two parts hold: line ≤ d, search ≤ S (each boundary cube once).
+    assert!(counted.line <= r.manhattan && counted.search <= r.surface);
+    // Every backtrack is shorter than the path before it, but together they are 82 > S.
+    assert!(
+        counted.backtracks.len() > 1 && counted.backtrack > r.surface,
+        "{counted:?}"
+    );
+    // Tree backtracking stays within the bound on this scene.
+    assert_eq!(
+        run_of(&scene, "makepath:backtrack=tree").within_bound,
+        Some(true)
+    );
+}
+
+#[test]
+fn tree_backtracking_without_probes_goes_over_the_bound_too() {
+    let scene = scene("known-tree-12x10.json");
+    let run = run(&scene, "makepath:backtrack=tree");
+    let r = &run.record;
+    assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
+    // S = 68, d = 20: bound 156. 157 moves = 18 line + 62 search + 77 backtrack.
+    assert_eq!((r.surface, r.manhattan, r.moves), (68, 20, 157));
+    let counted = worked_out(&scene, &run, 1);
+    assert_eq!(
+        (
+            counted.line,
+            counted.search,
+            counted.backtrack,
+            counted.probes
+        ),
+        (18, 62, 77, 0)
+    );
+    assert!(
+        counted.search <= r.surface && counted.backtrack > r.surface,
+        "{counted:?}"
+    );
+    assert_eq!(run_of(&scene, "makepath").within_bound, Some(true));
+}
+
+#[test]
+fn probes_take_maybe_over_the_bound_where_known_is_well_within() {
+    let scene = scene("maybe-ordered-6x9.json");
+    let run = run(&scene, "makepath:choice=ordered,candidates=maybe");
+    let r = &run.record;
+    assert_eq!((r.status, r.correct), (Status::Reached, Some(true)));
+    // S = 27, d = 13: bound 67. 69 moves = 6 line + 34 search + 29 backtrack.
+    assert_eq!((r.surface, r.manhattan, r.moves), (27, 13, 69));
+    let counted = worked_out(&scene, &run, 2);
+    assert_eq!(
+        (counted.line, counted.search, counted.backtrack),
+        (6, 34, 29)
+    );
+    // More search moves than boundary cubes: the probes, which S does not count.
+    assert!(
+        counted.search > r.surface && counted.probes > 0,
+        "{counted:?}"
+    );
+    assert!(counted.search - counted.probes <= r.surface);
+    let known = run_of(&scene, "makepath:choice=ordered");
+    assert_eq!(
+        (known.moves, known.probe_moves, known.within_bound),
+        (35, Some(0), Some(true))
+    );
+}
+
+fn run_of(scene: &Scene, spec: &str) -> tactbench_schemas::RunRecord {
+    run(scene, spec).record
+}
