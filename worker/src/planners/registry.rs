@@ -2,6 +2,7 @@
 
 use super::bfs::Bfs;
 use super::bug2::Bug2;
+use super::dfs::Dfs;
 use super::makepath::Makepath;
 use super::Planner;
 use tactbench_schemas::{PlannerSpec, PlannerSpecError};
@@ -38,6 +39,12 @@ pub const CATALOGUE: &[Entry] = &[
         summary: "Lumelsky & Stepanov 1986: line walking plus wall following (2-D only)",
         params: &[("hand", &["left", "right"])],
         build: |spec| Box::new(Bug2::from_spec(spec)),
+    },
+    Entry {
+        name: "dfs",
+        summary: "online depth-first search over all free cubes, gradient-ordered (the baseline makepath improves on)",
+        params: &[],
+        build: |_| Box::new(Dfs),
     },
 ];
 

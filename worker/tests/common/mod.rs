@@ -23,6 +23,7 @@ pub const ALL_SPECS: &[&str] = &[
     "makepath:backtrack=tree,candidates=maybe",
     "bug2",
     "bug2:hand=right",
+    "dfs",
 ];
 
 pub fn all_planners() -> Vec<Box<dyn Planner>> {

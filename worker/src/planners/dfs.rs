@@ -1,0 +1,89 @@
+//! `dfs`: physical online depth-first search over all free cubes, the "move to explore"
+//! approach the paper argues against (section 1). The baseline that shows what restricting
+//! the search to boundary cubes buys.
+//!
+//! From each cube the robot senses its neighbours and moves to an unvisited free face
+//! neighbour, the one closest to the goal (Euclidean; ties by the run's seeded RNG). When
+//! none is left it steps back to the cube it came from (the DFS stack is its path), so
+//! every move is a search move (into a never-entered cube) or a backtrack move. It visits
+//! the whole free component of the start if it must, so it reaches the goal exactly when
+//! one is reachable, in at most twice the component's size moves. `no_path` when it is
+//! back at the start with nothing left.
+
+use super::memory::{Known, Record};
+use super::{Finish, Knowledge, Planner, RunContext};
+use crate::cubeset::CubeSet;
+use crate::rng::{self, Rng};
+use crate::robot::{Halt, Phase, Robot};
+
+pub struct Dfs;
+
+impl Planner for Dfs {
+    fn name(&self) -> &'static str {
+        "dfs"
+    }
+
+    fn spec(&self) -> String {
+        "dfs".into()
+    }
+
+    fn knowledge(&self) -> Knowledge {
+        Knowledge::Tactile
+    }
+
+    fn splits_moves(&self) -> bool {
+        true
+    }
+
+    fn applicable(&self, _dim: usize) -> Result<(), String> {
+        Ok(())
+    }
+
+    fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
+        let robot = &mut *run.robot;
+        let mut record = Record::new(robot.frame(), robot.outside_is_blocked());
+        let result = explore(robot, &mut record, &mut run.rng);
+        run.report.memory_cubes = record.size();
+        result
+    }
+}
+
+/// The depth-first walk; the stack holds the cubes back to the start.
+fn explore(robot: &mut Robot<'_>, record: &mut Record, rng: &mut Rng) -> Result<Finish, Halt> {
+    let frame = robot.frame();
+    let goal = frame.coords(robot.goal());
+    let mut visited = CubeSet::new(frame.len());
+    let mut stack = vec![robot.position()];
+    visited.insert(robot.position());
+    record.absorb(robot.sense_new());
+    loop {
+        let here = robot.position();
+        if here == robot.goal() {
+            return Ok(Finish::Reached);
+        }
+        let open: Vec<usize> = (0..frame.dim())
+            .flat_map(|axis| [false, true].map(|forward| frame.step(here, axis, forward)))
+            .flatten()
+            .filter(|&next| !visited.contains(next) && record.get(next) == Known::Free)
+            .collect();
+        if open.is_empty() {
+            stack.pop();
+            let Some(&back) = stack.last() else {
+                return Ok(Finish::NoPath);
+            };
+            robot.step_to(back, Phase::Surface)?;
+            continue;
+        }
+        let distance = |cube: usize| -> i64 {
+            let c = frame.coords(cube);
+            c.iter().zip(&goal).map(|(a, b)| (a - b) * (a - b)).sum()
+        };
+        let best = open.iter().map(|&c| distance(c)).min().expect("not empty");
+        let tied: Vec<usize> = open.into_iter().filter(|&c| distance(c) == best).collect();
+        let next = tied[rng::below(rng, tied.len() as u64) as usize];
+        robot.step_to(next, Phase::Surface)?;
+        visited.insert(next);
+        stack.push(next);
+        record.absorb(robot.sense_new());
+    }
+}
