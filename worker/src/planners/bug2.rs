@@ -47,31 +47,31 @@ impl Bug2 {
 }
 
 /// Headings counter-clockwise from +x: 0 = +x, 1 = +y, 2 = −x, 3 = −y.
-type Heading = usize;
+pub(super) type Heading = usize;
 
 /// A turn of the heading (to the left, to the right).
-type Turn = fn(Heading) -> Heading;
+pub(super) type Turn = fn(Heading) -> Heading;
 
-fn turn_left(h: Heading) -> Heading {
+pub(super) fn turn_left(h: Heading) -> Heading {
     (h + 1) % 4
 }
 
-fn turn_right(h: Heading) -> Heading {
+pub(super) fn turn_right(h: Heading) -> Heading {
     (h + 3) % 4
 }
 
-fn reverse(h: Heading) -> Heading {
+pub(super) fn reverse(h: Heading) -> Heading {
     (h + 2) % 4
 }
 
 /// The face neighbour in a heading, or `None` beyond the frame.
-fn neighbour(frame: &Frame, cube: usize, h: Heading) -> Option<usize> {
+pub(super) fn neighbour(frame: &Frame, cube: usize, h: Heading) -> Option<usize> {
     let axis = h % 2;
     frame.step(cube, axis, h < 2)
 }
 
 /// The heading that leads from `from` to its face neighbour `to`.
-fn heading_between(frame: &Frame, from: usize, to: usize) -> Option<Heading> {
+pub(super) fn heading_between(frame: &Frame, from: usize, to: usize) -> Option<Heading> {
     (0..4).find(|&h| neighbour(frame, from, h) == Some(to))
 }
 
@@ -156,7 +156,6 @@ impl Bug2 {
         hit: usize,
         index_of: &HashMap<usize, usize>,
     ) -> Result<Option<usize>, Halt> {
-        let frame = robot.frame();
         let (hand_side, other_side): (Turn, Turn) = match self.hand {
             Hand::Left => (turn_left, turn_right),
             Hand::Right => (turn_right, turn_left),
@@ -166,16 +165,7 @@ impl Bug2 {
         let mut first_state: Option<(usize, Heading)> = None;
         loop {
             let here = robot.position();
-            let order = [
-                hand_side(heading),
-                heading,
-                other_side(heading),
-                reverse(heading),
-            ];
-            let Some((next, dir)) = order.iter().find_map(|&h| {
-                let cube = neighbour(frame, here, h)?;
-                (!is_blocked(robot, cube)).then_some((cube, h))
-            }) else {
+            let Some((next, dir)) = wall_step(robot, here, heading, (hand_side, other_side)) else {
                 return Ok(None); // walled in on all four sides
             };
             robot.step_to(next, Phase::Surface)?;
@@ -198,8 +188,29 @@ impl Bug2 {
     }
 }
 
+/// The hand rule: the first free direction among hand side, ahead, other side, back, and
+/// the cube it leads to (`None`: walled in).
+pub(super) fn wall_step(
+    robot: &mut Robot<'_>,
+    here: usize,
+    heading: Heading,
+    (hand_side, other_side): (Turn, Turn),
+) -> Option<(usize, Heading)> {
+    let frame = robot.frame();
+    let order = [
+        hand_side(heading),
+        heading,
+        other_side(heading),
+        reverse(heading),
+    ];
+    order.iter().find_map(|&h| {
+        let cube = neighbour(frame, here, h)?;
+        (!is_blocked(robot, cube)).then_some((cube, h))
+    })
+}
+
 /// Senses around the robot and tells whether a neighbouring cube is blocked.
-fn is_blocked(robot: &mut Robot<'_>, cube: usize) -> bool {
+pub(super) fn is_blocked(robot: &mut Robot<'_>, cube: usize) -> bool {
     robot
         .sense()
         .iter()

@@ -1,6 +1,7 @@
 //! The one place that maps planner spec strings to planners.
 
 use super::bfs::Bfs;
+use super::bug1::Bug1;
 use super::bug2::Bug2;
 use super::dfs::Dfs;
 use super::makepath::Makepath;
@@ -39,6 +40,12 @@ pub const CATALOGUE: &[Entry] = &[
         summary: "Lumelsky & Stepanov 1986: line walking plus wall following (2-D only)",
         params: &[("hand", &["left", "right"])],
         build: |spec| Box::new(Bug2::from_spec(spec)),
+    },
+    Entry {
+        name: "bug1",
+        summary: "Lumelsky & Stepanov 1986: circle the whole obstacle, return to its point closest to the goal, leave (2-D only)",
+        params: &[],
+        build: |_| Box::new(Bug1),
     },
     Entry {
         name: "dfs",

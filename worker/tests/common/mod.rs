@@ -23,6 +23,7 @@ pub const ALL_SPECS: &[&str] = &[
     "makepath:backtrack=tree,candidates=maybe",
     "bug2",
     "bug2:hand=right",
+    "bug1",
     "dfs",
 ];
 
@@ -53,7 +54,7 @@ pub fn problems(scene: &Scene, run: &RunOutput) -> Vec<String> {
     match r.status {
         Status::Reached if reachable => {}
         Status::NoPath if !reachable => {}
-        Status::NotApplicable if r.planner == "bug2" && r.dim != 2 => return out,
+        Status::NotApplicable if r.planner.starts_with("bug") && r.dim != 2 => return out,
         other => out.push(format!(
             "status {other:?} but bfs says reachable = {reachable} (error: {:?})",
             r.error

@@ -1,0 +1,191 @@
+//! `bug1` (Lumelsky & Stepanov 1986) on a 2-D grid with face moves.
+//!
+//! Walk the digitised line from where the robot is to the goal until its next cube is
+//! blocked (the hit point). Follow the obstacle with the left hand (the hand rule of
+//! [`super::bug2`]) for one whole lap, until the first state of the lap (cube and heading
+//! after the first move) recurs, remembering the lap's cube closest to the goal (Manhattan,
+//! the first one in lap order on ties). Go back to that cube the shorter way round the lap
+//! and leave: walk the line from there to the goal, or, when its first cube is blocked,
+//! step to any free face neighbour closer to the goal. With neither, the blocked line cube
+//! is a new hit: another obstacle, circled the same way, or this one again. A hit (cube
+//! and heading) seen before means that no way leads on: the goal is unreachable
+//! (`no_path`). There are finitely many hits, so the run ends.
+//!
+//! Lap moves into new cubes count as search moves, the way back as backtrack moves.
+
+use super::bug2::{heading_between, is_blocked, turn_left, turn_right, wall_step, Heading};
+use super::{Finish, Knowledge, Planner, RunContext};
+use crate::line::line_cubes;
+use crate::robot::{Halt, Phase, Robot};
+use std::collections::HashSet;
+
+pub struct Bug1;
+
+impl Planner for Bug1 {
+    fn name(&self) -> &'static str {
+        "bug1"
+    }
+
+    fn spec(&self) -> String {
+        "bug1".into()
+    }
+
+    fn knowledge(&self) -> Knowledge {
+        Knowledge::Tactile
+    }
+
+    fn splits_moves(&self) -> bool {
+        true
+    }
+
+    fn applicable(&self, dim: usize) -> Result<(), String> {
+        if dim == 2 {
+            Ok(())
+        } else {
+            Err(format!(
+                "bug1 is defined for dim 2 only (it circles obstacles; no clockwise in {dim}-D)"
+            ))
+        }
+    }
+
+    fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
+        let mut hits = 0;
+        let result = walk(run.robot, &mut hits);
+        run.report.surface_searches = Some(hits);
+        run.report.memory_cubes = 0;
+        result
+    }
+}
+
+fn distance_to_goal(robot: &Robot<'_>, cube: usize) -> i64 {
+    let frame = robot.frame();
+    let (here, goal) = (frame.coords(cube), frame.coords(robot.goal()));
+    here.iter().zip(&goal).map(|(a, b)| (a - b).abs()).sum()
+}
+
+/// Line, lap, return, leave; until the goal, or a hit (cube and heading) seen before.
+fn walk(robot: &mut Robot<'_>, hits: &mut u64) -> Result<Finish, Halt> {
+    let mut seen: HashSet<(usize, Heading)> = HashSet::new();
+    loop {
+        let (line, _) = line_cubes(robot.frame(), robot.position(), robot.goal());
+        let mut at = 0;
+        while at + 1 < line.len() && !is_blocked(robot, line[at + 1]) {
+            robot.step_to(line[at + 1], Phase::Line)?;
+            at += 1;
+        }
+        if robot.position() == robot.goal() {
+            return Ok(Finish::Reached);
+        }
+        let mut towards = heading_between(robot.frame(), line[at], line[at + 1])
+            .ok_or_else(|| Halt::Bug("consecutive line cubes are not face neighbours".into()))?;
+        loop {
+            if !seen.insert((robot.position(), towards)) {
+                return Ok(Finish::NoPath);
+            }
+            *hits += 1;
+            let Some(lap) = circle(robot, towards)? else {
+                return Ok(Finish::NoPath);
+            };
+            if robot.position() == robot.goal() {
+                return Ok(Finish::Reached);
+            }
+            go_to_closest(robot, &lap.cubes, &lap.ways_on)?;
+            match leave(robot)? {
+                None => break,
+                Some(blocked) => towards = blocked,
+            }
+        }
+    }
+}
+
+/// The cubes of a lap, and whether each has a free face neighbour closer to the goal.
+#[derive(Default)]
+struct Lap {
+    cubes: Vec<usize>,
+    ways_on: Vec<bool>,
+}
+
+/// One lap round the obstacle ahead in `towards`, left hand on it. Returns the lap's
+/// cubes from the first one after the hit (where the robot stands again at the end), or
+/// `None` when walled in; stops early at the goal.
+fn circle(robot: &mut Robot<'_>, towards: Heading) -> Result<Option<Lap>, Halt> {
+    let mut heading = turn_right(towards);
+    let mut lap = Lap::default();
+    let mut first: Option<(usize, Heading)> = None;
+    loop {
+        let here = robot.position();
+        let Some((next, dir)) = wall_step(robot, here, heading, (turn_left, turn_right)) else {
+            return Ok(None);
+        };
+        robot.step_to(next, Phase::Surface)?;
+        heading = dir;
+        if next == robot.goal() {
+            return Ok(Some(lap));
+        }
+        match first {
+            None => first = Some((next, heading)),
+            Some(state) if state == (next, heading) => return Ok(Some(lap)),
+            Some(_) => {}
+        }
+        lap.cubes.push(next);
+        lap.ways_on.push(has_way_on(robot, next));
+    }
+}
+
+/// Whether a free face neighbour of `cube` is closer to the goal (the robot senses it
+/// while it stands on `cube`).
+fn has_way_on(robot: &mut Robot<'_>, cube: usize) -> bool {
+    let frame = robot.frame();
+    let distance = distance_to_goal(robot, cube);
+    let closer: Vec<usize> = (0..2)
+        .flat_map(|axis| [false, true].map(|forward| frame.step(cube, axis, forward)))
+        .flatten()
+        .filter(|&next| distance_to_goal(robot, next) < distance)
+        .collect();
+    closer.into_iter().any(|next| !is_blocked(robot, next))
+}
+
+/// From the lap's first cube (where the robot is), the shorter way round to the lap's
+/// cube closest to the goal; among equally close ones, one the robot can leave from
+/// (`ways_on`, sensed during the lap) first.
+fn go_to_closest(robot: &mut Robot<'_>, lap: &[usize], ways_on: &[bool]) -> Result<(), Halt> {
+    let closest = (0..lap.len())
+        .min_by_key(|&i| (distance_to_goal(robot, lap[i]), !ways_on[i], i))
+        .expect("a lap has cubes");
+    if closest <= lap.len() - closest {
+        for &cube in &lap[1..=closest] {
+            robot.step_to(cube, Phase::Surface)?;
+        }
+    } else {
+        for &cube in lap[closest..].iter().rev() {
+            robot.step_to(cube, Phase::Surface)?;
+        }
+    }
+    Ok(())
+}
+
+/// Leaves the obstacle towards the goal: `None` when the line from here is free or a
+/// free face neighbour is closer to the goal (the robot steps there); else the heading of
+/// the blocked first line cube, a new hit (another obstacle, or this one again).
+fn leave(robot: &mut Robot<'_>) -> Result<Option<Heading>, Halt> {
+    let here = robot.position();
+    let (line, _) = line_cubes(robot.frame(), here, robot.goal());
+    if line.len() > 1 && !is_blocked(robot, line[1]) {
+        return Ok(None);
+    }
+    let frame = robot.frame();
+    let closer: Vec<usize> = (0..2)
+        .flat_map(|axis| [false, true].map(|forward| frame.step(here, axis, forward)))
+        .flatten()
+        .filter(|&cube| distance_to_goal(robot, cube) < distance_to_goal(robot, here))
+        .collect();
+    for cube in closer {
+        if !is_blocked(robot, cube) {
+            robot.step_to(cube, Phase::Line)?;
+            return Ok(None);
+        }
+    }
+    heading_between(frame, here, line[1])
+        .map(Some)
+        .ok_or_else(|| Halt::Bug("consecutive line cubes are not face neighbours".into()))
+}
