@@ -13,7 +13,8 @@ pub struct PlannerSpec {
 }
 
 impl PlannerSpec {
-    /// Parses `name[:key=value,...]`. Names, keys and values use `[a-z0-9_]`.
+    /// Parses `name[:key=value,...]`. Names use `[a-z0-9_-]` (`dstar-lite`), keys and
+    /// values `[a-z0-9_]`.
     pub fn parse(text: &str) -> Result<Self, PlannerSpecError> {
         let error = |reason: &str| PlannerSpecError {
             spec: text.to_string(),
@@ -23,9 +24,9 @@ impl PlannerSpec {
             Some((name, rest)) => (name, Some(rest)),
             None => (text, None),
         };
-        if !is_word(name) {
+        if !is_word(&name.replace('-', "_")) || name.starts_with('-') {
             return Err(error(
-                "the planner name must be a non-empty word of [a-z0-9_]",
+                "the planner name must be a non-empty word of [a-z0-9_-]",
             ));
         }
         let mut params: Vec<(String, String)> = Vec::new();

@@ -1,6 +1,7 @@
 //! Planners behind one trait, and the registry that turns a spec string into one.
 //!
-//! Sensor-based planners (`makepath`, `bug1`, `bug2`, `dfs`) get only the [`Robot`]; the `bfs` baseline
+//! Sensor-based planners (`makepath`, `bug1`, `bug2`, `dfs`, `dstar-lite`) get only the
+//! [`Robot`]; the `bfs` baseline
 //! declares [`Knowledge::Global`] and is the only one handed the scene. Every planner moves
 //! the robot along its path, so moves are counted and checked the same way for all.
 
@@ -8,6 +9,7 @@ pub mod bfs;
 pub mod bug1;
 pub mod bug2;
 pub mod dfs;
+pub mod dstar_lite;
 pub mod makepath;
 mod memory;
 pub mod registry;

@@ -4,6 +4,7 @@ use super::bfs::Bfs;
 use super::bug1::Bug1;
 use super::bug2::Bug2;
 use super::dfs::Dfs;
+use super::dstar_lite::DStarLite;
 use super::makepath::Makepath;
 use super::Planner;
 use tactbench_schemas::{PlannerSpec, PlannerSpecError};
@@ -52,6 +53,12 @@ pub const CATALOGUE: &[Entry] = &[
         summary: "online depth-first search over all free cubes, gradient-ordered (the baseline makepath improves on)",
         params: &[],
         build: |_| Box::new(Dfs),
+    },
+    Entry {
+        name: "dstar-lite",
+        summary: "Koenig & Likhachev 2002: D* Lite with the freespace assumption, replanning as it senses blocked cubes",
+        params: &[],
+        build: |_| Box::new(DStarLite),
     },
 ];
 

@@ -25,6 +25,7 @@ pub const ALL_SPECS: &[&str] = &[
     "bug2:hand=right",
     "bug1",
     "dfs",
+    "dstar-lite",
 ];
 
 pub fn all_planners() -> Vec<Box<dyn Planner>> {
