@@ -7,7 +7,7 @@ use serde::Serialize;
 use std::io::Write;
 use tactbench_schemas::RunRecord;
 use tactbench_worker::maps::to_map_text;
-use tactbench_worker::planners::{planner_from_spec, Planner, CATALOGUE};
+use tactbench_worker::planners::{planner_from_spec, Dims, Knowledge, Planner, CATALOGUE};
 use tactbench_worker::robot::Limits;
 use tactbench_worker::run::{run_scene, JobKey, RunOutput, SceneRun};
 use tactbench_worker::scene_file::SceneFile;
@@ -204,16 +204,33 @@ pub fn export(args: &ExportArgs) -> Result<()> {
     Ok(())
 }
 
-/// `tactbench planners`.
+/// `tactbench planners`: every planner's description.
 pub fn list_planners() -> Result<()> {
     for entry in CATALOGUE {
-        println!("{:<10} {}", entry.name, entry.summary);
-        for (key, values) in entry.params {
+        let d = entry.description;
+        let knows = match d.knowledge {
+            Knowledge::Tactile => "senses only the cubes around the robot",
+            Knowledge::Global => "knows the whole scene",
+        };
+        let dims = match d.dims {
+            Dims::Any => "any dimension".to_string(),
+            Dims::Only(dim, _) => format!("dim {dim} only"),
+        };
+        let split = if d.splits_moves {
+            ", moves split into line/search/backtrack"
+        } else {
+            ""
+        };
+        println!("{:<11} {}", d.name, d.summary);
+        println!("{:<11}   {knows}; {dims}{split}", "");
+        for param in d.params {
             println!(
-                "{:<10}   {key}={} (default {})",
+                "{:<11}   {}={} (default {}): {}",
                 "",
-                values.join("|"),
-                values[0]
+                param.key,
+                param.values.join("|"),
+                param.values[0],
+                param.meaning
             );
         }
     }

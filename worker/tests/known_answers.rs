@@ -199,24 +199,23 @@ fn shells_are_unreachable_for_every_planner_in_every_dimension() {
 /// A planner that panics ends in `error` with its message, and the next one still runs.
 #[test]
 fn a_panicking_planner_is_reported_and_the_next_one_runs() {
-    use tactbench_worker::planners::{Finish, Knowledge, Planner, RunContext};
+    use tactbench_worker::planners::{Description, Dims, Finish, Knowledge, Planner, RunContext};
     use tactbench_worker::robot::Halt;
     struct Faulty;
+    const FAULTY: Description = Description {
+        name: "faulty",
+        summary: "panics",
+        params: &[],
+        knowledge: Knowledge::Tactile,
+        dims: Dims::Any,
+        splits_moves: true,
+    };
     impl Planner for Faulty {
-        fn name(&self) -> &'static str {
-            "faulty"
+        fn describe(&self) -> &'static Description {
+            &FAULTY
         }
         fn spec(&self) -> String {
             "faulty".into()
-        }
-        fn knowledge(&self) -> Knowledge {
-            Knowledge::Tactile
-        }
-        fn splits_moves(&self) -> bool {
-            true
-        }
-        fn applicable(&self, _: usize) -> Result<(), String> {
-            Ok(())
         }
         fn plan(&self, _: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
             panic!("deliberate failure")

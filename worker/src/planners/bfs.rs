@@ -5,31 +5,28 @@
 //! whole component when the goal is unreachable), and the path is the canonical one that
 //! [`crate::search::Reach::path_to_goal`] traces back.
 
-use super::{Finish, Knowledge, Planner, RunContext};
+use super::{Description, Dims, Finish, Knowledge, Planner, RunContext};
 use crate::robot::{Halt, Phase};
 use crate::search::{reach, Until};
+
+pub const DESCRIPTION: Description = Description {
+    name: "bfs",
+    summary: "breadth-first search with full knowledge of the scene (the baseline)",
+    params: &[],
+    knowledge: Knowledge::Global,
+    dims: Dims::Any,
+    splits_moves: false,
+};
 
 pub struct Bfs;
 
 impl Planner for Bfs {
-    fn name(&self) -> &'static str {
-        "bfs"
+    fn describe(&self) -> &'static Description {
+        &DESCRIPTION
     }
 
     fn spec(&self) -> String {
         "bfs".into()
-    }
-
-    fn knowledge(&self) -> Knowledge {
-        Knowledge::Global
-    }
-
-    fn splits_moves(&self) -> bool {
-        false
-    }
-
-    fn applicable(&self, _dim: usize) -> Result<(), String> {
-        Ok(())
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {

@@ -14,38 +14,29 @@
 //! Lap moves into new cubes count as search moves, the way back as backtrack moves.
 
 use super::bug2::{heading_between, is_blocked, turn_left, turn_right, wall_step, Heading};
-use super::{Finish, Knowledge, Planner, RunContext};
+use super::{Description, Dims, Finish, Knowledge, Planner, RunContext};
 use crate::line::line_cubes;
 use crate::robot::{Halt, Phase, Robot};
 use std::collections::HashSet;
 
+pub const DESCRIPTION: Description = Description {
+    name: "bug1",
+    summary: "Lumelsky & Stepanov 1986: circle the whole obstacle, return to its point closest to the goal, leave",
+    params: &[],
+    knowledge: Knowledge::Tactile,
+    dims: Dims::Only(2, "it circles obstacles; no clockwise in higher dimensions"),
+    splits_moves: true,
+};
+
 pub struct Bug1;
 
 impl Planner for Bug1 {
-    fn name(&self) -> &'static str {
-        "bug1"
+    fn describe(&self) -> &'static Description {
+        &DESCRIPTION
     }
 
     fn spec(&self) -> String {
         "bug1".into()
-    }
-
-    fn knowledge(&self) -> Knowledge {
-        Knowledge::Tactile
-    }
-
-    fn splits_moves(&self) -> bool {
-        true
-    }
-
-    fn applicable(&self, dim: usize) -> Result<(), String> {
-        if dim == 2 {
-            Ok(())
-        } else {
-            Err(format!(
-                "bug1 is defined for dim 2 only (it circles obstacles; no clockwise in {dim}-D)"
-            ))
-        }
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {

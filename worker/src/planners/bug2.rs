@@ -18,8 +18,8 @@
 //!
 //! Cubes beyond the frame (the box grown by one) are never entered; no path needs them.
 
-use super::registry::{canonical, param_or_default};
-use super::{Finish, Knowledge, Planner, RunContext};
+use super::registry::canonical;
+use super::{Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::frame::Frame;
 use crate::line::line_cubes;
 use crate::robot::{Halt, Phase, Robot};
@@ -32,13 +32,26 @@ pub enum Hand {
     Right,
 }
 
+pub const DESCRIPTION: Description = Description {
+    name: "bug2",
+    summary: "Lumelsky & Stepanov 1986: line walking plus wall following",
+    params: &[Param {
+        key: "hand",
+        values: &["left", "right"],
+        meaning: "the hand kept on the obstacle while following it",
+    }],
+    knowledge: Knowledge::Tactile,
+    dims: Dims::Only(2, "no clockwise in higher dimensions, paper section 4"),
+    splits_moves: true,
+};
+
 pub struct Bug2 {
     hand: Hand,
 }
 
 impl Bug2 {
     pub fn from_spec(spec: &PlannerSpec) -> Self {
-        let hand = match param_or_default(spec, "bug2", "hand") {
+        let hand = match DESCRIPTION.param_or_default(spec, "hand") {
             "right" => Hand::Right,
             _ => Hand::Left,
         };
@@ -76,8 +89,8 @@ pub(super) fn heading_between(frame: &Frame, from: usize, to: usize) -> Option<H
 }
 
 impl Planner for Bug2 {
-    fn name(&self) -> &'static str {
-        "bug2"
+    fn describe(&self) -> &'static Description {
+        &DESCRIPTION
     }
 
     fn spec(&self) -> String {
@@ -85,25 +98,7 @@ impl Planner for Bug2 {
             Hand::Left => "left",
             Hand::Right => "right",
         };
-        canonical("bug2", &[("hand", hand)])
-    }
-
-    fn knowledge(&self) -> Knowledge {
-        Knowledge::Tactile
-    }
-
-    fn splits_moves(&self) -> bool {
-        true
-    }
-
-    fn applicable(&self, dim: usize) -> Result<(), String> {
-        if dim == 2 {
-            Ok(())
-        } else {
-            Err(format!(
-                "bug2 is defined for dim 2 only (no clockwise in {dim}-D, paper section 4)"
-            ))
-        }
+        canonical(&DESCRIPTION, &[("hand", hand)])
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {

@@ -11,32 +11,29 @@
 //! back at the start with nothing left.
 
 use super::memory::{Known, Record};
-use super::{Finish, Knowledge, Planner, RunContext};
+use super::{Description, Dims, Finish, Knowledge, Planner, RunContext};
 use crate::cubeset::CubeSet;
 use crate::rng::{self, Rng};
 use crate::robot::{Halt, Phase, Robot};
 
+pub const DESCRIPTION: Description = Description {
+    name: "dfs",
+    summary: "online depth-first search over all free cubes, gradient-ordered (the baseline makepath improves on)",
+    params: &[],
+    knowledge: Knowledge::Tactile,
+    dims: Dims::Any,
+    splits_moves: true,
+};
+
 pub struct Dfs;
 
 impl Planner for Dfs {
-    fn name(&self) -> &'static str {
-        "dfs"
+    fn describe(&self) -> &'static Description {
+        &DESCRIPTION
     }
 
     fn spec(&self) -> String {
         "dfs".into()
-    }
-
-    fn knowledge(&self) -> Knowledge {
-        Knowledge::Tactile
-    }
-
-    fn splits_moves(&self) -> bool {
-        true
-    }
-
-    fn applicable(&self, _dim: usize) -> Result<(), String> {
-        Ok(())
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {

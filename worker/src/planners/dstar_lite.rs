@@ -13,33 +13,30 @@
 //! Moves into never-entered cubes count as search moves, the others as backtrack moves;
 //! there are no line moves.
 
-use super::{Finish, Knowledge, Planner, RunContext};
+use super::{Description, Dims, Finish, Knowledge, Planner, RunContext};
 use crate::frame::Frame;
 use crate::robot::{Halt, Phase, Robot};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+pub const DESCRIPTION: Description = Description {
+    name: "dstar-lite",
+    summary: "Koenig & Likhachev 2002: D* Lite with the freespace assumption, replanning as it senses blocked cubes",
+    params: &[],
+    knowledge: Knowledge::Tactile,
+    dims: Dims::Any,
+    splits_moves: true,
+};
+
 pub struct DStarLite;
 
 impl Planner for DStarLite {
-    fn name(&self) -> &'static str {
-        "dstar-lite"
+    fn describe(&self) -> &'static Description {
+        &DESCRIPTION
     }
 
     fn spec(&self) -> String {
         "dstar-lite".into()
-    }
-
-    fn knowledge(&self) -> Knowledge {
-        Knowledge::Tactile
-    }
-
-    fn splits_moves(&self) -> bool {
-        true
-    }
-
-    fn applicable(&self, _dim: usize) -> Result<(), String> {
-        Ok(())
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {

@@ -35,8 +35,8 @@
 //! unreachable (`no_path`).
 
 use super::memory::{IndexMap, Known, Record};
-use super::registry::{canonical, param_or_default};
-use super::{Finish, Knowledge, Planner, RunContext};
+use super::registry::canonical;
+use super::{Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::cubeset::CubeSet;
 use crate::frame::{Frame, Offset};
 use crate::line::line_cubes;
@@ -74,6 +74,31 @@ pub enum Choice {
     Random,
 }
 
+pub const DESCRIPTION: Description = Description {
+    name: "makepath",
+    summary: "Hicks & Pettey 1998: line walking plus online DFS over boundary cubes",
+    params: &[
+        Param {
+            key: "backtrack",
+            values: &["nearest", "tree"],
+            meaning: "how to reach the next unvisited boundary cube: internal BFS to the nearest one (the paper), or back along the DFS stack",
+        },
+        Param {
+            key: "choice",
+            values: &["gradient", "ordered", "random"],
+            meaning: "which candidate to enter: closest to the goal, first in axis order, or at random",
+        },
+        Param {
+            key: "candidates",
+            values: &["known", "maybe"],
+            meaning: "enter only neighbours proven to be boundary cubes, or also those that may be (probes)",
+        },
+    ],
+    knowledge: Knowledge::Tactile,
+    dims: Dims::Any,
+    splits_moves: true,
+};
+
 pub struct Makepath {
     backtrack: Backtrack,
     choice: Choice,
@@ -83,16 +108,16 @@ pub struct Makepath {
 impl Makepath {
     /// Builds from a spec already checked by the registry.
     pub fn from_spec(spec: &PlannerSpec) -> Self {
-        let backtrack = match param_or_default(spec, "makepath", "backtrack") {
+        let backtrack = match DESCRIPTION.param_or_default(spec, "backtrack") {
             "tree" => Backtrack::Tree,
             _ => Backtrack::Nearest,
         };
-        let choice = match param_or_default(spec, "makepath", "choice") {
+        let choice = match DESCRIPTION.param_or_default(spec, "choice") {
             "ordered" => Choice::Ordered,
             "random" => Choice::Random,
             _ => Choice::Gradient,
         };
-        let candidates = match param_or_default(spec, "makepath", "candidates") {
+        let candidates = match DESCRIPTION.param_or_default(spec, "candidates") {
             "maybe" => Candidates::Maybe,
             _ => Candidates::Known,
         };
@@ -105,8 +130,8 @@ impl Makepath {
 }
 
 impl Planner for Makepath {
-    fn name(&self) -> &'static str {
-        "makepath"
+    fn describe(&self) -> &'static Description {
+        &DESCRIPTION
     }
 
     fn spec(&self) -> String {
@@ -124,25 +149,13 @@ impl Planner for Makepath {
             Candidates::Maybe => "maybe",
         };
         canonical(
-            "makepath",
+            &DESCRIPTION,
             &[
                 ("backtrack", backtrack),
                 ("choice", choice),
                 ("candidates", candidates),
             ],
         )
-    }
-
-    fn knowledge(&self) -> Knowledge {
-        Knowledge::Tactile
-    }
-
-    fn splits_moves(&self) -> bool {
-        true
-    }
-
-    fn applicable(&self, _dim: usize) -> Result<(), String> {
-        Ok(())
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {

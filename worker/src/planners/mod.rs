@@ -17,6 +17,7 @@ pub mod registry;
 use crate::rng::Rng;
 use crate::robot::{Halt, Robot};
 use crate::scene::Scene;
+use tactbench_schemas::PlannerSpec;
 
 pub use registry::{planner_from_spec, CATALOGUE};
 
@@ -73,17 +74,88 @@ impl<'r, 's> RunContext<'r, 's> {
     }
 }
 
-/// A planner: a stable name, parameters, and a run on one scene.
-pub trait Planner: Send + Sync {
+/// One parameter of a planner.
+#[derive(Debug)]
+pub struct Param {
+    pub key: &'static str,
+    /// The values it takes, the default first.
+    pub values: &'static [&'static str],
+    /// What it chooses (shown by `tactbench planners`).
+    pub meaning: &'static str,
+}
+
+/// The dimensions where a planner is defined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dims {
+    Any,
+    /// Only this one, with the reason (runs elsewhere end `not_applicable`).
+    Only(usize, &'static str),
+}
+
+/// What a planner says about itself. The registry, `tactbench planners`, sweep
+/// validation, the oracle tests and the run harness read this instead of matching names.
+#[derive(Debug)]
+pub struct Description {
     /// Base name (`planner` column).
-    fn name(&self) -> &'static str;
+    pub name: &'static str,
+    pub summary: &'static str,
+    pub params: &'static [Param],
+    pub knowledge: Knowledge,
+    pub dims: Dims,
+    /// Whether `line_moves`, `search_moves` and `backtrack_moves` (and `probe_moves`) mean
+    /// something for it.
+    pub splits_moves: bool,
+}
+
+impl Description {
+    /// `Err(reason)` when the planner is not defined for this dimension.
+    pub fn applicable(&self, dim: usize) -> Result<(), String> {
+        match self.dims {
+            Dims::Only(only, why) if only != dim => Err(format!(
+                "{} is defined for dim {only} only ({why})",
+                self.name
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// A parameter's value in `spec`, or its default.
+    pub fn param_or_default<'s>(&self, spec: &'s PlannerSpec, key: &str) -> &'s str
+    where
+        'static: 's,
+    {
+        let default = self
+            .params
+            .iter()
+            .find(|p| p.key == key)
+            .map(|p| p.values[0])
+            .expect("a parameter of this planner");
+        spec.param(key).unwrap_or(default)
+    }
+}
+
+/// A planner: its description, its canonical spec, and a run on one scene.
+pub trait Planner: Send + Sync {
+    fn describe(&self) -> &'static Description;
     /// Canonical spec with non-default parameters (`planner_spec` column).
     fn spec(&self) -> String;
-    fn knowledge(&self) -> Knowledge;
-    /// Whether `line_moves`, `search_moves` and `backtrack_moves` mean something for it.
-    fn splits_moves(&self) -> bool;
-    /// `Err(reason)` when the planner is not defined for this dimension.
-    fn applicable(&self, dim: usize) -> Result<(), String>;
     /// Runs from the robot's start until the goal is reached or proved unreachable.
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt>;
+
+    /// Base name (`planner` column).
+    fn name(&self) -> &'static str {
+        self.describe().name
+    }
+
+    fn knowledge(&self) -> Knowledge {
+        self.describe().knowledge
+    }
+
+    fn splits_moves(&self) -> bool {
+        self.describe().splits_moves
+    }
+
+    fn applicable(&self, dim: usize) -> Result<(), String> {
+        self.describe().applicable(dim)
+    }
 }

@@ -1,63 +1,44 @@
 //! The one place that maps planner spec strings to planners.
 
-use super::bfs::Bfs;
-use super::bug1::Bug1;
-use super::bug2::Bug2;
-use super::dfs::Dfs;
-use super::dstar_lite::DStarLite;
-use super::makepath::Makepath;
-use super::Planner;
+use super::bfs::{self, Bfs};
+use super::bug1::{self, Bug1};
+use super::bug2::{self, Bug2};
+use super::dfs::{self, Dfs};
+use super::dstar_lite::{self, DStarLite};
+use super::makepath::{self, Makepath};
+use super::{Description, Planner};
 use tactbench_schemas::{PlannerSpec, PlannerSpecError};
 
-/// A planner's entry in the catalogue: name, what it is, its parameters.
+/// A planner's entry in the catalogue: its description and how to build it.
 pub struct Entry {
-    pub name: &'static str,
-    pub summary: &'static str,
-    /// `(key, allowed values with the default first)`.
-    pub params: &'static [(&'static str, &'static [&'static str])],
+    pub description: &'static Description,
     build: fn(&PlannerSpec) -> Box<dyn Planner>,
 }
 
-/// Every planner tactbench knows.
+/// Every planner tactbench knows: one line per planner file.
 pub const CATALOGUE: &[Entry] = &[
     Entry {
-        name: "bfs",
-        summary: "breadth-first search with full knowledge of the scene (the baseline)",
-        params: &[],
+        description: &bfs::DESCRIPTION,
         build: |_| Box::new(Bfs),
     },
     Entry {
-        name: "makepath",
-        summary: "Hicks & Pettey 1998: line walking plus online DFS over boundary cubes",
-        params: &[
-            ("backtrack", &["nearest", "tree"]),
-            ("choice", &["gradient", "ordered", "random"]),
-            ("candidates", &["known", "maybe"]),
-        ],
+        description: &makepath::DESCRIPTION,
         build: |spec| Box::new(Makepath::from_spec(spec)),
     },
     Entry {
-        name: "bug2",
-        summary: "Lumelsky & Stepanov 1986: line walking plus wall following (2-D only)",
-        params: &[("hand", &["left", "right"])],
+        description: &bug2::DESCRIPTION,
         build: |spec| Box::new(Bug2::from_spec(spec)),
     },
     Entry {
-        name: "bug1",
-        summary: "Lumelsky & Stepanov 1986: circle the whole obstacle, return to its point closest to the goal, leave (2-D only)",
-        params: &[],
+        description: &bug1::DESCRIPTION,
         build: |_| Box::new(Bug1),
     },
     Entry {
-        name: "dfs",
-        summary: "online depth-first search over all free cubes, gradient-ordered (the baseline makepath improves on)",
-        params: &[],
+        description: &dfs::DESCRIPTION,
         build: |_| Box::new(Dfs),
     },
     Entry {
-        name: "dstar-lite",
-        summary: "Koenig & Likhachev 2002: D* Lite with the freespace assumption, replanning as it senses blocked cubes",
-        params: &[],
+        description: &dstar_lite::DESCRIPTION,
         build: |_| Box::new(DStarLite),
     },
 ];
@@ -70,17 +51,18 @@ pub fn planner_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecErro
         spec: text.to_string(),
         reason,
     };
-    let Some(entry) = CATALOGUE.iter().find(|e| e.name == spec.name) else {
-        let names: Vec<&str> = CATALOGUE.iter().map(|e| e.name).collect();
+    let Some(entry) = CATALOGUE.iter().find(|e| e.description.name == spec.name) else {
+        let names: Vec<&str> = CATALOGUE.iter().map(|e| e.description.name).collect();
         return Err(error(format!(
             "unknown planner `{}` (known: {})",
             spec.name,
             names.join(", ")
         )));
     };
+    let description = entry.description;
     for (key, value) in &spec.params {
-        let Some((_, allowed)) = entry.params.iter().find(|(k, _)| k == key) else {
-            let keys: Vec<&str> = entry.params.iter().map(|(k, _)| *k).collect();
+        let Some(param) = description.params.iter().find(|p| p.key == key) else {
+            let keys: Vec<&str> = description.params.iter().map(|p| p.key).collect();
             let known = if keys.is_empty() {
                 "none".to_string()
             } else {
@@ -88,53 +70,37 @@ pub fn planner_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecErro
             };
             return Err(error(format!(
                 "unknown parameter `{key}` for {} (parameters: {known})",
-                entry.name
+                description.name
             )));
         };
-        if !allowed.contains(&value.as_str()) {
+        if !param.values.contains(&value.as_str()) {
             return Err(error(format!(
                 "parameter `{key}` = `{value}` (allowed: {})",
-                allowed.join(", ")
+                param.values.join(", ")
             )));
         }
     }
     Ok((entry.build)(&spec))
 }
 
-/// The value of a parameter, or its default (the first allowed value).
-pub(crate) fn param_or_default<'a>(spec: &'a PlannerSpec, planner: &str, key: &str) -> &'a str {
-    let entry = CATALOGUE
-        .iter()
-        .find(|e| e.name == planner)
-        .expect("registered planner");
-    let default = entry
-        .params
-        .iter()
-        .find(|(k, _)| *k == key)
-        .map(|(_, allowed)| allowed[0])
-        .expect("registered parameter");
-    spec.param(key).unwrap_or(default)
-}
-
 /// The canonical spec: name plus the parameters that differ from their defaults, in
-/// catalogue order.
-pub(crate) fn canonical(planner: &str, values: &[(&str, &str)]) -> String {
-    let entry = CATALOGUE
-        .iter()
-        .find(|e| e.name == planner)
-        .expect("registered planner");
-    let parts: Vec<String> = entry
+/// the description's order.
+pub(crate) fn canonical(description: &Description, values: &[(&str, &str)]) -> String {
+    let parts: Vec<String> = description
         .params
         .iter()
-        .filter_map(|(key, allowed)| {
-            let value = values.iter().find(|(k, _)| k == key).map(|(_, v)| *v)?;
-            (value != allowed[0]).then(|| format!("{key}={value}"))
+        .filter_map(|param| {
+            let value = values
+                .iter()
+                .find(|(k, _)| *k == param.key)
+                .map(|(_, v)| *v)?;
+            (value != param.values[0]).then(|| format!("{}={value}", param.key))
         })
         .collect();
     if parts.is_empty() {
-        planner.to_string()
+        description.name.to_string()
     } else {
-        format!("{planner}:{}", parts.join(","))
+        format!("{}:{}", description.name, parts.join(","))
     }
 }
 

@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use tactbench_schemas::{Generator, SceneSpec, Status};
-use tactbench_worker::planners::{planner_from_spec, Planner};
+use tactbench_worker::planners::{makepath, planner_from_spec, Planner};
 use tactbench_worker::robot::Limits;
 use tactbench_worker::run::{run_spec, JobKey, RunOutput, SceneRun};
 use tactbench_worker::scene::Scene;
@@ -51,11 +51,13 @@ pub fn run_all(spec: &SceneSpec) -> SceneRun {
 pub fn problems(scene: &Scene, run: &RunOutput) -> Vec<String> {
     let r = &run.record;
     let mut out = Vec::new();
+    let planner = planner_from_spec(&r.planner_spec).expect("a registered spec");
+    let description = planner.describe();
     let reachable = r.shortest.is_some();
     match r.status {
         Status::Reached if reachable => {}
         Status::NoPath if !reachable => {}
-        Status::NotApplicable if r.planner.starts_with("bug") && r.dim != 2 => return out,
+        Status::NotApplicable if description.applicable(r.dim as usize).is_err() => return out,
         other => out.push(format!(
             "status {other:?} but bfs says reachable = {reachable} (error: {:?})",
             r.error
@@ -71,7 +73,7 @@ pub fn problems(scene: &Scene, run: &RunOutput) -> Vec<String> {
                 r.moves
             ));
         }
-    } else if r.planner != "bfs" {
+    } else if description.splits_moves {
         out.push("move split missing".into());
     }
     let Some(path) = &run.path else {
@@ -210,7 +212,9 @@ pub fn accounting_problems(
             r.probe_moves
         ));
     }
-    let known = r.planner == "makepath" && !r.planner_spec.contains("candidates=maybe");
+    let spec = tactbench_schemas::PlannerSpec::parse(&r.planner_spec).expect("a spec");
+    let known = r.planner == makepath::DESCRIPTION.name
+        && makepath::DESCRIPTION.param_or_default(&spec, "candidates") == "known";
     if known {
         if let Some(&stray) = cubes
             .iter()
