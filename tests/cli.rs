@@ -384,3 +384,58 @@ fn malformed_or_truncated_scene_files_are_refused() {
     );
     assert_refused(&["plan", "--scene", &edited], "fingerprint = 0");
 }
+
+#[test]
+fn results_group_by_any_column_in_every_format_and_refuse_unknown_columns() {
+    let dir = TempDir::new("results");
+    let sweep = dir.file(
+        "small.toml",
+        "name = \"small\"\nseed = 3\ntrials = 3\nplanners = [\"bfs\", \"makepath\"]\n\
+         [[grid]]\ndim = [2, 3]\ncells = 400\ngenerator = [\"uniform\", \"boxes\"]\ndensity = 0.2\n",
+    );
+    let results = dir.path("results");
+    let run = tactbench(&["run", &sweep, "--results", &results, "--threads", "2"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let results_as = |args: &[&str]| {
+        let mut all = vec!["results", results.as_str()];
+        all.extend(args);
+        let output = tactbench(&all);
+        assert!(output.status.success(), "{}", stderr(&output));
+        stdout(&output)
+    };
+    // 2 planners × 2 dims × 2 generators, 3 trials each.
+    let csv = results_as(&["--by", "planner,dim,generator", "--format", "csv"]);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(
+        lines[0].starts_with("planner,dim,generator,runs,reached_pct"),
+        "{csv}"
+    );
+    assert_eq!(lines.len(), 1 + 8, "{csv}");
+    assert!(
+        lines[1..].iter().all(|l| l.split(',').nth(3) == Some("3")),
+        "{csv}"
+    );
+    let json: Value =
+        serde_json::from_str(&results_as(&["--by", "planner", "--format", "json"])).unwrap();
+    let groups = json.as_array().unwrap();
+    assert_eq!(groups.len(), 2);
+    assert_eq!(groups[0]["planner"], "bfs");
+    assert_eq!(groups[0]["runs"], 12);
+    assert_eq!(groups[0]["correct_pct"], 100.0);
+    let markdown = results_as(&["--by", "dim", "--format", "markdown"]);
+    assert!(
+        markdown.starts_with("| dim | runs |")
+            && markdown
+                .lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("| --- | ---: |"),
+        "{markdown}"
+    );
+    let table = results_as(&[]);
+    assert!(
+        table.starts_with("planner") && table.contains("makepath"),
+        "{table}"
+    );
+    assert_refused(&["results", &results, "--by", "colour"], "--by colour");
+}

@@ -67,6 +67,13 @@ struct ResultsArgs {
     /// Only this sweep.
     #[arg(long)]
     sweep: Option<String>,
+    /// Group by these columns of the runs table, comma-separated (`planner` is the full
+    /// spec; `dim` and `sweep` come from the folders), e.g. planner,dim,generator.
+    #[arg(long, value_delimiter = ',', default_value = "planner,dim")]
+    by: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = summary::Format::Table)]
+    format: summary::Format,
 }
 
 #[derive(Subcommand)]
@@ -94,7 +101,14 @@ fn main() -> ExitCode {
         Command::Status(args) => sweeps::status(&args),
         Command::Cancel(args) => sweeps::cancel(&args),
         Command::Workers(args) => sweeps::workers(&args),
-        Command::Results(args) => summary::print(&args.dir, args.sweep.as_deref()),
+        Command::Results(args) => summary::print_with(
+            &args.dir,
+            args.sweep.as_deref(),
+            &summary::Options {
+                by: args.by.clone(),
+                format: args.format,
+            },
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
 //! `tactbench results DIR`: a summary read back from the runs table's Parquet files.
-//! Per planner spec and dimension: runs, reached %, correct %, median moves, median
-//! moves/shortest (reached runs), within-bound % (sensor-based runs).
+//! Per group (planner spec and dimension unless `--by` says otherwise): runs, reached %,
+//! correct %, median moves, median moves/shortest (reached runs), within-bound %
+//! (sensor-based runs); as a table, Markdown, CSV or JSON (`--format`).
 
 use anyhow::{bail, Context, Result};
 use arrow_array::{Array, BooleanArray, RecordBatch, StringArray, UInt64Array};
@@ -96,7 +97,7 @@ fn median_f64(values: &mut [f64]) -> Option<f64> {
     })
 }
 
-/// The columns the summary reads.
+/// The columns the summary reads besides those it groups by.
 const COLUMNS: [&str; 6] = [
     "planner_spec",
     "status",
@@ -106,90 +107,313 @@ const COLUMNS: [&str; 6] = [
     "within_bound",
 ];
 
-/// Reads the runs table below `results` and prints the summary.
-pub fn print(results: &Path, sweep: Option<&str>) -> Result<()> {
-    let mut by_dim: BTreeMap<u32, BTreeMap<String, Group>> = BTreeMap::new();
-    let files = run_files(results, sweep)?;
-    for (dim, path) in &files {
-        let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
-            .with_context(|| format!("{} is not a readable Parquet file", path.display()))?;
-        let only = ProjectionMask::columns(builder.parquet_schema(), COLUMNS);
-        let reader = builder.with_projection(only).build()?;
-        let groups = by_dim.entry(*dim).or_default();
-        for batch in reader {
-            let batch = batch?;
-            let spec = column::<StringArray>(&batch, "planner_spec")?;
-            let status = column::<StringArray>(&batch, "status")?;
-            let correct = column::<BooleanArray>(&batch, "correct")?;
-            let moves = column::<UInt64Array>(&batch, "moves")?;
-            let shortest = column::<UInt64Array>(&batch, "shortest")?;
-            let within = column::<BooleanArray>(&batch, "within_bound")?;
-            for i in 0..batch.num_rows() {
-                if status.value(i) == "not_applicable" {
-                    continue;
-                }
-                let spec = spec.value(i);
-                if !groups.contains_key(spec) {
-                    groups.insert(spec.to_string(), Group::default());
-                }
-                let g = groups.get_mut(spec).expect("inserted");
-                g.runs += 1;
-                g.correct += u64::from(correct.is_valid(i) && correct.value(i));
-                if status.value(i) == "reached" {
-                    g.reached += 1;
-                    g.moves.push(moves.value(i));
-                    if shortest.is_valid(i) && shortest.value(i) > 0 {
-                        g.ratios
-                            .push(moves.value(i) as f64 / shortest.value(i) as f64);
-                    }
-                }
-                if within.is_valid(i) {
-                    g.bound_known += 1;
-                    g.within += u64::from(within.value(i));
-                }
-            }
+/// How `tactbench results` prints.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned columns for a terminal.
+    #[default]
+    Table,
+    /// A GitHub-flavoured Markdown table.
+    Markdown,
+    /// Comma-separated values with a header line.
+    Csv,
+    /// One JSON array of objects.
+    Json,
+}
+
+/// What to group by and how to print.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Runs-table columns to group by; `planner` means `planner_spec`, `dim` and `sweep`
+    /// come from the folder names.
+    pub by: Vec<String>,
+    pub format: Format,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            by: vec!["planner".into(), "dim".into()],
+            format: Format::Table,
         }
     }
-    let groups: BTreeMap<(String, u32), Group> = by_dim
-        .into_iter()
-        .flat_map(|(dim, specs)| specs.into_iter().map(move |(spec, g)| ((spec, dim), g)))
-        .collect();
+}
+
+/// The column a `--by` name reads (`planner` is the full spec).
+fn by_column(name: &str) -> &str {
+    match name {
+        "planner" => "planner_spec",
+        other => other,
+    }
+}
+
+/// A cell of a grouping column as text (`-` when null).
+fn cell(column: &dyn Array, row: usize) -> Result<String> {
+    use arrow_array::{Float64Array, UInt32Array};
+    if column.is_null(row) {
+        return Ok("-".into());
+    }
+    let any = column.as_any();
+    if let Some(a) = any.downcast_ref::<StringArray>() {
+        return Ok(a.value(row).to_string());
+    }
+    if let Some(a) = any.downcast_ref::<UInt64Array>() {
+        return Ok(a.value(row).to_string());
+    }
+    if let Some(a) = any.downcast_ref::<UInt32Array>() {
+        return Ok(a.value(row).to_string());
+    }
+    if let Some(a) = any.downcast_ref::<Float64Array>() {
+        return Ok(a.value(row).to_string());
+    }
+    if let Some(a) = any.downcast_ref::<BooleanArray>() {
+        return Ok(a.value(row).to_string());
+    }
+    bail!("cannot group by a column of type {}", column.data_type())
+}
+
+/// The sweep of a runs file, from its `sweep=` folder.
+fn sweep_of(path: &Path) -> String {
+    path.parent()
+        .and_then(Path::parent)
+        .and_then(Path::file_name)
+        .map(|n| n.to_string_lossy().trim_start_matches("sweep=").to_string())
+        .unwrap_or_default()
+}
+
+/// Reads the runs table below `results` and prints the summary per planner and dim.
+pub fn print(results: &Path, sweep: Option<&str>) -> Result<()> {
+    print_with(results, sweep, &Options::default())
+}
+
+/// Reads the runs table below `results` and prints the summary grouped and formatted as
+/// `options` say.
+pub fn print_with(results: &Path, sweep: Option<&str>, options: &Options) -> Result<()> {
+    let files = run_files(results, sweep)?;
+    let groups = read_groups(&files, &options.by)?;
     if groups.is_empty() {
         bail!("no runs found below {}", results.display());
     }
-    println!(
-        "{:<40} {:>3} {:>7} {:>9} {:>9} {:>12} {:>14} {:>12}",
-        "planner",
-        "dim",
-        "runs",
-        "reached%",
-        "correct%",
-        "median moves",
-        "moves/shortest",
-        "within bound%"
-    );
-    let pct = |a: u64, b: u64| {
-        if b == 0 {
-            "-".to_string()
-        } else {
-            format!("{:.1}", 100.0 * a as f64 / b as f64)
-        }
-    };
-    let opt =
-        |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |x| format!("{x:.digits$}"));
-    for ((spec, dim), mut g) in groups {
-        println!(
-            "{:<40} {:>3} {:>7} {:>9} {:>9} {:>12} {:>14} {:>12}",
-            spec,
-            dim,
-            g.runs,
-            pct(g.reached, g.runs),
-            pct(g.correct, g.runs),
-            opt(median_u64(&mut g.moves), 1),
-            opt(median_f64(&mut g.ratios), 3),
-            pct(g.within, g.bound_known)
-        );
+    let rows: Vec<(Vec<String>, Vec<Option<f64>>)> = groups
+        .into_iter()
+        .map(|(key, mut g)| (key, metrics(&mut g)))
+        .collect();
+    let text = render(options, &rows);
+    print!("{text}");
+    if options.format == Format::Table {
+        println!("({} files)", files.len());
     }
-    println!("({} files)", files.len());
     Ok(())
+}
+
+fn read_groups(files: &[(u32, PathBuf)], by: &[String]) -> Result<BTreeMap<Vec<String>, Group>> {
+    let mut groups: BTreeMap<Vec<String>, Group> = BTreeMap::new();
+    let read: Vec<&str> = by
+        .iter()
+        .map(|b| by_column(b))
+        .filter(|c| *c != "dim" && *c != "sweep")
+        .chain(COLUMNS)
+        .collect();
+    for (dim, path) in files {
+        let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
+            .with_context(|| format!("{} is not a readable Parquet file", path.display()))?;
+        for name in &read {
+            if builder.schema().column_with_name(name).is_none() {
+                bail!(
+                    "--by {name}: the runs table has no such column ({})",
+                    path.display()
+                );
+            }
+        }
+        let only = ProjectionMask::columns(builder.parquet_schema(), read.iter().copied());
+        let reader = builder.with_projection(only).build()?;
+        let sweep = sweep_of(path);
+        for batch in reader {
+            add_batch(&mut groups, &batch?, by, *dim, &sweep)?;
+        }
+    }
+    Ok(groups)
+}
+
+fn add_batch(
+    groups: &mut BTreeMap<Vec<String>, Group>,
+    batch: &RecordBatch,
+    by: &[String],
+    dim: u32,
+    sweep: &str,
+) -> Result<()> {
+    let status = column::<StringArray>(batch, "status")?;
+    let correct = column::<BooleanArray>(batch, "correct")?;
+    let moves = column::<UInt64Array>(batch, "moves")?;
+    let shortest = column::<UInt64Array>(batch, "shortest")?;
+    let within = column::<BooleanArray>(batch, "within_bound")?;
+    for i in 0..batch.num_rows() {
+        if status.value(i) == "not_applicable" {
+            continue;
+        }
+        let key = by
+            .iter()
+            .map(|b| match by_column(b) {
+                "dim" => Ok(dim.to_string()),
+                "sweep" => Ok(sweep.to_string()),
+                name => cell(batch.column_by_name(name).context("projected")?.as_ref(), i),
+            })
+            .collect::<Result<Vec<String>>>()?;
+        let g = groups.entry(key).or_default();
+        g.runs += 1;
+        g.correct += u64::from(correct.is_valid(i) && correct.value(i));
+        if status.value(i) == "reached" {
+            g.reached += 1;
+            g.moves.push(moves.value(i));
+            if shortest.is_valid(i) && shortest.value(i) > 0 {
+                g.ratios
+                    .push(moves.value(i) as f64 / shortest.value(i) as f64);
+            }
+        }
+        if within.is_valid(i) {
+            g.bound_known += 1;
+            g.within += u64::from(within.value(i));
+        }
+    }
+    Ok(())
+}
+
+/// The metric columns: their names in machine formats, in tables, and decimals.
+const METRICS: [(&str, &str, usize); 6] = [
+    ("runs", "runs", 0),
+    ("reached_pct", "reached%", 1),
+    ("correct_pct", "correct%", 1),
+    ("median_moves", "median moves", 1),
+    ("median_moves_per_shortest", "moves/shortest", 3),
+    ("within_bound_pct", "within bound%", 1),
+];
+
+fn metrics(g: &mut Group) -> Vec<Option<f64>> {
+    let pct = |a: u64, b: u64| (b > 0).then(|| 100.0 * a as f64 / b as f64);
+    vec![
+        Some(g.runs as f64),
+        pct(g.reached, g.runs),
+        pct(g.correct, g.runs),
+        median_u64(&mut g.moves),
+        median_f64(&mut g.ratios),
+        pct(g.within, g.bound_known),
+    ]
+}
+
+fn render(options: &Options, rows: &[(Vec<String>, Vec<Option<f64>>)]) -> String {
+    let number =
+        |v: &Option<f64>, digits: usize| v.map_or("-".to_string(), |x| format!("{x:.digits$}"));
+    let header: Vec<String> = options
+        .by
+        .iter()
+        .cloned()
+        .chain(METRICS.iter().map(|(_, title, _)| title.to_string()))
+        .collect();
+    let cells = |(key, values): &(Vec<String>, Vec<Option<f64>>)| -> Vec<String> {
+        key.iter()
+            .cloned()
+            .chain(
+                values
+                    .iter()
+                    .zip(METRICS)
+                    .map(|(v, (_, _, d))| number(v, d)),
+            )
+            .collect()
+    };
+    match options.format {
+        Format::Table => {
+            let all: Vec<Vec<String>> = std::iter::once(header)
+                .chain(rows.iter().map(cells))
+                .collect();
+            let widths: Vec<usize> = (0..all[0].len())
+                .map(|c| all.iter().map(|r| r[c].len()).max().unwrap_or(0))
+                .collect();
+            let keys = options.by.len();
+            all.iter()
+                .map(|r| {
+                    let line: Vec<String> = r
+                        .iter()
+                        .zip(&widths)
+                        .enumerate()
+                        .map(|(c, (text, &w))| {
+                            if c < keys {
+                                format!("{text:<w$}")
+                            } else {
+                                format!("{text:>w$}")
+                            }
+                        })
+                        .collect();
+                    line.join("  ").trim_end().to_string() + "\n"
+                })
+                .collect()
+        }
+        Format::Markdown => {
+            let line = |r: &[String]| format!("| {} |\n", r.join(" | "));
+            let keys = options.by.len();
+            let rule: Vec<String> = (0..header.len())
+                .map(|c| {
+                    if c < keys {
+                        "---".to_string()
+                    } else {
+                        "---:".to_string()
+                    }
+                })
+                .collect();
+            let mut out = line(&header) + &line(&rule);
+            for row in rows {
+                out += &line(&cells(row));
+            }
+            out
+        }
+        Format::Csv => {
+            let quote = |t: &String| {
+                if t.contains([',', '"', '\n']) {
+                    format!("\"{}\"", t.replace('"', "\"\""))
+                } else {
+                    t.clone()
+                }
+            };
+            let names: Vec<String> = options
+                .by
+                .iter()
+                .cloned()
+                .chain(METRICS.iter().map(|(name, _, _)| name.to_string()))
+                .collect();
+            let mut out = names.iter().map(quote).collect::<Vec<_>>().join(",") + "\n";
+            for (key, values) in rows {
+                let fields: Vec<String> = key
+                    .iter()
+                    .map(quote)
+                    .chain(
+                        values
+                            .iter()
+                            .map(|v| v.map_or(String::new(), |x| x.to_string())),
+                    )
+                    .collect();
+                out += &(fields.join(",") + "\n");
+            }
+            out
+        }
+        Format::Json => {
+            let objects: Vec<serde_json::Value> = rows
+                .iter()
+                .map(|(key, values)| {
+                    let mut object = serde_json::Map::new();
+                    for (name, value) in options.by.iter().zip(key) {
+                        object.insert(name.clone(), value.clone().into());
+                    }
+                    for ((name, _, digits), value) in METRICS.iter().zip(values) {
+                        let value = match value {
+                            None => serde_json::Value::Null,
+                            Some(count) if *digits == 0 => (*count as u64).into(),
+                            Some(x) => (*x).into(),
+                        };
+                        object.insert(name.to_string(), value);
+                    }
+                    serde_json::Value::Object(object)
+                })
+                .collect();
+            serde_json::to_string_pretty(&objects).expect("json") + "\n"
+        }
+    }
 }
