@@ -1,0 +1,67 @@
+"""Loading and plotting helpers for tactbench results, shared by the notebooks here.
+
+`load(results, sweep)` reads the runs and scenes tables of one sweep (Parquet datasets
+partitioned by `sweep=` and `dim=` folders) into pandas DataFrames, with `dim` as an
+integer column and a few derived columns on the runs: `ratio` (moves / shortest, reached
+runs only) and `ns_per_move`.
+"""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: figures are written to files
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+import pyarrow.dataset as ds  # noqa: E402
+
+
+def table(results, name, sweep):
+    """One table of one sweep as a DataFrame (`dim` an int, `sweep` a str)."""
+    folder = Path(results) / name
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder} does not exist: is {results} a tactbench results folder?")
+    dataset = ds.dataset(folder, format="parquet", partitioning="hive")
+    frame = dataset.to_table(filter=ds.field("sweep") == sweep).to_pandas()
+    if frame.empty:
+        raise ValueError(f"no rows of sweep {sweep!r} in {folder}")
+    frame["dim"] = frame["dim"].astype(int)
+    frame["sweep"] = frame["sweep"].astype(str)
+    return frame
+
+
+def load(results, sweep):
+    """The runs and scenes of one sweep, with `ratio` and `ns_per_move` on the runs."""
+    runs = table(results, "runs", sweep)
+    scenes = table(results, "scenes", sweep)
+    runs = runs[runs["status"] != "not_applicable"].copy()
+    reached = (runs["status"] == "reached") & (runs["shortest"] > 0)
+    runs["ratio"] = (runs["moves"] / runs["shortest"]).where(reached)
+    runs["ns_per_move"] = (runs["wall_ns"] / runs["moves"]).where(runs["moves"] > 0)
+    return runs, scenes
+
+
+def tactile(runs):
+    """The runs of sensor-based planners (those the 2S + d bound is about)."""
+    return runs[runs["within_bound"].notna() | (runs["planner"] != "bfs")]
+
+
+def save(fig, figures, name):
+    """Writes a figure as PNG into `figures` and closes it; returns the path."""
+    Path(figures).mkdir(parents=True, exist_ok=True)
+    path = Path(figures) / f"{name}.png"
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+# The figures the dimensions notebook writes (the CI test checks every one).
+FIGURES = [
+    "ratio_distribution",
+    "moves_vs_bound",
+    "surface_vs_dim",
+    "move_split",
+    "sensed_and_memory",
+    "reached_by_generator",
+    "time_per_move",
+]
