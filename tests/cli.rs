@@ -439,3 +439,92 @@ fn results_group_by_any_column_in_every_format_and_refuse_unknown_columns() {
     );
     assert_refused(&["results", &results, "--by", "colour"], "--by colour");
 }
+
+/// Width and height of a PNG, from its IHDR chunk.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");
+    let word = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    (word(16), word(20))
+}
+
+#[test]
+fn render_draws_one_path_per_planner_with_a_segment_per_move_in_svg_and_png_the_same_every_time() {
+    let dir = TempDir::new("render");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/img/trap.json");
+    let planners = ["makepath", "bug2", "dstar-lite"];
+    let mut args = vec!["render", "--scene", scene];
+    for p in planners {
+        args.extend(["--planner", p]);
+    }
+    let draw = |out: &str| {
+        let mut all = args.clone();
+        all.extend(["--out", out]);
+        let output = tactbench(&all);
+        assert!(output.status.success(), "{}", stderr(&output));
+        std::fs::read(out).unwrap()
+    };
+    let svg_path = dir.path("trap.svg");
+    let svg = String::from_utf8(draw(&svg_path)).unwrap();
+    assert_eq!(
+        draw(&svg_path),
+        svg.as_bytes(),
+        "the same run renders to the same bytes"
+    );
+    let tree = resvg::usvg::Tree::from_str(&svg, &resvg::usvg::Options::default())
+        .expect("the SVG parses");
+    // Moves per planner, from `plan --json` on the same scene.
+    let mut plan = vec!["plan", "--scene", scene, "--json"];
+    for p in planners {
+        plan.extend(["--planner", p]);
+    }
+    for run in json_lines(&tactbench(&plan)) {
+        let spec = run["planner_spec"].as_str().unwrap();
+        let group = format!(r#"<g class="path" data-planner="{spec}">"#);
+        let start = svg
+            .find(&group)
+            .unwrap_or_else(|| panic!("no path of {spec}"));
+        let body = &svg[start..start + svg[start..].find("</g>").unwrap()];
+        assert_eq!(
+            body.matches(r#"class="move "#).count() as u64,
+            run["moves"].as_u64().unwrap(),
+            "{spec}"
+        );
+    }
+    assert_eq!(svg.matches(r#"<g class="path""#).count(), planners.len());
+    let png_path = dir.path("trap.png");
+    let png = draw(&png_path);
+    assert_eq!(
+        draw(&png_path),
+        png,
+        "the same run renders to the same PNG bytes"
+    );
+    let size = tree.size().to_int_size();
+    assert_eq!(png_size(&png), (size.width(), size.height()));
+    // n = 3 is drawn as slices; a bad --axes or file name is refused.
+    let slices = dir.path("cube.svg");
+    let cube = tactbench(&[
+        "render",
+        "--dim",
+        "3",
+        "--side",
+        "6",
+        "--generator",
+        "uniform",
+        "--density",
+        "0.2",
+        "--out",
+        &slices,
+    ]);
+    assert!(cube.status.success(), "{}", stderr(&cube));
+    assert!(std::fs::read_to_string(&slices)
+        .unwrap()
+        .contains("slice ["));
+    assert_refused(
+        &["render", "--dim", "3", "--axes", "0,0", "--out", &slices],
+        "axes",
+    );
+    assert_refused(
+        &["render", "--dim", "2", "--out", &dir.path("x.gif")],
+        ".svg or .png",
+    );
+}

@@ -6,6 +6,7 @@
 //! exit status 1; command-line syntax errors exit with status 2.
 
 mod commands;
+mod render;
 mod scene_args;
 mod summary;
 mod sweeps;
@@ -42,6 +43,8 @@ enum Command {
     Scene(SceneCommand),
     /// List the planners, their parameters and defaults.
     Planners,
+    /// Draw planner runs on one scene as SVG or PNG (2-D whole, n ≥ 3 as slices).
+    Render(render::RenderArgs),
     /// Run a sweep here: coordinator and worker in this process on one Zenoh session,
     /// with a progress bar, Parquet results and a summary.
     Run(sweeps::RunArgs),
@@ -89,6 +92,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => commands::plan(&args),
         Command::Scene(SceneCommand::Export(args)) => commands::export(&args),
         Command::Planners => commands::list_planners(),
+        Command::Render(args) => render::render(&args),
         Command::Run(args) => sweeps::run(&args).and_then(|completed| {
             if completed {
                 Ok(())

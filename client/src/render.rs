@@ -1,0 +1,420 @@
+//! `tactbench render`: a picture of planner runs on one scene, as SVG, or PNG rendered
+//! from the same SVG by resvg (pure Rust; text needs a system font, else it is left out).
+//!
+//! A 2-D scene is drawn whole. Blocked cubes are dark, boundary cubes tinted, and the
+//! digitised line from start to goal is shaded. Start and goal are marked, and each
+//! planner's path is one group with one element per move, coloured by kind: line, search
+//! (into a new cube) or backtrack. The paths are offset a little from each other so
+//! that they stay apart where they overlap. A legend gives each planner's counts.
+//!
+//! A scene of n ≥ 3 dimensions is drawn as slices through the paths: 2-D panels along
+//! `--axes A,B` (default 0,1), one per combination of the other coordinates that a path
+//! visits, at most 12 (those with most path cubes; a note says when some are left out).
+//! This was chosen over isometric voxels because slices show every cube without hiding
+//! any behind others, in any dimension. A move that leaves its panel's slice is drawn as
+//! a dot on the cube it leaves. Big scenes get smaller cells. Above 160 cubes a side the
+//! picture is cropped to the region of the paths, with a note. The same run always gives
+//! the same bytes.
+
+use crate::scene_args::SceneArgs;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::collections::{BTreeMap, HashSet};
+use std::fmt::Write as _;
+use tactbench_worker::frame::Frame;
+use tactbench_worker::line::line_cubes;
+use tactbench_worker::planners::{planner_from_spec, Planner};
+use tactbench_worker::robot::Limits;
+use tactbench_worker::run::{run_scene, JobKey, RunOutput};
+use tactbench_worker::scene::Scene;
+use tactbench_worker::stats::boundary_cubes;
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Planner to draw, e.g. makepath:backtrack=tree (repeatable) [default: makepath, and
+    /// bug2 when dim is 2].
+    #[arg(long = "planner", value_name = "SPEC")]
+    pub planners: Vec<String>,
+    /// Output file: .svg or .png.
+    #[arg(long)]
+    pub out: String,
+    /// For n ≥ 3: the two axes of each slice, e.g. 0,1.
+    #[arg(long, value_delimiter = ',', default_value = "0,1")]
+    pub axes: Vec<usize>,
+}
+
+/// Colours of the move kinds: line, search, backtrack.
+const KINDS: [(&str, &str); 3] = [
+    ("line", "#1f77b4"),
+    ("search", "#2ca02c"),
+    ("backtrack", "#d62728"),
+];
+const MAX_PANELS: usize = 12;
+const CROP_ABOVE: i64 = 160;
+
+/// `tactbench render`.
+pub fn render(args: &RenderArgs) -> Result<()> {
+    let built = args.scene.build()?;
+    let scene = &built.scene;
+    let dim = scene.dim();
+    let axes = check_axes(&args.axes, dim)?;
+    let specs: Vec<String> = if args.planners.is_empty() {
+        let mut d = vec!["makepath".to_string()];
+        if dim == 2 {
+            d.push("bug2".into());
+        }
+        d
+    } else {
+        args.planners.clone()
+    };
+    let planners: Vec<Box<dyn Planner>> = specs
+        .iter()
+        .map(|s| planner_from_spec(s).map_err(anyhow::Error::msg))
+        .collect::<Result<_>>()?;
+    let run = run_scene(
+        scene,
+        built.columns,
+        built.gen_ns,
+        &planners,
+        Limits::default(),
+        true,
+        &JobKey::default(),
+    );
+    let svg = picture(scene, &run.runs, axes);
+    let bytes = match args.out.rsplit_once('.').map(|(_, e)| e) {
+        Some("svg") => svg.into_bytes(),
+        Some("png") => png(&svg)?,
+        _ => bail!("out = {}: the file name must end in .svg or .png", args.out),
+    };
+    std::fs::write(&args.out, bytes).with_context(|| format!("cannot write {}", args.out))?;
+    eprintln!("wrote {}", args.out);
+    Ok(())
+}
+
+fn check_axes(axes: &[usize], dim: usize) -> Result<(usize, usize)> {
+    match axes {
+        [a, b] if a != b && *a < dim && *b < dim => Ok((*a, *b)),
+        _ => {
+            bail!("axes = {axes:?}: two different axes below the dimension {dim}, e.g. --axes 0,1")
+        }
+    }
+}
+
+/// The PNG of an SVG (its own size), rendered by resvg.
+pub fn png(svg: &str) -> Result<Vec<u8>> {
+    let mut options = resvg::usvg::Options::default();
+    options.fontdb_mut().load_system_fonts();
+    let tree = resvg::usvg::Tree::from_str(svg, &options).context("the SVG does not parse")?;
+    let size = tree.size().to_int_size();
+    let mut pixmap =
+        resvg::tiny_skia::Pixmap::new(size.width(), size.height()).context("an empty picture")?;
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::default(),
+        &mut pixmap.as_mut(),
+    );
+    pixmap.encode_png().context("cannot encode the PNG")
+}
+
+/// One move of a path: from, to (frame indices) and its kind (index into [`KINDS`]).
+struct Move {
+    from: usize,
+    to: usize,
+    kind: usize,
+}
+
+fn moves_of(frame: &Frame, run: &RunOutput) -> Vec<Move> {
+    let (Some(path), Some(line_steps)) = (&run.path, &run.line_steps) else {
+        return Vec::new();
+    };
+    let cubes: Vec<usize> = path.iter().filter_map(|c| frame.index(c)).collect();
+    let mut entered = HashSet::from([cubes[0]]);
+    cubes
+        .windows(2)
+        .zip(line_steps)
+        .map(|(pair, &line)| {
+            let first = entered.insert(pair[1]);
+            let kind = if line {
+                0
+            } else if first {
+                1
+            } else {
+                2
+            };
+            Move {
+                from: pair[0],
+                to: pair[1],
+                kind,
+            }
+        })
+        .collect()
+}
+
+/// A 2-D panel: the coordinates of the other axes it shows (empty in 2-D).
+type Slice = Vec<i64>;
+
+fn slice_of(frame: &Frame, cube: usize, (a, b): (usize, usize)) -> Slice {
+    (0..frame.dim())
+        .filter(|&x| x != a && x != b)
+        .map(|x| frame.coord(cube, x))
+        .collect()
+}
+
+/// The picture as SVG text.
+fn picture(scene: &Scene, runs: &[RunOutput], axes: (usize, usize)) -> String {
+    let frame = scene.frame();
+    let moves: Vec<Vec<Move>> = runs.iter().map(|r| moves_of(frame, r)).collect();
+    // Panels: slices the paths visit, most visited first (2-D: the one whole plane).
+    let mut visits: BTreeMap<Slice, usize> = BTreeMap::new();
+    for m in moves.iter().flatten() {
+        *visits.entry(slice_of(frame, m.from, axes)).or_default() += 1;
+    }
+    visits
+        .entry(slice_of(frame, scene.start(), axes))
+        .or_default();
+    let mut panels: Vec<(Slice, usize)> = visits.into_iter().collect();
+    panels.sort_by(|x, y| y.1.cmp(&x.1).then(x.0.cmp(&y.0)));
+    let left_out = panels.len().saturating_sub(MAX_PANELS);
+    panels.truncate(MAX_PANELS);
+    panels.sort();
+    // The region drawn: the whole padded frame, or the paths' box when it is too big.
+    let side = |axis: usize| i64::from(frame.sides()[axis]);
+    let mut region = [(-1, side(axes.0)), (-1, side(axes.1))];
+    let cropped = side(axes.0) + 2 > CROP_ABOVE || side(axes.1) + 2 > CROP_ABOVE;
+    if cropped {
+        let cubes = moves
+            .iter()
+            .flatten()
+            .flat_map(|m| [m.from, m.to])
+            .chain([scene.start(), scene.goal()]);
+        let mut low = [i64::MAX; 2];
+        let mut high = [i64::MIN; 2];
+        for c in cubes {
+            for (k, axis) in [axes.0, axes.1].into_iter().enumerate() {
+                low[k] = low[k].min(frame.coord(c, axis));
+                high[k] = high[k].max(frame.coord(c, axis));
+            }
+        }
+        for k in 0..2 {
+            region[k] = (
+                (low[k] - 3).max(-1),
+                (high[k] + 3).min(side([axes.0, axes.1][k])),
+            );
+        }
+    }
+    let (w, h) = (region[0].1 - region[0].0 + 1, region[1].1 - region[1].0 + 1);
+    let cell = (720 / w.max(h)).clamp(2, 28);
+    let columns = (panels.len() as i64).min(3);
+    let rows = (panels.len() as i64 + columns - 1) / columns;
+    let (panel_w, panel_h) = (w * cell + 20, h * cell + 40);
+    let legend_h = 24 + 18 * runs.len() as i64 + if cropped || left_out > 0 { 18 } else { 0 };
+    let (width, height) = (columns * panel_w + 20, rows * panel_h + legend_h + 10);
+    let mut svg = String::new();
+    let _ = write!(
+        svg,
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="DejaVu Sans, sans-serif" font-size="12"><rect width="{width}" height="{height}" fill="white"/>"##
+    );
+    let boundary = boundary_cubes(scene).edge_or_face;
+    let line: HashSet<usize> = line_cubes(frame, scene.start(), scene.goal())
+        .0
+        .into_iter()
+        .collect();
+    for (p, (slice, _)) in panels.iter().enumerate() {
+        let origin = (
+            10 + (p as i64 % columns) * panel_w,
+            10 + (p as i64 / columns) * panel_h,
+        );
+        let place = Placement {
+            origin,
+            cell,
+            region,
+            h,
+            axes,
+        };
+        if !slice.is_empty() {
+            let _ = write!(
+                svg,
+                r#"<text x="{}" y="{}">slice {slice:?}</text>"#,
+                origin.0,
+                origin.1 + 12
+            );
+        }
+        draw_cells(&mut svg, scene, &boundary, &line, slice, &place);
+        for (planner, (run, moves)) in runs.iter().zip(&moves).enumerate() {
+            draw_path(
+                &mut svg,
+                frame,
+                &run.record.planner_spec,
+                moves,
+                slice,
+                &place,
+                planner,
+                runs.len(),
+            );
+        }
+    }
+    draw_legend(&mut svg, runs, rows * panel_h + 10, cropped, left_out);
+    svg.push_str("</svg>\n");
+    svg
+}
+
+/// Where a panel's cubes go on the page.
+struct Placement {
+    origin: (i64, i64),
+    cell: i64,
+    region: [(i64, i64); 2],
+    h: i64,
+    axes: (usize, usize),
+}
+
+impl Placement {
+    /// The top-left pixel of a cube's square, or `None` outside the region.
+    fn at(&self, frame: &Frame, cube: usize) -> Option<(i64, i64)> {
+        let (x, y) = (
+            frame.coord(cube, self.axes.0),
+            frame.coord(cube, self.axes.1),
+        );
+        let inside = |v: i64, (lo, hi): (i64, i64)| v >= lo && v <= hi;
+        (inside(x, self.region[0]) && inside(y, self.region[1])).then(|| {
+            let px = self.origin.0 + (x - self.region[0].0) * self.cell;
+            let py = self.origin.1 + 20 + (self.h - 1 - (y - self.region[1].0)) * self.cell;
+            (px, py)
+        })
+    }
+}
+
+fn draw_cells(
+    svg: &mut String,
+    scene: &Scene,
+    boundary: &tactbench_worker::bitset::BitSet,
+    line: &HashSet<usize>,
+    slice: &Slice,
+    place: &Placement,
+) {
+    let frame = scene.frame();
+    let c = place.cell;
+    for cube in 0..frame.len() {
+        if slice_of(frame, cube, place.axes) != *slice {
+            continue;
+        }
+        let Some((x, y)) = place.at(frame, cube) else {
+            continue;
+        };
+        let fill = if scene.is_blocked(cube) {
+            "#333333"
+        } else if cube == scene.start() {
+            "#ffbf00"
+        } else if cube == scene.goal() {
+            "#9467bd"
+        } else if line.contains(&cube) {
+            "#dfe8f5"
+        } else if boundary.get(cube) {
+            "#f6e3c4"
+        } else if frame.in_box(cube) {
+            "#ffffff"
+        } else {
+            "#f2f2f2"
+        };
+        let _ = write!(
+            svg,
+            r##"<rect x="{x}" y="{y}" width="{c}" height="{c}" fill="{fill}" stroke="#dddddd" stroke-width="0.5"/>"##
+        );
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn draw_path(
+    svg: &mut String,
+    frame: &Frame,
+    spec: &str,
+    moves: &[Move],
+    slice: &Slice,
+    place: &Placement,
+    planner: usize,
+    planners: usize,
+) {
+    let c = place.cell as f64;
+    let shift = (planner as f64 + 1.0) / (planners as f64 + 1.0) * c;
+    let _ = write!(svg, r#"<g class="path" data-planner="{spec}">"#);
+    for m in moves {
+        if slice_of(frame, m.from, place.axes) != *slice {
+            continue;
+        }
+        let colour = KINDS[m.kind].1;
+        let Some((x1, y1)) = place.at(frame, m.from) else {
+            continue;
+        };
+        let (x1, y1) = (x1 as f64 + shift, y1 as f64 + shift);
+        match place
+            .at(frame, m.to)
+            .filter(|_| slice_of(frame, m.to, place.axes) == *slice)
+        {
+            Some((x2, y2)) => {
+                let (x2, y2) = (x2 as f64 + shift, y2 as f64 + shift);
+                let _ = write!(
+                    svg,
+                    r#"<line class="move {}" x1="{x1:.1}" y1="{y1:.1}" x2="{x2:.1}" y2="{y2:.1}" stroke="{colour}" stroke-width="{:.1}" stroke-linecap="round"/>"#,
+                    KINDS[m.kind].0,
+                    (c / 6.0).max(1.0)
+                );
+            }
+            None => {
+                let _ = write!(
+                    svg,
+                    r#"<circle class="move {} leaves" cx="{x1:.1}" cy="{y1:.1}" r="{:.1}" fill="{colour}"/>"#,
+                    KINDS[m.kind].0,
+                    (c / 5.0).max(1.0)
+                );
+            }
+        }
+    }
+    svg.push_str("</g>");
+}
+
+fn draw_legend(svg: &mut String, runs: &[RunOutput], top: i64, cropped: bool, left_out: usize) {
+    let mut y = top + 14;
+    let mut x = 10;
+    for (name, colour) in KINDS {
+        let _ = write!(
+            svg,
+            r#"<rect x="{x}" y="{}" width="12" height="12" fill="{colour}"/><text x="{}" y="{y}">{name}</text>"#,
+            y - 10,
+            x + 16
+        );
+        x += 100;
+    }
+    for (i, run) in runs.iter().enumerate() {
+        y += 18;
+        let r = &run.record;
+        let split = match (r.line_moves, r.search_moves, r.backtrack_moves) {
+            (Some(l), Some(s), Some(b)) => format!(" (line {l}, search {s}, backtrack {b})"),
+            _ => String::new(),
+        };
+        let _ = write!(
+            svg,
+            r#"<text x="10" y="{y}">path {}: {}: {}, {} moves{split}; 2S + d = {}</text>"#,
+            i + 1,
+            r.planner_spec,
+            r.status.as_str(),
+            r.moves,
+            r.bound
+        );
+    }
+    let mut notes = Vec::new();
+    if cropped {
+        notes.push("cropped to the region of the paths".to_string());
+    }
+    if left_out > 0 {
+        notes.push(format!("{left_out} more slices not shown"));
+    }
+    if !notes.is_empty() {
+        let _ = write!(
+            svg,
+            r#"<text x="10" y="{}" font-style="italic">{}</text>"#,
+            y + 18,
+            notes.join("; ")
+        );
+    }
+}
