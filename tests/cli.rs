@@ -500,6 +500,15 @@ fn render_draws_one_path_per_planner_with_a_segment_per_move_in_svg_and_png_the_
     );
     let size = tree.size().to_int_size();
     assert_eq!(png_size(&png), (size.width(), size.height()));
+    let decoded = resvg::tiny_skia::Pixmap::decode_png(&png).expect("the PNG decodes");
+    assert_eq!(
+        (decoded.width(), decoded.height()),
+        (size.width(), size.height())
+    );
+    assert!(
+        decoded.pixels().iter().any(|p| p.red() < 100),
+        "something dark is drawn"
+    );
     // n = 3 is drawn as slices; a bad --axes or file name is refused.
     let slices = dir.path("cube.svg");
     let cube = tactbench(&[
