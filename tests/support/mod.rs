@@ -428,6 +428,40 @@ pub fn read_columns(
     rows
 }
 
+/// The `WorkRequest` of a one-thread test worker on host `h`.
+fn work_request(worker: &str) -> Vec<u8> {
+    use tactbench_schemas::messages::{encode, WorkRequest, PROTOCOL_VERSION};
+    encode(&WorkRequest {
+        v: PROTOCOL_VERSION,
+        worker: worker.into(),
+        host: "h".into(),
+        threads: 1,
+    })
+}
+
+/// The text of sweep `e2e` as the coordinator serves it, and the sweep parsed.
+async fn e2e_sweep(
+    peer: &tactbench_bus::Peer,
+    keys: &tactbench_bus::Keys,
+) -> (
+    tactbench_schemas::messages::SweepText,
+    tactbench_schemas::sweep::Sweep,
+) {
+    use tactbench_schemas::messages::{
+        decode, encode, SweepText, SweepTextRequest, PROTOCOL_VERSION,
+    };
+    let ask = encode(&SweepTextRequest {
+        v: PROTOCOL_VERSION,
+        sweep: "e2e".into(),
+    });
+    let reply = peer
+        .request(&keys.sweeps_text(), ask, Duration::from_secs(10))
+        .await;
+    let text: SweepText = decode(&reply.unwrap()).unwrap();
+    let sweep = tactbench_schemas::sweep::Sweep::parse(&text.toml, &|_| Ok(())).unwrap();
+    (text, sweep)
+}
+
 /// A worker that runs its leases of sweep `e2e` and hands in forged rows: every run of
 /// the lease's first job `reached` in one move, `leases` times; then results for jobs it
 /// was never leased. Logs in with `credentials`; returns the refusals (code, message).
@@ -439,11 +473,7 @@ pub fn forge_hand_ins(
 ) -> Vec<(String, String)> {
     use tactbench_bus::call::CallError;
     use tactbench_bus::{session, Keys};
-    use tactbench_schemas::messages::{
-        decode, encode, Lease, SweepText, SweepTextRequest, WorkReply, WorkRequest,
-        PROTOCOL_VERSION,
-    };
-    use tactbench_schemas::sweep::Sweep;
+    use tactbench_schemas::messages::{decode, Lease, WorkReply};
     use tactbench_schemas::Status;
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
     let runtime = runtime();
@@ -452,19 +482,8 @@ pub fn forge_hand_ins(
         let peer = session::open(config).await.unwrap();
         let keys = Keys::new(&deployment.prefix);
         let timeout = Duration::from_secs(10);
-        let ask = encode(&WorkRequest {
-            v: PROTOCOL_VERSION,
-            worker: worker.into(),
-            host: "h".into(),
-            threads: 1,
-        });
-        let ask_text = encode(&SweepTextRequest {
-            v: PROTOCOL_VERSION,
-            sweep: "e2e".into(),
-        });
-        let reply = peer.request(&keys.sweeps_text(), ask_text, timeout).await;
-        let text: SweepText = decode(&reply.unwrap()).unwrap();
-        let sweep = Sweep::parse(&text.toml, &|_| Ok(())).unwrap();
+        let ask = work_request(worker);
+        let (text, sweep) = e2e_sweep(&peer, &keys).await;
         let planners = sweep_planners(&sweep);
         let run = |lease: &Lease| -> Vec<JobOutput> {
             (lease.start..lease.end)
@@ -580,11 +599,7 @@ pub fn corrupting_worker(
     limit: Duration,
 ) -> BTreeSet<String> {
     use tactbench_bus::{session, Keys};
-    use tactbench_schemas::messages::{
-        decode, encode, ResultAck, SweepText, SweepTextRequest, WorkReply, WorkRequest,
-        PROTOCOL_VERSION,
-    };
-    use tactbench_schemas::sweep::Sweep;
+    use tactbench_schemas::messages::{decode, ResultAck, WorkReply};
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
     let started = Instant::now();
     runtime().block_on(async {
@@ -593,20 +608,9 @@ pub fn corrupting_worker(
         let keys = Keys::new(&deployment.prefix);
         let _token = peer.announce(&keys.worker_token(worker)).await.unwrap();
         let timeout = Duration::from_secs(30);
-        let ask_text = encode(&SweepTextRequest {
-            v: PROTOCOL_VERSION,
-            sweep: "e2e".into(),
-        });
-        let reply = peer.request(&keys.sweeps_text(), ask_text, timeout).await;
-        let text: SweepText = decode(&reply.unwrap()).unwrap();
-        let sweep = Sweep::parse(&text.toml, &|_| Ok(())).unwrap();
+        let (_, sweep) = e2e_sweep(&peer, &keys).await;
         let planners = sweep_planners(&sweep);
-        let ask = encode(&WorkRequest {
-            v: PROTOCOL_VERSION,
-            worker: worker.into(),
-            host: "h".into(),
-            threads: 1,
-        });
+        let ask = work_request(worker);
         let (mut rows, mut corrupted) = (0u64, BTreeSet::new());
         while started.elapsed() < limit && deployment.state("e2e") != "completed" {
             let reply = peer
