@@ -65,29 +65,19 @@ fn queries(id: &str, keys: Vec<String>) -> Value {
     })
 }
 
-/// Subscribing to the progress publications and receiving them.
-fn progress(id: &str, keys: &Keys) -> Value {
+/// Subscribing to the publications on `key` and receiving them: progress for clients
+/// and readers, the "there is work again" hint for workers.
+fn subscription(id: &str, key: String) -> Value {
     json!({
         "id": id,
         "permission": "allow",
         "flows": ["ingress", "egress"],
         "messages": ["declare_subscriber", "put"],
-        "key_exprs": [keys.progress("**")],
+        "key_exprs": [key],
     })
 }
 
 /// The keys every role may query: status, workers, sweep texts.
-/// Workers hear the coordinator's "there is work again" hint.
-fn wake(id: &str, keys: &Keys) -> Value {
-    json!({
-        "id": id,
-        "permission": "allow",
-        "flows": ["ingress", "egress"],
-        "messages": ["declare_subscriber", "put"],
-        "key_exprs": [keys.jobs_available()],
-    })
-}
-
 fn readable(keys: &Keys) -> Vec<String> {
     vec![
         keys.sweeps_status(),
@@ -111,8 +101,8 @@ pub fn policy(keys: &Keys, users: &[User]) -> Value {
     let mut rules = vec![
         queries("read", readable(keys)),
         queries("client", client_keys),
-        progress("progress", keys),
-        wake("wake", keys),
+        subscription("progress", keys.progress("**")),
+        subscription("wake", keys.jobs_available()),
     ];
     let mut subjects = vec![
         json!({"id": "clients", "usernames": names(Role::Client)}),
