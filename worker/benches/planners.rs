@@ -1,6 +1,7 @@
 //! Benchmarks, run with `cargo bench -p tactbench-worker` (a group alone: add its name,
 //! e.g. `-- stats_and_bfs`):
-//! - `planners`: bfs, makepath and bug2 on fixed ~20,000-cube scenes for n = 2..8;
+//! - `planners`: bfs, makepath (two variants), bug1, bug2, dfs and dstar-lite on fixed
+//!   ~20,000-cube scenes for n = 2..8 (each where its description says it applies);
 //! - `makepath_2m`: makepath on the 2M-cell scenes of `examples/dimensions-2m.toml`
 //!   (uniform 0.2), n = 2..8; the moves of each run are printed, for ns/move;
 //! - `stats_and_bfs`: scene statistics plus the bfs planner at n = 8, side 6, against the
@@ -16,14 +17,15 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::convert::Infallible;
 use std::hint::black_box;
 use std::time::Duration;
+use tactbench_schemas::record::SceneStats;
 use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
-use tactbench_worker::planners::planner_from_spec;
+use tactbench_worker::planners::{planner_from_spec, Planner};
 use tactbench_worker::robot::{Limits, Phase, Robot};
-use tactbench_worker::run::run_planner;
+use tactbench_worker::run::{run_planner, RunOutput};
 use tactbench_worker::scene::Scene;
 use tactbench_worker::search::{self, reach, reach_with, reference, Method, Until};
-use tactbench_worker::stats::{self, scene_stats, scene_stats_and_surface};
+use tactbench_worker::stats::{self, scene_stats, scene_stats_and_surface, Surface};
 
 fn scene_with(dim: u32, side: u32, density: f64, boundary: Boundary, seed: u64) -> Scene {
     generate(&SceneSpec {
@@ -45,6 +47,34 @@ fn side_for(cells: f64, dim: u32) -> u32 {
     cells.powf(1.0 / f64::from(dim)).round() as u32
 }
 
+/// The planners of the `planners` group (each where its description says it applies).
+const PLANNER_SPECS: [&str; 7] = [
+    "bfs",
+    "makepath",
+    "makepath:backtrack=tree",
+    "bug1",
+    "bug2",
+    "dfs",
+    "dstar-lite",
+];
+
+/// One run of `planner` on `scene`, whose statistics and boundary cubes are `facts`.
+fn run_once(
+    scene: &Scene,
+    (stats, surface): &(SceneStats, Surface),
+    planner: &dyn Planner,
+    seed: u64,
+) -> RunOutput {
+    run_planner(
+        scene,
+        (stats, &surface.edge_or_face),
+        planner,
+        Limits::default(),
+        false,
+        seed,
+    )
+}
+
 fn planners_by_dimension(c: &mut Criterion) {
     let mut group = c.benchmark_group("planners");
     group
@@ -52,23 +82,14 @@ fn planners_by_dimension(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(2));
     for dim in 2..=8u32 {
         let scene = scene(dim, side_for(20_000.0, dim), 0.2);
-        let (stats, surface) = scene_stats_and_surface(&scene);
-        for spec in ["bfs", "makepath", "makepath:backtrack=tree", "bug2"] {
-            if spec == "bug2" && dim != 2 {
+        let facts = scene_stats_and_surface(&scene);
+        for spec in PLANNER_SPECS {
+            let planner = planner_from_spec(spec).unwrap();
+            if planner.applicable(dim as usize).is_err() {
                 continue;
             }
-            let planner = planner_from_spec(spec).unwrap();
             group.bench_with_input(BenchmarkId::new(spec, dim), &scene, |b, scene| {
-                b.iter(|| {
-                    run_planner(
-                        scene,
-                        (&stats, &surface.edge_or_face),
-                        planner.as_ref(),
-                        Limits::default(),
-                        false,
-                        1,
-                    )
-                })
+                b.iter(|| run_once(scene, &facts, planner.as_ref(), 1))
             });
         }
     }
@@ -83,27 +104,11 @@ fn makepath_on_2m_cells(c: &mut Criterion) {
     let planner = planner_from_spec("makepath").unwrap();
     for dim in 2..=8u32 {
         let scene = scene_with(dim, side_for(2e6, dim), 0.2, Boundary::Open, 3);
-        let (stats, surface) = scene_stats_and_surface(&scene);
-        let run = run_planner(
-            &scene,
-            (&stats, &surface.edge_or_face),
-            planner.as_ref(),
-            Limits::default(),
-            false,
-            3,
-        );
+        let facts = scene_stats_and_surface(&scene);
+        let run = run_once(&scene, &facts, planner.as_ref(), 3);
         eprintln!("makepath_2m/{dim}: {} moves", run.record.moves);
         group.bench_with_input(BenchmarkId::from_parameter(dim), &scene, |b, scene| {
-            b.iter(|| {
-                run_planner(
-                    scene,
-                    (&stats, &surface.edge_or_face),
-                    planner.as_ref(),
-                    Limits::default(),
-                    false,
-                    3,
-                )
-            })
+            b.iter(|| run_once(scene, &facts, planner.as_ref(), 3))
         });
     }
     group.finish();
@@ -131,15 +136,8 @@ fn stats_and_bfs(c: &mut Criterion) {
     assert_eq!(scene_stats(&scene), stats::reference::scene_stats(&scene));
     group.bench_function("tactbench/n8_side6", |b| {
         b.iter(|| {
-            let (stats, surface) = scene_stats_and_surface(&scene);
-            black_box(run_planner(
-                &scene,
-                (&stats, &surface.edge_or_face),
-                bfs.as_ref(),
-                Limits::default(),
-                false,
-                3,
-            ))
+            let facts = scene_stats_and_surface(&scene);
+            black_box(run_once(&scene, &facts, bfs.as_ref(), 3))
         })
     });
     group.bench_function("reference/n8_side6", |b| {
