@@ -537,3 +537,26 @@ fn render_draws_one_path_per_planner_with_a_segment_per_move_in_svg_and_png_the_
         ".svg or .png",
     );
 }
+
+/// Failures other than bad input have their own exit status, listed in `--help`.
+#[test]
+fn a_command_that_finds_no_coordinator_exits_with_the_unreachable_status() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let nowhere = format!("tcp/127.0.0.1:{port}");
+    let output = tactbench(&["status", "--connect", &nowhere]);
+    let err = stderr(&output);
+    assert_eq!(output.status.code(), Some(4), "{err}");
+    // (Zenoh's own warnings about the refused connection come before it.)
+    let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{err}");
+    assert!(
+        errors[0].starts_with("error: cannot reach a coordinator"),
+        "{err}"
+    );
+    let help = stdout(&tactbench(&["--help"]));
+    assert!(help.contains("Exit status:") && help.contains("4  no coordinator answers"));
+}

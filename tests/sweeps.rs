@@ -388,7 +388,11 @@ fn cancel_stops_handing_out_jobs_and_workers_lists_live_workers() {
     .unwrap();
     assert_eq!(manifest["state"], "cancelled");
     let unknown = deployment.client(&["cancel", "no-such-sweep"]);
-    assert_eq!(unknown.status.code(), Some(1));
+    assert_eq!(
+        unknown.status.code(),
+        Some(3),
+        "no such sweep has its own exit status"
+    );
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("no sweep named \"no-such-sweep\""));
 }
 
@@ -396,11 +400,7 @@ fn cancel_stops_handing_out_jobs_and_workers_lists_live_workers() {
 #[test]
 fn shipped_examples_are_valid_sweeps() {
     use tactbench_schemas::sweep::Sweep;
-    let check = |spec: &str| {
-        tactbench_worker::planners::planner_from_spec(spec)
-            .map(|_| ())
-            .map_err(|e| e.reason)
-    };
+    let check = tactbench_worker::planners::check_spec;
     let examples = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples");
     let mut jobs = BTreeMap::new();
     for entry in std::fs::read_dir(examples).unwrap() {

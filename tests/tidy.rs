@@ -1,91 +1,178 @@
 //! Tidy: the rules of `ARCHITECTURE.md` that a program can check, checked on the source
-//! tree (rust-analyzer style). A rule broken names the file and the rule.
+//! tree (rust-analyzer style). Which crate may name which heavy dependency is read from
+//! the `May name:` line under each crate's heading in the codemap, so the codemap and the
+//! check cannot drift apart. A rule broken names the file and the rule.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Every file below `folder` whose name ends with one of `endings`.
-fn files(folder: &Path, endings: &[&str]) -> Vec<PathBuf> {
+/// Every file below `folder` whose name ends with one of `endings`, as paths relative to
+/// the workspace root.
+fn files(folder: &str, endings: &[&str]) -> Vec<String> {
+    let root = root();
     let mut out = Vec::new();
-    let mut stack = vec![folder.to_path_buf()];
+    let mut stack = vec![root.join(folder)];
     while let Some(path) = stack.pop() {
         if path.is_dir() {
             stack.extend(std::fs::read_dir(&path).unwrap().map(|e| e.unwrap().path()));
         } else if endings.iter().any(|e| path.to_string_lossy().ends_with(e)) {
-            out.push(path);
+            let relative = path.strip_prefix(&root).unwrap();
+            out.push(relative.to_string_lossy().into_owned());
         }
     }
     out.sort();
     out
 }
 
+fn read(relative: &str) -> String {
+    std::fs::read_to_string(root().join(relative)).unwrap()
+}
+
 /// The code of a file (comments after `//` dropped), line by line.
-fn code_lines(path: &Path) -> Vec<String> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
+fn code_lines(text: &str) -> Vec<String> {
+    text.lines()
         .map(|l| l.split("//").next().unwrap_or("").to_string())
         .collect()
 }
 
-/// Which workspace folders may name a dependency, in code or in their manifest.
-const WHO_MAY_NAME: &[(&str, &[&str], &[&str])] = &[
-    // (dependency, how code names it, folders allowed)
-    ("zenoh", &["zenoh::", "zenoh ="], &["bus"]),
-    (
-        "parquet",
-        &["parquet::", "parquet."],
-        &["service", "client", "tests"],
-    ),
+/// The code before the file's `#[cfg(test)]` module.
+fn code_outside_tests(text: &str) -> Vec<String> {
+    let end = text.find("#[cfg(test)]").unwrap_or(text.len());
+    code_lines(&text[..end])
+}
+
+/// The dependencies whose use is restricted, and how code and manifests spell them.
+const RESTRICTED: &[(&str, &[&str], &[&str])] = &[
+    // (name in the codemap, spellings in code, dependency keys in a Cargo.toml)
+    ("zenoh", &["zenoh::"], &["zenoh"]),
     (
         "arrow",
-        &["arrow_", "arrow-"],
-        &["tables", "service", "worker", "client", "tests"],
-    ),
-    ("rayon", &["rayon::", "rayon."], &["worker", "client"]),
-    // The worker library is plain synchronous code; only its binary runs tokio.
-    (
-        "tokio",
-        &["tokio::", "tokio."],
+        &["arrow_"],
         &[
-            "bus",
-            "service",
-            "client",
-            "worker/src/bin",
-            "worker/Cargo.toml",
-            "tests",
+            "arrow-array",
+            "arrow-schema",
+            "arrow-buffer",
+            "arrow-ipc",
+            "arrow-select",
         ],
     ),
+    ("parquet", &["parquet::"], &["parquet"]),
+    ("rayon", &["rayon::"], &["rayon"]),
+    ("tokio", &["tokio::", "#[tokio"], &["tokio"]),
+    ("anyhow", &["anyhow::", "anyhow!"], &["anyhow"]),
 ];
 
+/// The folders the codemap gives rules for, and where that folder's code lives.
+const FOLDERS: &[&str] = &[
+    "schemas", "tables", "bus", "worker", "service", "client", "tests",
+];
+
+/// `folder → dependency → the sub-paths it may be named in ("" = anywhere)`, from the
+/// `May name:` lines of ARCHITECTURE.md.
+fn allowances() -> BTreeMap<String, BTreeMap<String, Vec<String>>> {
+    let text = read("ARCHITECTURE.md");
+    let mut out = BTreeMap::new();
+    let mut folder: Option<String> = None;
+    for line in text.lines() {
+        if let Some(heading) = line.strip_prefix("## ") {
+            folder = heading.split_whitespace().next().map(str::to_string);
+        }
+        let Some(rule) = line.strip_prefix("May name: ") else {
+            continue;
+        };
+        let folder = folder
+            .clone()
+            .expect("a May name: line under a crate heading");
+        let mut allowed: BTreeMap<String, Vec<String>> = BTreeMap::new();
+        for item in rule.trim_end_matches('.').split(", ") {
+            if item == "none of them" {
+                continue;
+            }
+            let ticked: Vec<&str> = item.split('`').skip(1).step_by(2).collect();
+            assert!(
+                !ticked.is_empty(),
+                "ARCHITECTURE.md: {folder}: cannot read {item:?}"
+            );
+            let place = ticked.get(1).map_or("", |p| p).to_string();
+            allowed
+                .entry(ticked[0].to_string())
+                .or_default()
+                .push(place);
+        }
+        out.insert(folder, allowed);
+    }
+    out
+}
+
 #[test]
-fn each_dependency_is_named_only_by_the_crates_allowed_to() {
-    let root = root();
+fn the_codemap_gives_every_crate_its_may_name_line() {
+    let rules = allowances();
+    for folder in FOLDERS {
+        assert!(
+            rules.contains_key(*folder),
+            "ARCHITECTURE.md: no `May name:` line under ## {folder}"
+        );
+        for dependency in rules[*folder].keys() {
+            assert!(
+                RESTRICTED.iter().any(|(name, _, _)| name == dependency),
+                "ARCHITECTURE.md: {folder} may name {dependency}, which tidy does not know"
+            );
+        }
+    }
+}
+
+/// Whether `relative` (a file of `folder`) may name `dependency`. A manifest may name it
+/// when any file of the crate may.
+fn may_name(
+    rules: &BTreeMap<String, Vec<String>>,
+    folder: &str,
+    relative: &str,
+    dep: &str,
+) -> bool {
+    let Some(places) = rules.get(dep) else {
+        return false;
+    };
+    relative.ends_with("Cargo.toml")
+        || places
+            .iter()
+            .any(|p| p.is_empty() || relative.starts_with(&format!("{folder}/{p}")))
+}
+
+fn names_in_manifest(text: &str, keys: &[&str]) -> bool {
+    text.lines().any(|line| {
+        keys.iter().any(|key| {
+            line.strip_prefix(key)
+                .is_some_and(|rest| rest.starts_with([' ', '=', '.']))
+        })
+    })
+}
+
+#[test]
+fn each_dependency_is_named_only_where_the_codemap_allows() {
+    let rules = allowances();
     let mut broken = Vec::new();
-    for folder in [
-        "schemas", "tables", "bus", "worker", "service", "client", "tests",
-    ] {
-        for path in files(&root.join(folder), &[".rs", "Cargo.toml"]) {
-            let relative = path
-                .strip_prefix(&root)
-                .unwrap()
-                .to_string_lossy()
-                .into_owned();
+    for folder in FOLDERS {
+        let allowed = &rules[*folder];
+        for relative in files(folder, &[".rs", "Cargo.toml"]) {
             if relative == "tests/tidy.rs" {
                 continue;
             }
-            let lines = code_lines(&path);
-            for (dependency, spellings, allowed) in WHO_MAY_NAME {
-                let named = lines
-                    .iter()
-                    .any(|l| spellings.iter().any(|s| l.contains(s)));
-                let may = allowed.iter().any(|a| relative.starts_with(a));
-                if named && !may {
+            let text = read(&relative);
+            let code = code_lines(&text);
+            for (dependency, spellings, keys) in RESTRICTED {
+                let named = if relative.ends_with("Cargo.toml") {
+                    names_in_manifest(&text, keys)
+                } else {
+                    code.iter().any(|l| spellings.iter().any(|s| l.contains(s)))
+                };
+                if named && !may_name(allowed, folder, &relative, dependency) {
                     broken.push(format!(
-                        "{relative} names {dependency} (allowed: {allowed:?})"
+                        "{relative} names {dependency}; ARCHITECTURE.md lets {folder} name: {:?}",
+                        allowed
                     ));
                 }
             }
@@ -94,21 +181,72 @@ fn each_dependency_is_named_only_by_the_crates_allowed_to() {
     assert!(broken.is_empty(), "{}", broken.join("\n"));
 }
 
+/// Library code: every crate's `src` except binaries (the client is a binary only).
+fn library_files() -> Vec<String> {
+    [
+        "schemas/src",
+        "tables/src",
+        "bus/src",
+        "worker/src",
+        "service/src",
+    ]
+    .iter()
+    .flat_map(|folder| files(folder, &[".rs"]))
+    .filter(|f| !f.starts_with("worker/src/bin") && f != "service/src/main.rs")
+    .collect()
+}
+
+#[test]
+fn library_errors_are_typed_not_strings() {
+    let mut broken = Vec::new();
+    for relative in library_files() {
+        for (i, line) in code_lines(&read(&relative)).iter().enumerate() {
+            let string_error = line
+                .find("Result<")
+                .is_some_and(|at| line[at..].contains(", String>"));
+            if string_error {
+                broken.push(format!("{relative}:{}: {}", i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        broken.is_empty(),
+        "Result<_, String> in library code (give the error a type):\n{}",
+        broken.join("\n")
+    );
+}
+
+#[test]
+fn library_code_does_not_unwrap() {
+    // Data from the bus and from files is checked and its errors returned; what cannot
+    // fail is an `expect` that says why.
+    let mut broken = Vec::new();
+    for relative in library_files() {
+        for (i, line) in code_outside_tests(&read(&relative)).iter().enumerate() {
+            if line.contains(".unwrap()") {
+                broken.push(format!("{relative}:{}: {}", i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        broken.is_empty(),
+        "unwrap() in library code:\n{}",
+        broken.join("\n")
+    );
+}
+
 #[test]
 fn every_module_says_what_it_is_for_in_a_doc_comment() {
-    let root = root();
     let mut undocumented = Vec::new();
-    for folder in [
-        "schemas", "tables", "bus", "worker", "service", "client", "tests",
-    ] {
-        for path in files(&root.join(folder), &[".rs"]) {
-            let text = std::fs::read_to_string(&path).unwrap();
+    for folder in FOLDERS {
+        for relative in files(folder, &[".rs"]) {
+            let text = read(&relative);
             let first = text
                 .lines()
                 .find(|l| !l.trim().is_empty() && !l.starts_with("#!["))
                 .unwrap_or("");
             if !first.starts_with("//!") {
-                undocumented.push(path.strip_prefix(&root).unwrap().display().to_string());
+                undocumented.push(relative);
             }
         }
     }

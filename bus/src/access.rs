@@ -14,6 +14,7 @@
 //! response), never left to time out; callers tell a denial from a missing coordinator
 //! by asking for the status, which every role may (see `call::denied_or_absent`).
 
+use crate::error::BusError;
 use crate::keys::Keys;
 use crate::session::Credentials;
 use serde_json::{json, Value};
@@ -190,7 +191,7 @@ pub const PASSWORD_VARIABLE: &str = "TACTBENCH_PASSWORD";
 impl Login {
     /// The credentials these flags give; a missing password or unreadable file is an
     /// error naming it.
-    pub fn credentials(&self) -> anyhow::Result<Credentials> {
+    pub fn credentials(&self) -> Result<Credentials, BusError> {
         let user = match &self.user {
             None => None,
             Some(name) => Some((name.clone(), self.password(name)?)),
@@ -199,7 +200,10 @@ impl Login {
             .into_iter()
             .flatten()
         {
-            anyhow::ensure!(path.is_file(), "{} is not a readable file", path.display());
+            if !path.is_file() {
+                let reason = format!("{} is not a readable file", path.display());
+                return Err(BusError::Config(reason));
+            }
         }
         Ok(Credentials {
             user,
@@ -208,21 +212,23 @@ impl Login {
         })
     }
 
-    fn password(&self, user: &str) -> anyhow::Result<String> {
+    fn password(&self, user: &str) -> Result<String, BusError> {
         let password = match &self.password_file {
             Some(path) => std::fs::read_to_string(path)
-                .map_err(|e| anyhow::anyhow!("--password-file {}: {e}", path.display()))?
+                .map_err(|e| BusError::Config(format!("--password-file {}: {e}", path.display())))?
                 .lines()
                 .next()
                 .unwrap_or_default()
                 .to_string(),
             None => std::env::var(PASSWORD_VARIABLE).map_err(|_| {
-                anyhow::anyhow!(
+                BusError::Config(format!(
                     "--user {user} needs a password: --password-file FILE or {PASSWORD_VARIABLE}"
-                )
+                ))
             })?,
         };
-        anyhow::ensure!(!password.is_empty(), "the password of {user} is empty");
+        if password.is_empty() {
+            return Err(BusError::Config(format!("the password of {user} is empty")));
+        }
         Ok(password)
     }
 }

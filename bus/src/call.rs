@@ -1,38 +1,26 @@
 //! One request, one reply: a `get` on a coordinator queryable with a JSON payload.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tactbench_schemas::messages::ErrorReply;
 use zenoh::query::{ConsolidationMode, QueryTarget};
 use zenoh::Session;
 
 /// Why a call got no usable reply.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum CallError {
     /// Nothing answers on the key (coordinator not reachable yet, or gone).
+    #[error("no coordinator answers (is tactbench-service running and reachable?)")]
     NoResponder,
     /// The reply did not come in time.
+    #[error("the coordinator did not answer in time")]
     Timeout,
     /// The coordinator answered with an error.
+    #[error(transparent)]
     Remote(ErrorReply),
     /// Anything else (session closed, bad reply).
+    #[error("{0}")]
     Other(String),
 }
-
-impl std::fmt::Display for CallError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            CallError::NoResponder => write!(
-                f,
-                "no coordinator answers (is tactbench-service running and reachable?)"
-            ),
-            CallError::Timeout => write!(f, "the coordinator did not answer in time"),
-            CallError::Remote(e) => write!(f, "{} ({})", e.message, e.code),
-            CallError::Other(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for CallError {}
 
 /// Sends `payload` to `key` and returns the first reply's payload.
 pub(crate) async fn request(
@@ -41,6 +29,7 @@ pub(crate) async fn request(
     payload: Vec<u8>,
     timeout: Duration,
 ) -> Result<Vec<u8>, CallError> {
+    let started = Instant::now();
     let replies = session
         .get(key)
         .payload(payload)
@@ -58,14 +47,12 @@ pub(crate) async fn request(
             let bytes = error.payload().to_bytes();
             match serde_json::from_slice::<ErrorReply>(&bytes) {
                 Ok(remote) => Err(CallError::Remote(remote)),
-                Err(_) => {
-                    let text = String::from_utf8_lossy(&bytes).into_owned();
-                    if text.contains("Timeout") {
-                        Err(CallError::Timeout)
-                    } else {
-                        Err(CallError::Other(text))
-                    }
-                }
+                // Zenoh's own error replies are plain text; the one it sends when the
+                // query's timeout runs out comes when the timeout has run out.
+                Err(_) if started.elapsed() >= timeout => Err(CallError::Timeout),
+                Err(_) => Err(CallError::Other(
+                    String::from_utf8_lossy(&bytes).into_owned(),
+                )),
             }
         }
     }

@@ -10,15 +10,15 @@
 //! thread (one at a time) while the loop goes on leasing and taking hand-ins, and their
 //! parked queries are answered when the flush has committed.
 
+use crate::error::BusError;
 use crate::keys::Keys;
 use crate::session::Peer;
-use anyhow::{anyhow, Result};
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    decode, encode, CancelRequest, DecodeError, ErrorReply, HandIn, RenewReply, RenewRequest,
-    ResultAck, StatusReply, SubmitRequest, SweepState, SweepStatus, SweepText, SweepTextRequest,
-    WorkReply, WorkRequest, WorkersReply, PROTOCOL_VERSION,
+    decode, encode, CancelRequest, DecodeError, ErrorCode, ErrorReply, HandIn, RenewReply,
+    RenewRequest, ResultAck, StatusReply, SubmitRequest, SweepState, SweepStatus, SweepText,
+    SweepTextRequest, WorkReply, WorkRequest, WorkersReply, PROTOCOL_VERSION,
 };
 use tokio::sync::watch;
 use zenoh::query::Query;
@@ -60,7 +60,9 @@ pub trait Coordinate: Send {
     /// Takes in a written flush. An error (the flush failed: nothing of it is durable)
     /// is answered to the hand-ins that waited for it as `unavailable`, so their workers
     /// hand them in again later; the loop goes on.
-    fn finish_flush(&mut self, written: Self::Written) -> Result<(), String>;
+    fn finish_flush(&mut self, written: Self::Written) -> Result<(), Self::FlushError>;
+    /// Why a flush failed.
+    type FlushError: std::fmt::Display + Send;
     /// While results cannot be written, tries again now and then (called on every tick).
     fn retry_paused(&mut self);
     /// Whether any accepted result is not yet in a flush.
@@ -72,15 +74,6 @@ pub trait Coordinate: Send {
     fn has_work(&self) -> bool;
 }
 
-/// An error reply.
-pub fn error(code: &str, message: impl Into<String>) -> ErrorReply {
-    ErrorReply {
-        v: PROTOCOL_VERSION,
-        code: code.to_string(),
-        message: message.into(),
-    }
-}
-
 fn payload(query: &Query) -> Vec<u8> {
     query
         .payload()
@@ -90,7 +83,7 @@ fn payload(query: &Query) -> Vec<u8> {
 
 fn refused(query: &Query, e: DecodeError) -> ErrorReply {
     tracing::warn!(key = %query.key_expr(), "refused a message: {e}");
-    error(e.code(), e.to_string())
+    ErrorReply::from(e)
 }
 
 fn decode_query<T: for<'de> serde::Deserialize<'de>>(query: &Query) -> Result<T, ErrorReply> {
@@ -102,8 +95,8 @@ fn decode_query<T: for<'de> serde::Deserialize<'de>>(query: &Query) -> Result<T,
 fn same_worker(keys: &Keys, query: &Query, named: &str) -> Result<(), ErrorReply> {
     match keys.worker_of(query.key_expr().as_str()) {
         Some(worker) if worker == named => Ok(()),
-        on => Err(error(
-            "invalid",
+        on => Err(ErrorReply::new(
+            ErrorCode::Invalid,
             format!("the message names worker {named:?} but came on the key of {on:?}"),
         )),
     }
@@ -139,15 +132,15 @@ pub async fn serve<C: Coordinate>(
     keys: &Keys,
     mut state: C,
     mut shutdown: watch::Receiver<bool>,
-) -> Result<()> {
+) -> Result<(), BusError> {
     let session = &peer.session;
-    let zerr = |e: zenoh::Error| anyhow!("{e}");
     let queryable = |key: String| async move {
+        let what = format!("cannot declare the queryable {key}");
         session
             .declare_queryable(key)
             .complete(true)
             .await
-            .map_err(zerr)
+            .map_err(BusError::zenoh(what))
     };
     let _token = peer.announce(&keys.coordinator_token()).await?;
     let jobs = queryable(keys.jobs_next_any()).await?;
@@ -163,7 +156,7 @@ pub async fn serve<C: Coordinate>(
         .declare_subscriber(keys.worker_tokens())
         .history(true)
         .await
-        .map_err(zerr)?;
+        .map_err(BusError::zenoh("cannot watch the workers' liveliness"))?;
 
     let mut live: BTreeSet<String> = BTreeSet::new();
     let mut parked: Vec<(Query, ResultAck)> = Vec::new();
@@ -254,7 +247,7 @@ pub async fn serve<C: Coordinate>(
                 let acks = flight.take().map(|f| f.acks).unwrap_or_default();
                 match state.finish_flush(written?) {
                     Ok(()) => release(acks).await,
-                    Err(reason) => refuse(acks, &reason).await,
+                    Err(reason) => refuse(acks, &reason.to_string()).await,
                 }
                 publish(peer, keys, &state, &live_list(&live), &mut announced_final, false).await;
                 start_flush(&mut state, &mut flight, &mut parked, false).await;
@@ -284,17 +277,18 @@ pub async fn serve<C: Coordinate>(
         }
     }
     if let Some(written) = flight.take() {
-        let outcome = state.finish_flush(written.task.await?);
+        let task = written.task.await;
+        let outcome = state.finish_flush(task.map_err(flush_task_failed)?);
         match &outcome {
             Ok(()) => release(written.acks).await,
-            Err(reason) => refuse(written.acks, reason).await,
+            Err(reason) => refuse(written.acks, &reason.to_string()).await,
         }
-        outcome.map_err(|reason| anyhow!("results could not be written: {reason}"))?;
+        outcome.map_err(|reason| BusError::Store(reason.to_string()))?;
     }
     if let Some(flush) = state.start_flush(true) {
         state
             .finish_flush(C::write_flush(flush))
-            .map_err(|reason| anyhow!("results could not be written: {reason}"))?;
+            .map_err(|reason| BusError::Store(reason.to_string()))?;
     }
     release(std::mem::take(&mut parked)).await;
     publish(
@@ -316,13 +310,15 @@ struct Flight<W> {
 }
 
 /// The written flush, once there is one in flight and it has landed.
-async fn landed<W: Send + 'static>(flight: &mut Option<Flight<W>>) -> Result<W> {
+async fn landed<W: Send + 'static>(flight: &mut Option<Flight<W>>) -> Result<W, BusError> {
     match flight {
-        Some(f) => (&mut f.task)
-            .await
-            .map_err(|e| anyhow!("the flush task failed: {e}")),
+        Some(f) => (&mut f.task).await.map_err(flush_task_failed),
         None => std::future::pending().await,
     }
+}
+
+fn flush_task_failed(e: tokio::task::JoinError) -> BusError {
+    BusError::Task(format!("the flush task failed: {e}"))
 }
 
 /// Starts a flush when one is due and none is in flight; the parked hand-ins go with it.
@@ -351,7 +347,7 @@ async fn start_flush<C: Coordinate>(
 async fn refuse(acks: Vec<(Query, ResultAck)>, reason: &str) {
     for (query, _) in acks {
         let message = format!("results could not be written ({reason}); hand them in again later");
-        answer(query, Err(error("unavailable", message))).await;
+        answer(query, Err(ErrorReply::new(ErrorCode::Unavailable, message))).await;
     }
 }
 

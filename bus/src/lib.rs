@@ -7,6 +7,7 @@
 //! - [`session`]: router (coordinator) and client (worker, CLI) sessions, and [`Peer`],
 //!   an open session: requests, latest-value subscriptions, liveliness tokens;
 //! - [`call`]: one request, one reply, with timeouts and typed errors;
+//! - [`error`]: [`BusError`] and the [`Kind`] of a failure (what the CLI's exit status says);
 //! - [`worker`]: the worker loop, generic over the function that runs jobs, so this crate
 //!   never sees a planner;
 //! - [`coordinator`]: the coordinator's serve loop, the twin of the worker loop, generic
@@ -15,10 +16,12 @@
 pub mod access;
 pub mod call;
 pub mod coordinator;
+pub mod error;
 pub mod keys;
 pub mod logging;
 pub mod session;
 pub mod worker;
 
+pub use error::{BusError, Kind};
 pub use keys::Keys;
 pub use session::Peer;

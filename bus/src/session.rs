@@ -3,7 +3,7 @@
 //! session: what the other crates hold, so that none of them names zenoh.
 
 use crate::call::CallError;
-use anyhow::{anyhow, Result};
+use crate::error::BusError;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use zenoh::handlers::{RingChannel, RingChannelHandler};
@@ -44,24 +44,26 @@ impl Peer {
     }
 
     /// Subscribes to `key`, keeping the latest `depth` publications.
-    pub async fn subscribe_latest(&self, key: &str, depth: usize) -> Result<Latest> {
+    pub async fn subscribe_latest(&self, key: &str, depth: usize) -> Result<Latest, BusError> {
         let subscriber = self
             .session
             .declare_subscriber(key.to_string())
             .with(RingChannel::new(depth))
             .await
-            .map_err(|e| anyhow!("cannot subscribe to {key}: {e}"))?;
+            .map_err(BusError::zenoh(format!("cannot subscribe to {key}")))?;
         Ok(Latest(subscriber))
     }
 
     /// Declares a liveliness token on `key` while the returned value is held.
-    pub async fn announce(&self, key: &str) -> Result<Presence> {
+    pub async fn announce(&self, key: &str) -> Result<Presence, BusError> {
         let token = self
             .session
             .liveliness()
             .declare_token(key.to_string())
             .await
-            .map_err(|e| anyhow!("cannot declare the liveliness token {key}: {e}"))?;
+            .map_err(BusError::zenoh(format!(
+                "cannot declare the liveliness token {key}"
+            )))?;
         Ok(Presence(token))
     }
 
@@ -80,7 +82,7 @@ impl Peer {
     }
 }
 
-fn base(mode: &str) -> Result<Config> {
+fn base(mode: &str) -> Result<Config, BusError> {
     let mut config = Config::default();
     set(&mut config, "mode", &format!("{mode:?}"))?;
     set(&mut config, "scouting/multicast/enabled", "false")?;
@@ -88,10 +90,10 @@ fn base(mode: &str) -> Result<Config> {
     Ok(config)
 }
 
-fn set(config: &mut Config, key: &str, json5: &str) -> Result<()> {
+fn set(config: &mut Config, key: &str, json5: &str) -> Result<(), BusError> {
     config
         .insert_json5(key, json5)
-        .map_err(|e| anyhow!("zenoh config {key} = {json5}: {e}"))
+        .map_err(|e| BusError::Config(format!("zenoh config {key} = {json5}: {e}")))
 }
 
 fn endpoints(list: &[String]) -> String {
@@ -122,10 +124,10 @@ pub struct Credentials {
     pub tls_identity: Option<(PathBuf, PathBuf)>,
 }
 
-fn path_json(path: &Path) -> Result<String> {
+fn path_json(path: &Path) -> Result<String, BusError> {
     let text = path
         .to_str()
-        .ok_or_else(|| anyhow!("{} is not a UTF-8 path", path.display()))?;
+        .ok_or_else(|| BusError::Config(format!("{} is not a UTF-8 path", path.display())))?;
     Ok(serde_json::to_string(text).expect("strings serialise"))
 }
 
@@ -136,7 +138,7 @@ fn set_tls(
     identity: &Option<(PathBuf, PathBuf)>,
     ca: &Option<PathBuf>,
     mutual: bool,
-) -> Result<()> {
+) -> Result<(), BusError> {
     if let Some((cert, key)) = identity {
         set(
             config,
@@ -163,7 +165,7 @@ fn set_tls(
 }
 
 /// The coordinator's router, listening on the given endpoints.
-pub fn router(listen: &[String], security: &RouterSecurity) -> Result<Config> {
+pub fn router(listen: &[String], security: &RouterSecurity) -> Result<Config, BusError> {
     let mut config = base("router")?;
     set(
         &mut config,
@@ -196,7 +198,7 @@ pub fn client(
     wait_for_router: bool,
     lease_ms: u64,
     credentials: &Credentials,
-) -> Result<Config> {
+) -> Result<Config, BusError> {
     let mut config = base("client")?;
     if let Some((user, password)) = &credentials.user {
         let quoted = |s: &str| serde_json::to_string(s).expect("strings serialise");
@@ -232,24 +234,24 @@ pub fn client(
     Ok(config)
 }
 
-fn list_or_error(list: &[String]) -> Result<&[String]> {
+fn list_or_error(list: &[String]) -> Result<&[String], BusError> {
     if list.is_empty() {
-        Err(anyhow!("no endpoint given"))
+        Err(BusError::Config("no endpoint given".into()))
     } else {
         Ok(list)
     }
 }
 
 /// Opens a session (call from a multi-thread tokio runtime).
-pub async fn open(config: Config) -> Result<Peer> {
+pub async fn open(config: Config) -> Result<Peer, BusError> {
     let session = zenoh::open(config).await.map_err(|e| {
         // zenoh appends the source location of the error; users need only the message.
         let text = e.to_string();
         let message = text.split(" at /").next().unwrap_or(&text).trim_end();
-        anyhow!(
-            "cannot open the zenoh session: {}",
-            message.trim_end_matches('!')
-        )
+        BusError::Zenoh {
+            what: "cannot open the zenoh session".into(),
+            reason: message.trim_end_matches('!').to_string(),
+        }
     })?;
     Ok(Peer { session })
 }

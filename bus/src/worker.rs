@@ -14,16 +14,16 @@
 //! them in, and returns.
 
 use crate::call::CallError;
+use crate::error::BusError;
 use crate::keys::Keys;
 use crate::session::Peer;
-use anyhow::{anyhow, Result};
 use std::collections::HashMap;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
 use tactbench_schemas::messages::{
-    decode, encode, FailedJob, HandIn, HandInHeader, Lease, RenewReply, RenewRequest, ResultAck,
-    SweepText, SweepTextRequest, WorkReply, WorkRequest, PROTOCOL_VERSION,
+    decode, encode, ErrorCode, FailedJob, HandIn, HandInHeader, Lease, RenewReply, RenewRequest,
+    ResultAck, SweepText, SweepTextRequest, WorkReply, WorkRequest, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tokio::sync::{mpsc, watch, OwnedSemaphorePermit, Semaphore};
@@ -214,7 +214,7 @@ pub async fn serve(
     options: &WorkerOptions,
     execute: Executor,
     stop: Stop,
-) -> Result<WorkerSummary> {
+) -> Result<WorkerSummary, BusError> {
     let _presence = session.announce(&keys.worker_token(&options.name)).await?;
     let (to_hand_in, handed) = mpsc::channel::<HandIn>(1);
     let hand_in = tokio::spawn(hand_in_loop(session.clone(), keys.clone(), handed));
@@ -244,10 +244,10 @@ pub async fn serve(
     let drained = async {
         runner
             .await
-            .map_err(|e| anyhow!("the runner failed: {e}"))??;
+            .map_err(|e| BusError::Task(format!("the runner failed: {e}")))??;
         hand_in
             .await
-            .map_err(|e| anyhow!("the hand-in task failed: {e}"))
+            .map_err(|e| BusError::Task(format!("the hand-in task failed: {e}")))
     };
     let drained = tokio::time::timeout(options.drain_timeout, drained).await;
     renewer.abort();
@@ -256,10 +256,10 @@ pub async fn serve(
             jobs_run,
             jobs_acked: acked?,
         }),
-        Err(_) => Err(anyhow!(
+        Err(_) => Err(BusError::Task(format!(
             "gave up handing in results after {:?}",
             options.drain_timeout
-        )),
+        ))),
     }
 }
 
@@ -271,7 +271,7 @@ async fn pull_loop(
     stop: &Stop,
     to_run: mpsc::Sender<Ready>,
     in_hand: &InHand,
-) -> Result<u64> {
+) -> Result<u64, BusError> {
     let wake = session
         .subscribe_latest(&keys.jobs_available(), 1)
         .await
@@ -305,11 +305,11 @@ async fn pull_loop(
                     && session.coordinator_answers(keys).await;
                 refused = if denied { refused + 1 } else { 0 };
                 if refused == DENIED_AFTER {
-                    return Err(anyhow!(
+                    return Err(BusError::Denied(format!(
                         "the coordinator does not let worker {} pull jobs: is {} a worker in its --users file?",
                         options.name,
                         options.name
-                    ));
+                    )));
                 }
                 backoff.wait(&error).await;
                 continue;
@@ -416,7 +416,7 @@ async fn run_loop(
     options: WorkerOptions,
     to_hand_in: mpsc::Sender<HandIn>,
     in_hand: InHand,
-) -> Result<()> {
+) -> Result<(), BusError> {
     let mut running = tokio::task::JoinSet::new();
     loop {
         let room = running.len() < RUNNING_LEASES;
@@ -452,13 +452,13 @@ async fn hand_over(
     options: &WorkerOptions,
     ready: Ready,
     output: LeaseOutput,
-) -> Result<()> {
+) -> Result<(), BusError> {
     let message = output.into_hand_in(&options.name, &options.host, ready.lease.clone());
     drop(ready);
     to_hand_in
         .send(message)
         .await
-        .map_err(|_| anyhow!("the hand-in task ended early"))
+        .map_err(|_| BusError::Task("the hand-in task ended early".into()))
 }
 
 /// Submits hand-ins concurrently (each waits for the flush that makes it durable), each
@@ -505,13 +505,13 @@ async fn hand_in(session: &Peer, key: &str, batch: &HandIn) -> u64 {
                 }
             },
             // `unavailable`: the coordinator cannot store results right now (paused).
-            Err(CallError::Remote(e)) if e.code != "version" && e.code != "unavailable" => {
+            Err(CallError::Remote(e)) if e.code != ErrorCode::Version && !e.code.is_transient() => {
                 let lease = &batch.header.lease;
                 tracing::error!(
                     sweep = lease.sweep,
                     start = lease.start,
                     end = lease.end,
-                    code = e.code,
+                    code = e.code.as_str(),
                     "the coordinator refused the results of jobs {}..{}: {}",
                     lease.start,
                     lease.end,

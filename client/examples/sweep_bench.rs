@@ -22,10 +22,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tactbench_schemas::sweep::Sweep;
-use tactbench_service::sink::{part_name, partition, write_file};
+use tactbench_service::sink::write_file;
+use tactbench_tables::layout::{part_name, partition};
 use tactbench_tables::{run_batch, scene_batch};
 use tactbench_worker::job::{execute, sweep_planners, JobOutput};
-use tactbench_worker::planners::planner_from_spec;
+use tactbench_worker::planners::check_spec;
 
 fn binaries() -> PathBuf {
     let exe = std::env::current_exe().expect("own path");
@@ -285,8 +286,7 @@ fn main() {
         eprintln!("error: cannot read {}: {e}", sweep_path.display());
         std::process::exit(1)
     });
-    let check = |s: &str| planner_from_spec(s).map(|_| ()).map_err(|e| e.reason);
-    let sweep = Sweep::parse(&text, &check).unwrap_or_else(|e| {
+    let sweep = Sweep::parse(&text, &check_spec).unwrap_or_else(|e| {
         eprintln!("error: {}: {e}", sweep_path.display());
         std::process::exit(1)
     });

@@ -3,9 +3,11 @@
 //! Local commands build scenes and run planners in this process: `plan` (one scene, every
 //! requested planner, a table or JSON lines), `scene export` (a scene to JSON or a MovingAI
 //! map) and `planners` (the catalogue). Bad input ends with one line naming the value and
-//! exit status 1; command-line syntax errors exit with status 2.
+//! exit status 1; command-line syntax errors exit with status 2. Other failures have
+//! their own status by kind (no coordinator, no such sweep, denied...: [`exit::TABLE`]).
 
 mod commands;
+mod exit;
 mod render;
 mod scene_args;
 mod summary;
@@ -24,7 +26,8 @@ use tactbench_bus::logging::{self, LogFormat};
         A robot that only feels the cubes touching it must reach a goal. tactbench builds \
         scenes (generated or from MovingAI maps), runs Makepath (Hicks & Pettey 1998), \
         Bug2 (Lumelsky & Stepanov 1986) and a global BFS baseline on them, and checks \
-        every run against BFS."
+        every run against BFS.",
+    after_long_help = exit::TABLE
 )]
 struct Cli {
     #[command(subcommand)]
@@ -118,7 +121,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error:#}");
-            ExitCode::from(1)
+            ExitCode::from(exit::status_of_kind(exit::kind_of(&error)))
         }
     }
 }

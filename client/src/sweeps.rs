@@ -2,6 +2,7 @@
 //! over Zenoh; `run` embeds a coordinator and a worker in this process, still over a
 //! loopback Zenoh session, so the local path and the distributed path are the same code.
 
+use crate::exit::Failure;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -11,7 +12,7 @@ use std::time::{Duration, Instant};
 use tactbench_bus::access::Login;
 use tactbench_bus::call::CallError;
 use tactbench_bus::worker::{serve as serve_worker, Stop, WorkerOptions};
-use tactbench_bus::{session, Keys, Peer};
+use tactbench_bus::{session, BusError, Keys, Kind, Peer};
 use tactbench_schemas::messages::{
     decode, encode, CancelRequest, StatusReply, SubmitRequest, SweepState, SweepStatus,
     Verification, WorkersReply, PROTOCOL_VERSION,
@@ -19,7 +20,7 @@ use tactbench_schemas::messages::{
 use tactbench_schemas::sweep::Sweep;
 use tactbench_service::coordinator::{Coordinator, Settings};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
-use tactbench_worker::planners::planner_from_spec;
+use tactbench_worker::planners::check_spec;
 
 /// Where the coordinator is.
 #[derive(Args, Debug, Clone)]
@@ -106,8 +107,7 @@ fn runtime() -> Result<tokio::runtime::Runtime> {
 pub fn load_sweep(path: &PathBuf) -> Result<(String, Sweep)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let check = |spec: &str| planner_from_spec(spec).map(|_| ()).map_err(|e| e.reason);
-    let sweep = Sweep::parse(&text, &check).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let sweep = Sweep::parse(&text, &check_spec).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     Ok((text, sweep))
 }
 
@@ -120,12 +120,13 @@ async fn connect(connection: &Connection) -> Result<Peer> {
         &credentials,
     )?;
     session::open(config).await.map_err(|e| {
-        anyhow!(
+        let message = format!(
             "cannot reach a coordinator at {}: {e} (if one runs there, it refused this \
                  login: check --user and its password, and for tls/ endpoints --tls-ca, \
                  --tls-cert and --tls-key)",
             connection.connect
-        )
+        );
+        anyhow::Error::new(Failure::new(Kind::Unreachable, message))
     })
 }
 
@@ -144,15 +145,16 @@ async fn call(session: &Peer, keys: &Keys, key: &str, payload: Vec<u8>) -> Resul
                     refusals += 1;
                 }
                 if refusals == 3 {
-                    bail!(
+                    return Err(BusError::Denied(format!(
                         "the coordinator refused {key}: the user logged in as may not do this \
                          (workers pull and hand in; clients submit, cancel and read; readers only read)"
-                    );
+                    ))
+                    .into());
                 }
                 tokio::time::sleep(pause).await;
                 pause = (pause * 2).min(Duration::from_millis(100));
             }
-            other => return other.map_err(|e| anyhow!("{e}")),
+            other => return Ok(other?),
         }
     }
 }
@@ -162,8 +164,7 @@ async fn status_of(session: &Peer, keys: &Keys, sweep: Option<&str>) -> Result<V
         Some(name) => format!("{}?sweep={name}", keys.sweeps_status()),
         None => keys.sweeps_status(),
     };
-    let reply: StatusReply =
-        decode(&call(session, keys, &key, Vec::new()).await?).map_err(|e| anyhow!(e))?;
+    let reply: StatusReply = decode(&call(session, keys, &key, Vec::new()).await?)?;
     Ok(reply.sweeps)
 }
 
@@ -173,8 +174,7 @@ async fn submit_text(session: &Peer, keys: &Keys, toml: &str) -> Result<SweepSta
         toml: toml.to_string(),
     };
     let reply: StatusReply =
-        decode(&call(session, keys, &keys.sweeps_submit(), encode(&request)).await?)
-            .map_err(|e| anyhow!(e))?;
+        decode(&call(session, keys, &keys.sweeps_submit(), encode(&request)).await?)?;
     reply
         .sweeps
         .into_iter()
@@ -398,8 +398,7 @@ pub fn cancel(args: &CancelArgs) -> Result<()> {
             sweep: args.id.clone(),
         };
         let reply: StatusReply =
-            decode(&call(&session, &keys, &keys.sweeps_cancel(), encode(&request)).await?)
-                .map_err(|e| anyhow!(e))?;
+            decode(&call(&session, &keys, &keys.sweeps_cancel(), encode(&request)).await?)?;
         for s in reply.sweeps {
             println!(
                 "{}: {:?} at {}/{} jobs",
@@ -416,8 +415,7 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
     runtime()?.block_on(async {
         let session = connect(&args.connection).await?;
         let reply: WorkersReply =
-            decode(&call(&session, &keys, &keys.workers_list(), Vec::new()).await?)
-                .map_err(|e| anyhow!(e))?;
+            decode(&call(&session, &keys, &keys.workers_list(), Vec::new()).await?)?;
         println!(
             "{:<32} {:<20} {:>8} {:>10} {:>9} {:>10} {:>8}",
             "worker", "host", "leased", "done jobs", "rejected", "mismatches", "outvoted"

@@ -8,37 +8,81 @@ use serde::{Deserialize, Serialize};
 pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Why a message was refused before it was used.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum DecodeError {
     /// A `v` this peer does not speak.
+    #[error("protocol version {0} is not known here (this peer speaks {PROTOCOL_VERSION})")]
     Version(u32),
     /// Not JSON, or not the expected message.
+    #[error("malformed message: {0}")]
     Malformed(String),
 }
 
 impl DecodeError {
     /// The `code` of the error reply that answers it.
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            DecodeError::Version(_) => "version",
-            DecodeError::Malformed(_) => "malformed",
+            DecodeError::Version(_) => ErrorCode::Version,
+            DecodeError::Malformed(_) => ErrorCode::Malformed,
         }
     }
 }
 
-impl std::fmt::Display for DecodeError {
+/// The kind of an error reply (its `code` on the wire, in snake case): what the peer
+/// should do about it, and the exit status the CLI gives it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorCode {
+    /// A protocol version this peer does not speak.
+    Version,
+    /// Not JSON, not the expected message, or a hand-in whose framing does not add up.
+    Malformed,
+    /// A sweep that does not validate, a name taken by a different sweep, or a hand-in
+    /// that does not fit its lease, its sweep or the tables.
+    Invalid,
+    /// No sweep of that name.
+    UnknownSweep,
+    /// The coordinator cannot store results right now (a write failed): try again later.
+    Unavailable,
+    /// A code this build does not know (sent by a newer peer).
+    #[serde(other)]
+    Unknown,
+}
+
+impl ErrorCode {
+    /// Every code a peer of this version sends.
+    pub const SENT: [ErrorCode; 5] = [
+        ErrorCode::Version,
+        ErrorCode::Malformed,
+        ErrorCode::Invalid,
+        ErrorCode::UnknownSweep,
+        ErrorCode::Unavailable,
+    ];
+
+    /// The wire spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ErrorCode::Version => "version",
+            ErrorCode::Malformed => "malformed",
+            ErrorCode::Invalid => "invalid",
+            ErrorCode::UnknownSweep => "unknown_sweep",
+            ErrorCode::Unavailable => "unavailable",
+            ErrorCode::Unknown => "unknown",
+        }
+    }
+
+    /// Whether the same request may succeed later unchanged (the coordinator was busy or
+    /// could not write), as opposed to a request that is wrong.
+    pub fn is_transient(self) -> bool {
+        self == ErrorCode::Unavailable
+    }
+}
+
+impl std::fmt::Display for ErrorCode {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            DecodeError::Version(v) => write!(
-                f,
-                "protocol version {v} is not known here (this peer speaks {PROTOCOL_VERSION})"
-            ),
-            DecodeError::Malformed(e) => write!(f, "malformed message: {e}"),
-        }
+        f.write_str(self.as_str())
     }
 }
-
-impl std::error::Error for DecodeError {}
 
 /// The largest JSON message taken (a sweep text is a few kilobytes): anything larger is
 /// refused before it is parsed, so a peer cannot make the coordinator hold or parse more.
@@ -363,12 +407,29 @@ pub struct WorkersReply {
 }
 
 /// An error reply, on any key.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, thiserror::Error)]
+#[error("{message} ({code})")]
 pub struct ErrorReply {
     pub v: u32,
-    /// `version`, `malformed`, `invalid`, `unknown_sweep`.
-    pub code: String,
+    pub code: ErrorCode,
     pub message: String,
+}
+
+impl ErrorReply {
+    /// An error reply of this version.
+    pub fn new(code: ErrorCode, message: impl Into<String>) -> Self {
+        ErrorReply {
+            v: PROTOCOL_VERSION,
+            code,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<DecodeError> for ErrorReply {
+    fn from(error: DecodeError) -> Self {
+        ErrorReply::new(error.code(), error.to_string())
+    }
 }
 
 #[cfg(test)]
@@ -376,11 +437,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn error_codes_keep_their_wire_spelling_and_unknown_codes_still_decode() {
+        for code in ErrorCode::SENT {
+            let reply = ErrorReply::new(code, "why");
+            let wire = String::from_utf8(encode(&reply)).unwrap();
+            assert!(wire.contains(&format!("\"code\":\"{code}\"")), "{wire}");
+            assert_eq!(decode::<ErrorReply>(wire.as_bytes()).unwrap(), reply);
+        }
+        let newer = format!(r#"{{"v":{PROTOCOL_VERSION},"code":"too_busy","message":"m"}}"#);
+        let reply: ErrorReply = decode(newer.as_bytes()).unwrap();
+        assert_eq!(reply.code, ErrorCode::Unknown);
+    }
+
+    #[test]
     fn unknown_versions_and_garbage_are_refused() {
         assert!(check_version(br#"{"v":3}"#).is_ok());
         let old = check_version(br#"{"v":2,"x":1}"#).unwrap_err();
-        assert_eq!((old.code(), old), ("version", DecodeError::Version(2)));
-        assert_eq!(check_version(b"\xff\x00").unwrap_err().code(), "malformed");
+        assert_eq!(
+            (old.code(), old),
+            (ErrorCode::Version, DecodeError::Version(2))
+        );
+        assert_eq!(
+            check_version(b"\xff\x00").unwrap_err().code(),
+            ErrorCode::Malformed
+        );
         let partial = decode::<WorkRequest>(br#"{"v":3,"worker":"w"}"#).unwrap_err();
         assert!(
             partial.to_string().starts_with("malformed message"),
@@ -422,7 +502,7 @@ mod tests {
         assert_eq!(HandIn::decode(&wire).unwrap(), message);
         for cut in [0, 3, 10, wire.len() - 1] {
             let err = HandIn::decode(&wire[..cut]).unwrap_err();
-            assert_eq!(err.code(), "malformed", "{cut}: {err}");
+            assert_eq!(err.code(), ErrorCode::Malformed, "{cut}: {err}");
         }
         let mut longer = wire.clone();
         longer.push(0);

@@ -78,19 +78,12 @@ fn is_word(text: &str) -> bool {
 }
 
 /// A planner spec that does not parse, or names something that does not exist.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("planner `{spec}`: {reason}")]
 pub struct PlannerSpecError {
     pub spec: String,
     pub reason: String,
 }
-
-impl fmt::Display for PlannerSpecError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "planner `{}`: {}", self.spec, self.reason)
-    }
-}
-
-impl std::error::Error for PlannerSpecError {}
 
 #[cfg(test)]
 mod tests {

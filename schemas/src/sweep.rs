@@ -25,11 +25,10 @@
 //! Scene seeds: `scene_seed(seed, point, trial)` = SplitMix64-finalise(seed ⊕
 //! SplitMix64-finalise(point · 2^32 + trial)), so every (point, trial) has its own stream.
 
-use crate::planner_spec::PlannerSpec;
+use crate::planner_spec::{PlannerSpec, PlannerSpecError};
 use crate::scene::{check_dim, check_sides, GeneratorParams, SpecError, GENERATOR_NAMES};
 use crate::{Boundary, Generator, Placement, SceneSpec};
 use serde::{Deserialize, Serialize};
-use std::fmt;
 use toml::Spanned;
 
 /// Largest number of jobs a sweep may expand to.
@@ -176,24 +175,21 @@ pub struct Sweep {
 }
 
 /// A sweep error: where (line, 1-based; 0 when the whole file) and what.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{}{field}: {reason}", at_line(*line))]
 pub struct SweepError {
     pub line: usize,
     pub field: String,
     pub reason: String,
 }
 
-impl fmt::Display for SweepError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.line > 0 {
-            write!(f, "line {}: {}: {}", self.line, self.field, self.reason)
-        } else {
-            write!(f, "{}: {}", self.field, self.reason)
-        }
+fn at_line(line: usize) -> String {
+    if line > 0 {
+        format!("line {line}: ")
+    } else {
+        String::new()
     }
 }
-
-impl std::error::Error for SweepError {}
 
 /// One job: the scene spec of a (point, trial) and the sweep-wide settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -246,7 +242,7 @@ impl Sweep {
     /// names a known planner with known parameters (the worker's registry).
     pub fn parse(
         text: &str,
-        check_planner: &dyn Fn(&str) -> Result<(), String>,
+        check_planner: &dyn Fn(&str) -> Result<(), PlannerSpecError>,
     ) -> Result<Sweep, SweepError> {
         let lines = LineIndex::new(text);
         let raw: RawSweep = toml::from_str(text).map_err(|e| {
@@ -285,9 +281,8 @@ impl Sweep {
         let mut planners = Vec::new();
         for spec in raw.planners.get_ref() {
             PlannerSpec::parse(spec.get_ref())
-                .map_err(|e| e.reason)
                 .and_then(|_| check_planner(spec.get_ref()))
-                .map_err(|reason| at(spec.span(), "planners", reason))?;
+                .map_err(|e| at(spec.span(), "planners", e.reason))?;
             planners.push(spec.get_ref().clone());
         }
         let limits = parse_limits(&raw.limits, &at)?;
@@ -690,12 +685,15 @@ impl LineIndex {
 mod tests {
     use super::*;
 
-    fn known(spec: &str) -> Result<(), String> {
+    fn known(spec: &str) -> Result<(), PlannerSpecError> {
         let name = spec.split(':').next().unwrap_or("");
         if ["bfs", "makepath", "bug2"].contains(&name) {
             Ok(())
         } else {
-            Err(format!("unknown planner `{name}`"))
+            Err(PlannerSpecError {
+                spec: spec.to_string(),
+                reason: format!("unknown planner `{name}`"),
+            })
         }
     }
 

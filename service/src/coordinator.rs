@@ -16,6 +16,8 @@
 //! sweep completes, its parts are compacted. Memory per sweep is the done bitset plus what
 //! is leased and buffered, independent of the number of jobs otherwise.
 
+pub use crate::error::Refusal;
+use crate::error::StoreError;
 use crate::jobset::JobSet;
 use crate::metrics::Metrics;
 #[cfg(test)]
@@ -24,7 +26,6 @@ use crate::sink::{compact, write_flush, Buffered};
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
 use crate::validate::{check, error_runs, Checked};
 use crate::verify::{JobResult, Verdict, Verifier, MAX_HELD};
-use anyhow::Result;
 use arrow_array::RecordBatch;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
@@ -34,7 +35,8 @@ use tactbench_schemas::messages::{
     HandIn, Lease, SweepState, SweepStatus, Verification, WorkerInfo, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
-use tactbench_tables::rows;
+use tactbench_schemas::PlannerSpecError;
+use tactbench_tables::{layout, rows};
 
 /// How the coordinator runs.
 #[derive(Clone, Debug)]
@@ -83,27 +85,6 @@ struct Ended {
 
 /// Ended leases remembered per sweep; older ones are forgotten.
 const ENDED_KEPT: usize = 4096;
-
-/// Why a hand-in was refused (nothing of it was kept).
-#[derive(Debug, PartialEq, Eq)]
-pub enum Refusal {
-    /// No sweep of that name here.
-    UnknownSweep(String),
-    /// It does not fit its lease, its sweep or the tables.
-    Invalid(String),
-    /// The coordinator cannot store results right now (paused): hand it in again later.
-    Unavailable(String),
-}
-
-impl std::fmt::Display for Refusal {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Refusal::UnknownSweep(e) | Refusal::Invalid(e) | Refusal::Unavailable(e) => {
-                write!(f, "{e}")
-            }
-        }
-    }
-}
 
 /// Why the coordinator stopped leasing and taking results, and when it tries again.
 struct Paused {
@@ -393,17 +374,19 @@ pub struct Coordinator {
 
 /// Planner specs are checked by the client against the worker's registry; the coordinator
 /// never sees a planner, so it accepts every spec that parses.
-fn any_planner(_: &str) -> Result<(), String> {
+fn any_planner(_: &str) -> Result<(), PlannerSpecError> {
     Ok(())
 }
 
 impl Coordinator {
     /// Opens the results folder and resumes every sweep found there.
-    pub fn open(settings: Settings) -> Result<Self> {
+    pub fn open(settings: Settings) -> Result<Self, StoreError> {
         let mut sweeps = BTreeMap::new();
         for stored in store::load_all(&settings.results)? {
-            let sweep = Sweep::parse(&stored.toml, &any_planner)
-                .map_err(|e| anyhow::anyhow!("stored sweep {}: {e}", stored.manifest.name))?;
+            let sweep = Sweep::parse(&stored.toml, &any_planner).map_err(|e| {
+                let path = layout::sweep_text_path(&settings.results, &stored.manifest.name);
+                StoreError::damaged(&path, e)
+            })?;
             let mut active = Active::new(sweep, stored.toml, stored.manifest, settings.verify);
             active.resumed = Some(Instant::now());
             let failed: Vec<String> = active.manifest.failed_jobs.keys().cloned().collect();
@@ -457,22 +440,24 @@ impl Coordinator {
 
     /// Accepts a sweep file. Submitting the same text again is a no-op that returns its
     /// status; a different sweep under an existing name is refused.
-    pub fn submit(&mut self, toml: &str) -> Result<SweepStatus, String> {
-        let sweep = Sweep::parse(toml, &any_planner).map_err(|e| e.to_string())?;
+    pub fn submit(&mut self, toml: &str) -> Result<SweepStatus, Refusal> {
+        let sweep =
+            Sweep::parse(toml, &any_planner).map_err(|e| Refusal::Invalid(e.to_string()))?;
         if let Some(existing) = self.sweeps.get(&sweep.name) {
             return if existing.sweep == sweep {
                 Ok(existing.status())
             } else {
-                Err(format!(
+                Err(Refusal::Invalid(format!(
                     "a different sweep named {:?} already exists in {}; choose another name",
                     sweep.name,
                     self.settings.results.display()
-                ))
+                )))
             };
         }
         let manifest = Manifest::new(&sweep.name, sweep.jobs());
-        save_sweep_text(&self.settings.results, &sweep.name, toml).map_err(|e| format!("{e:#}"))?;
-        save_manifest(&self.settings.results, &manifest).map_err(|e| format!("{e:#}"))?;
+        let cannot_store = |e: StoreError| Refusal::Unavailable(format!("cannot store it: {e}"));
+        save_sweep_text(&self.settings.results, &sweep.name, toml).map_err(cannot_store)?;
+        save_manifest(&self.settings.results, &manifest).map_err(cannot_store)?;
         let active = Active::new(sweep, toml.to_string(), manifest, self.settings.verify);
         let status = active.status();
         tracing::info!(
@@ -625,7 +610,8 @@ impl Coordinator {
                 lease.sweep
             )));
         };
-        let checked = check(&active.sweep, &active.hash, &hand_in).map_err(Refusal::Invalid)?;
+        let checked =
+            check(&active.sweep, &active.hash, &hand_in).map_err(|e| Refusal::Invalid(e.0))?;
         let open: Vec<bool> = (lease.start..lease.end)
             .map(|j| active.is_open(j))
             .collect();
@@ -661,8 +647,7 @@ impl Coordinator {
             let (rows, held) = if fresh == lease.jobs() && !verified.contains(&true) {
                 (checked, BTreeMap::new())
             } else {
-                split_rows(active, checked, lease, &to_buffer, &verified)
-                    .map_err(Refusal::Invalid)?
+                split_rows(active, checked, lease, &to_buffer, &verified)?
             };
             let failed: BTreeMap<u64, String> = header
                 .failed
@@ -740,7 +725,7 @@ impl Coordinator {
 
     /// Writes every buffered result to Parquet and commits the manifests; compacts the
     /// sweeps this completes. After `Ok`, everything accepted so far is durable.
-    pub fn flush(&mut self) -> Result<()> {
+    pub fn flush(&mut self) -> Result<(), StoreError> {
         if let Some(job) = self.start_flush() {
             let written = job.run();
             self.finish_flush(written)?;
@@ -774,7 +759,10 @@ impl Coordinator {
     /// jobs go back to the queue (their workers hand them in again, or others run them),
     /// no lease goes out and no result comes in until a test write succeeds
     /// ([`Coordinator::retry_paused`]). The error is passed on.
-    pub fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<()> {
+    pub fn finish_flush(
+        &mut self,
+        written: Result<Vec<Written>, StoreError>,
+    ) -> Result<(), StoreError> {
         self.flushing = false;
         let written = match written {
             Ok(written) => written,
@@ -850,8 +838,8 @@ impl Coordinator {
         renewed
     }
 
-    fn pause(&mut self, error: &anyhow::Error) {
-        let reason = format!("{error:#}");
+    fn pause(&mut self, error: &StoreError) {
+        let reason = error.to_string();
         for active in self.sweeps.values_mut() {
             for range in std::mem::take(&mut active.flushing).into_iter().rev() {
                 active.requeue.push_front(range);
@@ -859,7 +847,7 @@ impl Coordinator {
             if let Err(e) = store::remove_uncommitted(&self.settings.results, &active.manifest) {
                 tracing::warn!(
                     sweep = active.sweep.name,
-                    "could not remove a failed flush's files: {e:#}"
+                    "could not remove a failed flush's files: {e}"
                 );
             }
         }
@@ -940,18 +928,18 @@ impl Coordinator {
     }
 
     /// Stops handing out a sweep's jobs; what is already stored stays.
-    pub fn cancel(&mut self, name: &str) -> Result<SweepStatus, String> {
+    pub fn cancel(&mut self, name: &str) -> Result<SweepStatus, Refusal> {
         let active = self
             .sweeps
             .get_mut(name)
-            .ok_or_else(|| format!("no sweep named {name:?}"))?;
+            .ok_or_else(|| Refusal::UnknownSweep(format!("no sweep named {name:?}")))?;
         if active.running() {
             active.manifest.state = SweepState::Cancelled;
             active.manifest.finished_unix = Some(unix_now());
             active.leases.clear();
             active.requeue.clear();
             save_manifest(&self.settings.results, &active.manifest)
-                .map_err(|e| format!("{e:#}"))?;
+                .map_err(|e| Refusal::Unavailable(format!("cannot store it: {e}")))?;
             tracing::info!(
                 sweep = name,
                 done_jobs = active.manifest.done_jobs,
@@ -962,13 +950,13 @@ impl Coordinator {
     }
 
     /// Status of one sweep, or of all.
-    pub fn status(&self, name: Option<&str>) -> Result<Vec<SweepStatus>, String> {
+    pub fn status(&self, name: Option<&str>) -> Result<Vec<SweepStatus>, Refusal> {
         let mut statuses = match name {
             Some(n) => self
                 .sweeps
                 .get(n)
                 .map(|a| vec![a.status()])
-                .ok_or_else(|| format!("no sweep named {n:?}"))?,
+                .ok_or_else(|| Refusal::UnknownSweep(format!("no sweep named {n:?}")))?,
             None => self.sweeps.values().map(Active::status).collect(),
         };
         for status in &mut statuses {
@@ -1026,7 +1014,7 @@ fn split_rows(
     lease: &Lease,
     to_buffer: &[bool],
     verified: &[bool],
-) -> Result<(Checked, BTreeMap<u64, Checked>), String> {
+) -> Result<(Checked, BTreeMap<u64, Checked>), Refusal> {
     let index_of = |id: &str| active.sweep.job_index(id);
     let mut held: BTreeMap<u64, Checked> = (lease.start..lease.end)
         .filter(|j| verified[(j - lease.start) as usize])
@@ -1036,15 +1024,17 @@ fn split_rows(
         let mut kept = Vec::new();
         for (dim, batch) in batches {
             let offsets = rows::job_indices(table, &batch, &index_of)
-                .map_err(|e| e.to_string())?
+                .map_err(|e| Refusal::Invalid(e.to_string()))?
                 .into_iter()
                 .map(|j| {
                     (lease.start..lease.end)
                         .contains(&j)
                         .then(|| (j - lease.start) as usize)
-                        .ok_or_else(|| format!("{table}: job {j} is not in the lease"))
+                        .ok_or_else(|| {
+                            Refusal::Invalid(format!("{table}: job {j} is not in the lease"))
+                        })
                 })
-                .collect::<Result<Vec<usize>, String>>()?;
+                .collect::<Result<Vec<usize>, Refusal>>()?;
             // Maximal runs of rows that go to the same place: the buffer, one verified
             // job, or nowhere.
             let place = |offset: usize| match (to_buffer[offset], verified[offset]) {
@@ -1076,7 +1066,7 @@ fn split_rows(
                 row = end;
             }
         }
-        Ok::<_, String>(kept)
+        Ok::<_, Refusal>(kept)
     };
     let runs = split("runs", checked.runs)?;
     let scenes = split("scenes", checked.scenes)?;
@@ -1143,7 +1133,7 @@ pub struct Written {
 impl FlushJob {
     /// Writes the Parquet files, commits each sweep's manifest, and compacts the sweeps
     /// this flush completes.
-    pub fn run(self) -> Result<Vec<Written>> {
+    pub fn run(self) -> Result<Vec<Written>, StoreError> {
         let mut out = Vec::new();
         for part in self.sweeps {
             let started = Instant::now();
@@ -1683,7 +1673,10 @@ generator = ["empty", "uniform"]
         let err =
             f.c.submit(&SWEEP.replace("seed = 1", "seed = 2"))
                 .unwrap_err();
-        assert!(err.contains("already exists"), "{err}");
+        assert!(
+            matches!(&err, Refusal::Invalid(e) if e.contains("already exists")),
+            "{err}"
+        );
     }
 
     /// Part files of a table, by name.

@@ -15,6 +15,7 @@
 //! themselves, and come back as Arrow record batches.
 
 pub mod coordinator;
+pub mod error;
 pub mod jobset;
 pub mod metrics;
 pub mod server;

@@ -183,7 +183,7 @@ fn run(args: Args) -> Result<()> {
             wait_for_signal().await;
             let _ = stop.send(true);
         });
-        server::serve(session, keys, coordinator, shutdown).await
+        Ok(server::serve(session, keys, coordinator, shutdown).await?)
     })
 }
 

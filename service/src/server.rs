@@ -2,13 +2,13 @@
 //! loop drives (the loop owns the Zenoh side: queryables, liveliness, ticks, parked acks).
 //! Here each request becomes a coordinator call and each refusal an error code.
 
-use crate::coordinator::{Coordinator, FlushJob, Refusal, Written};
-use anyhow::Result;
-use tactbench_bus::coordinator::{error, Coordinate, HandInOutcome};
-use tactbench_bus::{Keys, Peer};
+use crate::coordinator::{Coordinator, FlushJob, Written};
+use crate::error::StoreError;
+use tactbench_bus::coordinator::{Coordinate, HandInOutcome};
+use tactbench_bus::{BusError, Keys, Peer};
 use tactbench_schemas::messages::{
-    CancelRequest, ErrorReply, HandIn, RenewReply, RenewRequest, ResultAck, SubmitRequest,
-    SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest, WorkersReply,
+    CancelRequest, ErrorCode, ErrorReply, HandIn, RenewReply, RenewRequest, ResultAck,
+    SubmitRequest, SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest, WorkersReply,
     PROTOCOL_VERSION,
 };
 use tokio::sync::watch;
@@ -31,8 +31,12 @@ impl Coordinate for Coordinator {
     }
 
     fn sweep_text(&self, ask: SweepTextRequest) -> Result<SweepText, ErrorReply> {
-        let (toml, hash) = Coordinator::sweep_text(self, &ask.sweep)
-            .ok_or_else(|| error("unknown_sweep", format!("no sweep named {:?}", ask.sweep)))?;
+        let (toml, hash) = Coordinator::sweep_text(self, &ask.sweep).ok_or_else(|| {
+            ErrorReply::new(
+                ErrorCode::UnknownSweep,
+                format!("no sweep named {:?}", ask.sweep),
+            )
+        })?;
         Ok(SweepText {
             v: PROTOCOL_VERSION,
             sweep: ask.sweep,
@@ -60,25 +64,21 @@ impl Coordinate for Coordinator {
             }
             Err(refusal) => {
                 tracing::warn!(worker, "refused a hand-in: {refusal}");
-                Err(match refusal {
-                    Refusal::UnknownSweep(e) => error("unknown_sweep", e),
-                    Refusal::Invalid(e) => error("invalid", e),
-                    Refusal::Unavailable(e) => error("unavailable", e),
-                })
+                Err(refusal.into())
             }
         }
     }
 
     fn submit(&mut self, ask: SubmitRequest) -> Result<SweepStatus, ErrorReply> {
-        Coordinator::submit(self, &ask.toml).map_err(|e| error("invalid", e))
+        Ok(Coordinator::submit(self, &ask.toml)?)
     }
 
     fn cancel(&mut self, ask: CancelRequest) -> Result<SweepStatus, ErrorReply> {
-        Coordinator::cancel(self, &ask.sweep).map_err(|e| error("unknown_sweep", e))
+        Ok(Coordinator::cancel(self, &ask.sweep)?)
     }
 
     fn status(&self, sweep: Option<&str>, live: &[String]) -> Result<Vec<SweepStatus>, ErrorReply> {
-        let mut list = Coordinator::status(self, sweep).map_err(|e| error("unknown_sweep", e))?;
+        let mut list = Coordinator::status(self, sweep)?;
         for status in &mut list {
             status.workers = live.to_vec();
         }
@@ -98,7 +98,8 @@ impl Coordinate for Coordinator {
     }
 
     type Flush = FlushJob;
-    type Written = Result<Vec<Written>>;
+    type Written = Result<Vec<Written>, StoreError>;
+    type FlushError = StoreError;
 
     fn start_flush(&mut self, force: bool) -> Option<FlushJob> {
         let due = self.flush_due() || (force && Coordinator::has_buffered(self));
@@ -109,12 +110,15 @@ impl Coordinate for Coordinator {
         }
     }
 
-    fn write_flush(flush: FlushJob) -> Result<Vec<Written>> {
+    fn write_flush(flush: FlushJob) -> Result<Vec<Written>, StoreError> {
         flush.run()
     }
 
-    fn finish_flush(&mut self, written: Result<Vec<Written>>) -> Result<(), String> {
-        Coordinator::finish_flush(self, written).map_err(|e| format!("{e:#}"))
+    fn finish_flush(
+        &mut self,
+        written: Result<Vec<Written>, StoreError>,
+    ) -> Result<(), StoreError> {
+        Coordinator::finish_flush(self, written)
     }
 
     fn retry_paused(&mut self) {
@@ -141,6 +145,6 @@ pub async fn serve(
     keys: Keys,
     coordinator: Coordinator,
     shutdown: watch::Receiver<bool>,
-) -> Result<()> {
+) -> Result<(), BusError> {
     tactbench_bus::coordinator::serve(&peer, &keys, coordinator, shutdown).await
 }

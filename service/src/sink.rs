@@ -1,12 +1,6 @@
 //! The Parquet sink: runs and scenes tables, hive-partitioned by sweep and dim
-//! (DESIGN §9).
-//!
-//! ```text
-//! <results>/runs/sweep=<name>/dim=<n>/part-<k>[-<i>].parquet
-//! <results>/scenes/sweep=<name>/dim=<n>/part-<k>[-<i>].parquet
-//! ```
-//! `sweep` and `dim` live only in the path. Every file is written under a `.`-prefixed
-//! temporary name, fsynced, renamed, and its folder fsynced; files are zstd-compressed
+//! (DESIGN §9), in the folder layout of [`tactbench_tables::layout`], which also writes
+//! every file atomically. `sweep` and `dim` live only in the path; files are zstd-compressed
 //! and carry `tactbench.schema_version`, `tactbench.version` and `tactbench.sweep` in the
 //! footer. `k` is the flush sequence number of the sweep: a flush writes one file per
 //! (table, dim) it has rows for, and only counts once the manifest records it
@@ -18,8 +12,8 @@
 //! commits them through the manifest like a flush: `superseded_below` tells which older
 //! files they replace, so a crash at any point loses nothing and leaves no duplicate.
 
+use crate::error::StoreError;
 use crate::store::{part_files, save_manifest, Manifest};
-use anyhow::{bail, Context, Result};
 use arrow_array::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
@@ -32,6 +26,7 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 use tactbench_schemas::sweep::Sweep;
 use tactbench_schemas::TACTBENCH_VERSION;
+use tactbench_tables::layout::{self, FileError};
 use tactbench_tables::rows;
 
 /// Version of the table schemas; bumped when a (nullable) column is added.
@@ -86,7 +81,7 @@ impl Buffered {
 /// the service's peak memory from 150 to 200 MiB on the 10,000,000-job sweep), min/max
 /// statistics per column chunk (page-level ones cost 25% more time), delta encoding for
 /// `point` and `trial`, and the footer metadata.
-fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties> {
+fn properties(sweep: &str, row_group: Option<usize>) -> WriterProperties {
     let metadata = vec![
         KeyValue::new(
             "tactbench.schema_version".into(),
@@ -96,7 +91,9 @@ fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties>
         KeyValue::new("tactbench.sweep".into(), sweep.to_string()),
     ];
     let mut builder = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::try_new(1)?))
+        .set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(1).expect("zstd level 1 exists"),
+        ))
         .set_dictionary_enabled(false)
         .set_statistics_enabled(EnabledStatistics::Chunk)
         .set_key_value_metadata(Some(metadata))
@@ -105,59 +102,31 @@ fn properties(sweep: &str, row_group: Option<usize>) -> Result<WriterProperties>
         builder =
             builder.set_column_encoding(ColumnPath::from(column), Encoding::DELTA_BINARY_PACKED);
     }
-    Ok(builder.build())
+    builder.build()
 }
 
-/// Writes one Parquet file atomically: temporary name, fsync, rename, fsync the folder.
-pub fn write_file(path: &Path, batches: &[RecordBatch], sweep: &str) -> Result<()> {
-    write_file_with(path, batches, properties(sweep, None)?)
+/// Writes one Parquet file atomically (see [`layout::write_atomic_with`]).
+pub fn write_file(path: &Path, batches: &[RecordBatch], sweep: &str) -> Result<(), StoreError> {
+    write_file_with(path, batches, properties(sweep, None))
 }
 
 fn write_file_with(
     path: &Path,
     batches: &[RecordBatch],
     properties: WriterProperties,
-) -> Result<()> {
-    let schema = batches.first().context("a results file has rows")?.schema();
-    let folder = path.parent().context("a results file has a folder")?;
-    std::fs::create_dir_all(folder)
-        .with_context(|| format!("cannot create {}", folder.display()))?;
-    let name = path
-        .file_name()
-        .context("a results file has a name")?
-        .to_string_lossy();
-    let temporary = folder.join(format!(".{name}.tmp"));
-    let written = (|| -> Result<()> {
-        let file = File::create(&temporary)
-            .with_context(|| format!("cannot create {}", temporary.display()))?;
-        let mut writer = ArrowWriter::try_new(file, schema, Some(properties))?;
+) -> Result<(), StoreError> {
+    let Some(first) = batches.first() else {
+        return Err(StoreError::damaged(path, "a results file must have rows"));
+    };
+    let schema = first.schema();
+    layout::write_atomic_with(path, |file| {
+        let mut writer = ArrowWriter::try_new(file, schema, Some(properties))
+            .map_err(StoreError::parquet(path))?;
         for batch in batches {
-            writer.write(batch)?;
+            writer.write(batch).map_err(StoreError::parquet(path))?;
         }
-        let file = writer.into_inner()?;
-        file.sync_all()?;
-        std::fs::rename(&temporary, path)?;
-        File::open(folder)?.sync_all()?;
-        Ok(())
-    })();
-    if written.is_err() {
-        // A full disk must not keep the half-written file (nor its space).
-        let _ = std::fs::remove_file(&temporary);
-    }
-    written.with_context(|| format!("cannot write {}", path.display()))
-}
-
-/// The folder of a table partition.
-pub fn partition(results: &Path, table: &str, sweep: &str, dim: u32) -> PathBuf {
-    results
-        .join(table)
-        .join(format!("sweep={sweep}"))
-        .join(format!("dim={dim}"))
-}
-
-/// The file name of flush `k`.
-pub fn part_name(sequence: u64) -> String {
-    format!("part-{sequence:06}.parquet")
+        writer.into_inner().map_err(StoreError::parquet(path))
+    })
 }
 
 /// Writes one flush of a sweep: one file per table and dim, several at once (each file
@@ -168,11 +137,12 @@ pub fn write_flush(
     sweep: &str,
     sequence: u64,
     buffered: &Buffered,
-) -> Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>, StoreError> {
     let mut files = Vec::new();
     for (table, by_dim) in [("runs", &buffered.runs), ("scenes", &buffered.scenes)] {
         for (&dim, batches) in by_dim {
-            let path = partition(results, table, sweep, dim).join(part_name(sequence));
+            let path =
+                layout::partition(results, table, sweep, dim).join(layout::part_name(sequence));
             files.push((path, batches.as_slice()));
         }
     }
@@ -186,10 +156,11 @@ pub fn write_flush(
             writers
                 .into_iter()
                 .map(|w| {
-                    w.join()
-                        .unwrap_or_else(|_| bail!("a Parquet writer panicked"))
+                    w.join().unwrap_or_else(|_| {
+                        Err(StoreError::Panicked("a Parquet writer panicked".into()))
+                    })
                 })
-                .collect::<Result<Vec<()>>>()
+                .collect::<Result<Vec<()>, StoreError>>()
         })?;
     }
     Ok(files.into_iter().map(|(path, _)| path).collect())
@@ -200,7 +171,7 @@ pub fn write_flush(
 /// [`COMPACT_FILE_ROWS`] rows in job order, under flush number `committed_flush + 1`;
 /// the manifest then commits them and marks every older file superseded, and the older
 /// files are deleted. Returns the committed manifest.
-pub fn compact(results: &Path, sweep: &Sweep, manifest: &Manifest) -> Result<Manifest> {
+pub fn compact(results: &Path, sweep: &Sweep, manifest: &Manifest) -> Result<Manifest, StoreError> {
     let Some(sequence) = write_compacted(results, sweep, manifest)? else {
         return Ok(manifest.clone());
     };
@@ -214,10 +185,14 @@ pub fn compact(results: &Path, sweep: &Sweep, manifest: &Manifest) -> Result<Man
 
 /// The first step of [`compact`]: writes the compacted files (not yet committed) and
 /// returns their flush number, or `None` when the partitions are few enough already.
-pub fn write_compacted(results: &Path, sweep: &Sweep, manifest: &Manifest) -> Result<Option<u64>> {
+pub fn write_compacted(
+    results: &Path,
+    sweep: &Sweep,
+    manifest: &Manifest,
+) -> Result<Option<u64>, StoreError> {
     let sequence = manifest.committed_flush + 1;
     let mut partitions = Vec::new();
-    for table in ["runs", "scenes"] {
+    for table in layout::TABLES {
         let mut by_dim: BTreeMap<u32, Vec<PathBuf>> = BTreeMap::new();
         for part in part_files(results, table, &sweep.name)? {
             by_dim.entry(part.dim).or_default().push(part.path);
@@ -244,7 +219,7 @@ fn compact_partition(
     dim: u32,
     sequence: u64,
     files: &[PathBuf],
-) -> Result<()> {
+) -> Result<(), StoreError> {
     let mut chunk: Vec<RecordBatch> = Vec::new();
     let mut chunk_rows = 0u64;
     let mut index = 0;
@@ -271,30 +246,34 @@ fn write_sorted(
     sequence: u64,
     index: usize,
     batches: &[RecordBatch],
-) -> Result<()> {
+) -> Result<(), StoreError> {
     let schema = batches[0].schema();
     let all = arrow_select::concat::concat_batches(&schema, batches)?;
     let jobs = rows::job_indices(table, &all, &|id| sweep.job_index(id))?;
     let sorted = rows::sorted_by(&all, &jobs)?;
-    let path = partition(results, table, &sweep.name, dim)
-        .join(format!("part-{sequence:06}-{index:03}.parquet"));
+    let path = layout::partition(results, table, &sweep.name, dim)
+        .join(layout::compacted_part_name(sequence, index));
     write_file_with(
         &path,
         &[sorted],
-        properties(&sweep.name, Some(ROW_GROUP_ROWS))?,
+        properties(&sweep.name, Some(ROW_GROUP_ROWS)),
     )
 }
 
-fn parquet_rows(path: &Path) -> Result<u64> {
-    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)?;
+fn parquet_reader(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>, StoreError> {
+    let file = File::open(path).map_err(FileError::at(path))?;
+    ParquetRecordBatchReaderBuilder::try_new(file).map_err(StoreError::parquet(path))
+}
+
+fn parquet_rows(path: &Path) -> Result<u64, StoreError> {
+    let builder = parquet_reader(path)?;
     Ok(builder.metadata().file_metadata().num_rows().max(0) as u64)
 }
 
 /// Every record batch of a Parquet file.
-pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>> {
-    let reader = ParquetRecordBatchReaderBuilder::try_new(
-        File::open(path).with_context(|| format!("cannot open {}", path.display()))?,
-    )?
-    .build()?;
+pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>, StoreError> {
+    let reader = parquet_reader(path)?
+        .build()
+        .map_err(StoreError::parquet(path))?;
     Ok(reader.collect::<Result<Vec<_>, _>>()?)
 }

@@ -7,8 +7,8 @@
 //! file renames and the manifest) are deleted, and the finished jobs are read back from
 //! the scenes files that remain.
 
+use crate::error::StoreError;
 use crate::sink::SCHEMA_VERSION;
-use anyhow::{Context, Result};
 use arrow_array::{Array, StringArray};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ProjectionMask;
@@ -16,9 +16,11 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use tactbench_schemas::messages::{SweepState, PROTOCOL_VERSION};
 use tactbench_schemas::TACTBENCH_VERSION;
+pub use tactbench_tables::layout::PartFile;
+use tactbench_tables::layout::{self, write_atomic, FileError};
 
 /// `manifest.json` of a sweep.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -92,39 +94,19 @@ pub fn unix_now() -> u64 {
         .map_or(0, |d| d.as_secs())
 }
 
-pub fn sweep_folder(results: &Path, name: &str) -> PathBuf {
-    results.join("sweeps").join(name)
+pub fn save_manifest(results: &Path, manifest: &Manifest) -> Result<(), StoreError> {
+    let text = serde_json::to_vec_pretty(manifest).expect("a manifest always serialises");
+    Ok(write_atomic(
+        &layout::manifest_path(results, &manifest.name),
+        &text,
+    )?)
 }
 
-/// Writes a file atomically (temporary name, fsync, rename, fsync the folder).
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let folder = path.parent().context("file has a folder")?;
-    std::fs::create_dir_all(folder)?;
-    let name = path
-        .file_name()
-        .context("file has a name")?
-        .to_string_lossy();
-    let temporary = folder.join(format!(".{name}.tmp"));
-    let mut file = File::create(&temporary)
-        .with_context(|| format!("cannot create {}", temporary.display()))?;
-    file.write_all(contents)?;
-    file.sync_all()?;
-    std::fs::rename(&temporary, path)?;
-    File::open(folder)?.sync_all()?;
-    Ok(())
-}
-
-pub fn save_manifest(results: &Path, manifest: &Manifest) -> Result<()> {
-    let path = sweep_folder(results, &manifest.name).join("manifest.json");
-    let text = serde_json::to_vec_pretty(manifest)?;
-    write_atomic(&path, &text)
-}
-
-pub fn save_sweep_text(results: &Path, name: &str, toml: &str) -> Result<()> {
-    write_atomic(
-        &sweep_folder(results, name).join("sweep.toml"),
+pub fn save_sweep_text(results: &Path, name: &str, toml: &str) -> Result<(), StoreError> {
+    Ok(write_atomic(
+        &layout::sweep_text_path(results, name),
         toml.as_bytes(),
-    )
+    )?)
 }
 
 /// A sweep found in the results folder.
@@ -134,21 +116,29 @@ pub struct Stored {
 }
 
 /// Every sweep in the results folder, after removing uncommitted and superseded files.
-pub fn load_all(results: &Path) -> Result<Vec<Stored>> {
-    let folder = results.join("sweeps");
+pub fn load_all(results: &Path) -> Result<Vec<Stored>, StoreError> {
+    let folder = layout::sweeps_folder(results);
     let Ok(entries) = std::fs::read_dir(&folder) else {
         return Ok(Vec::new());
     };
-    let mut out = Vec::new();
+    let mut names = Vec::new();
     for entry in entries {
-        let dir = entry?.path();
-        let manifest_path = dir.join("manifest.json");
+        let entry = entry.map_err(FileError::at(&folder))?;
+        names.push(entry.file_name().to_string_lossy().into_owned());
+    }
+    names.sort();
+    let mut out = Vec::new();
+    for name in names {
+        let manifest_path = layout::manifest_path(results, &name);
         if !manifest_path.exists() {
             continue;
         }
-        let manifest: Manifest = serde_json::from_slice(&std::fs::read(&manifest_path)?)
-            .with_context(|| format!("{} is not a tactbench manifest", manifest_path.display()))?;
-        let toml = std::fs::read_to_string(dir.join("sweep.toml"))?;
+        let bytes = std::fs::read(&manifest_path).map_err(FileError::at(&manifest_path))?;
+        let manifest: Manifest = serde_json::from_slice(&bytes).map_err(|e| {
+            StoreError::damaged(&manifest_path, format!("not a tactbench manifest: {e}"))
+        })?;
+        let text_path = layout::sweep_text_path(results, &name);
+        let toml = std::fs::read_to_string(&text_path).map_err(FileError::at(&text_path))?;
         remove_uncommitted(results, &manifest)?;
         remove_superseded(results, &manifest)?;
         out.push(Stored { manifest, toml });
@@ -156,62 +146,25 @@ pub fn load_all(results: &Path) -> Result<Vec<Stored>> {
     Ok(out)
 }
 
-/// A part file of a table partition.
-pub struct PartFile {
-    /// The flush (or compaction) that wrote it.
-    pub sequence: u64,
-    pub dim: u32,
-    pub path: PathBuf,
-}
-
-/// The flush number in a part file name: `part-<k>.parquet` or `part-<k>-<i>.parquet`.
-fn sequence_of(name: &str) -> Option<u64> {
-    let rest = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
-    rest.split('-').next()?.parse().ok()
-}
-
 /// Part files of a sweep's table (`<table>/sweep=<name>/dim=*/part-*.parquet`), in flush
 /// order; stray temporary files are deleted on the way.
-pub fn part_files(results: &Path, table: &str, sweep: &str) -> Result<Vec<PartFile>> {
-    let root = results.join(table).join(format!("sweep={sweep}"));
-    let mut out = Vec::new();
-    let Ok(dims) = std::fs::read_dir(&root) else {
-        return Ok(out);
-    };
-    for dim in dims {
-        let dim_path = dim?.path();
-        let Some(dim) = dim_path
-            .file_name()
-            .and_then(|n| n.to_str()?.strip_prefix("dim=")?.parse().ok())
-        else {
-            continue;
-        };
-        for file in std::fs::read_dir(&dim_path)? {
-            let path = file?.path();
-            let name = path
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            if let Some(sequence) = sequence_of(&name) {
-                out.push(PartFile {
-                    sequence,
-                    dim,
-                    path,
-                });
-            } else if name.starts_with('.') && name.ends_with(".tmp") {
-                std::fs::remove_file(&path)?;
-            }
-        }
+pub fn part_files(results: &Path, table: &str, sweep: &str) -> Result<Vec<PartFile>, StoreError> {
+    let listing = layout::list_parts(results, table, Some(sweep))?;
+    for temporary in &listing.temporaries {
+        std::fs::remove_file(temporary).map_err(FileError::at(temporary))?;
     }
-    out.sort_by(|a, b| (a.sequence, &a.path).cmp(&(b.sequence, &b.path)));
-    Ok(out)
+    Ok(listing.parts)
 }
 
-fn remove_parts(results: &Path, name: &str, doomed: impl Fn(u64) -> bool) -> Result<()> {
-    for table in ["runs", "scenes"] {
+fn remove_parts(
+    results: &Path,
+    name: &str,
+    doomed: impl Fn(u64) -> bool,
+) -> Result<(), StoreError> {
+    for table in layout::TABLES {
         for part in part_files(results, table, name)? {
             if doomed(part.sequence) {
-                std::fs::remove_file(&part.path)?;
+                std::fs::remove_file(&part.path).map_err(FileError::at(&part.path))?;
             }
         }
     }
@@ -219,47 +172,55 @@ fn remove_parts(results: &Path, name: &str, doomed: impl Fn(u64) -> bool) -> Res
 }
 
 /// Deletes files of flushes the manifest has not committed.
-pub fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<()> {
+pub fn remove_uncommitted(results: &Path, manifest: &Manifest) -> Result<(), StoreError> {
     remove_parts(results, &manifest.name, |seq| {
         seq > manifest.committed_flush
     })
 }
 
-/// Deletes files that a committed compaction replaced.
 /// Writes, syncs and removes a small file in the results folder: whether results can be
 /// written there again (after a disk filled up, say).
-pub fn probe_write(results: &Path) -> Result<()> {
-    use std::io::Write;
+pub fn probe_write(results: &Path) -> Result<(), StoreError> {
     let path = results.join(".tactbench-probe");
-    let outcome = (|| -> Result<()> {
-        let mut file = std::fs::File::create(&path)
-            .with_context(|| format!("cannot write in {}", results.display()))?;
-        file.write_all(&[0u8; 64 * 1024])
-            .and_then(|()| file.sync_all())
-            .with_context(|| format!("cannot write in {}", results.display()))
-    })();
+    let outcome = std::fs::File::create(&path)
+        .and_then(|mut file| {
+            file.write_all(&[0u8; 64 * 1024])?;
+            file.sync_all()
+        })
+        .map_err(FileError::at(results));
     let _ = std::fs::remove_file(&path);
-    outcome
+    Ok(outcome?)
 }
 
-pub fn remove_superseded(results: &Path, manifest: &Manifest) -> Result<()> {
+/// Deletes files that a committed compaction replaced.
+pub fn remove_superseded(results: &Path, manifest: &Manifest) -> Result<(), StoreError> {
     remove_parts(results, &manifest.name, |seq| {
         seq < manifest.superseded_below
     })
 }
 
 /// Calls `found` with every job id in the committed scenes files of a sweep.
-pub fn committed_job_ids(results: &Path, sweep: &str, found: &mut dyn FnMut(&str)) -> Result<()> {
+pub fn committed_job_ids(
+    results: &Path,
+    sweep: &str,
+    found: &mut dyn FnMut(&str),
+) -> Result<(), StoreError> {
     for part in part_files(results, "scenes", sweep)? {
-        let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(&part.path)?)?;
+        let path = &part.path;
+        let file = File::open(path).map_err(FileError::at(path))?;
+        let builder =
+            ParquetRecordBatchReaderBuilder::try_new(file).map_err(StoreError::parquet(path))?;
         let mask = ProjectionMask::columns(builder.parquet_schema(), ["job_id"]);
-        let reader = builder.with_projection(mask).build()?;
+        let reader = builder
+            .with_projection(mask)
+            .build()
+            .map_err(StoreError::parquet(path))?;
         for batch in reader {
             let batch = batch?;
             let ids = batch
                 .column_by_name("job_id")
                 .and_then(|c| c.as_any().downcast_ref::<StringArray>())
-                .with_context(|| format!("{} has no job_id column", part.path.display()))?;
+                .ok_or_else(|| StoreError::damaged(path, "no job_id column"))?;
             for i in 0..ids.len() {
                 found(ids.value(i));
             }

@@ -25,9 +25,14 @@ struct Entry {
     password: String,
 }
 
+/// A users file that cannot be read or used: the file, the entry and field, and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct UsersError(pub String);
+
 /// Reads and checks a users file; an error names the file and the entry.
-pub fn load(path: &Path) -> Result<Vec<User>, String> {
-    let at = |what: String| format!("{}: {what}", path.display());
+pub fn load(path: &Path) -> Result<Vec<User>, UsersError> {
+    let at = |what: String| UsersError(format!("{}: {what}", path.display()));
     let text = std::fs::read_to_string(path).map_err(|e| at(e.to_string()))?;
     let file: UsersFile = toml::from_str(&text).map_err(|e| at(e.to_string()))?;
     if file.users.is_empty() {
@@ -75,7 +80,7 @@ pub fn load(path: &Path) -> Result<Vec<User>, String> {
 mod tests {
     use super::*;
 
-    fn load_text(tag: &str, text: &str) -> Result<Vec<User>, String> {
+    fn load_text(tag: &str, text: &str) -> Result<Vec<User>, UsersError> {
         let path =
             std::env::temp_dir().join(format!("tactbench-users-{tag}-{}.toml", std::process::id()));
         std::fs::write(&path, text).unwrap();
@@ -118,7 +123,7 @@ mod tests {
             ("users = []\n", "no [[users]]"),
         ] {
             let err = load_text("bad", text).unwrap_err();
-            assert!(err.contains(expected), "{expected}: {err}");
+            assert!(err.0.contains(expected), "{expected}: {err}");
         }
     }
 }

@@ -41,6 +41,29 @@ use tactbench_schemas::sweep::Sweep;
 use tactbench_schemas::Status;
 use tactbench_tables::{ipc, run_schema, scene_schema};
 
+/// The first problem found in a hand-in, in words (the `invalid` reply's message).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub(crate) struct Invalid(pub String);
+
+impl From<String> for Invalid {
+    fn from(reason: String) -> Self {
+        Invalid(reason)
+    }
+}
+
+impl From<&str> for Invalid {
+    fn from(reason: &str) -> Self {
+        Invalid(reason.to_string())
+    }
+}
+
+impl From<tactbench_tables::TableError> for Invalid {
+    fn from(error: tactbench_tables::TableError) -> Self {
+        Invalid(error.to_string())
+    }
+}
+
 /// A hand-in's record batches, checked.
 #[derive(Default)]
 pub(crate) struct Checked {
@@ -50,7 +73,7 @@ pub(crate) struct Checked {
 }
 
 /// Checks a hand-in against its sweep (whose text hashes to `hash`); see the module docs.
-pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Checked, String> {
+pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Checked, Invalid> {
     let header = &hand_in.header;
     let lease = &header.lease;
     check_lease(sweep, hash, lease)?;
@@ -71,7 +94,7 @@ pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Check
     if scene_rows != jobs || run_rows != jobs * planners {
         return Err(format!(
             "{scene_rows} scenes rows and {run_rows} runs rows for {jobs} jobs of {planners} planners"
-        ));
+        ).into());
     }
     let expected = Expected::of_lease(sweep, lease, &failed);
     let mut facts: Vec<Option<SceneFacts>> = vec![None; lease.jobs() as usize];
@@ -97,12 +120,13 @@ pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Check
     })
 }
 
-fn check_lease(sweep: &Sweep, hash: &str, lease: &Lease) -> Result<(), String> {
+fn check_lease(sweep: &Sweep, hash: &str, lease: &Lease) -> Result<(), Invalid> {
     if lease.sweep_hash != hash {
         return Err(format!(
             "results for sweep text {} of {:?}, whose text here is {hash}",
             lease.sweep_hash, lease.sweep
-        ));
+        )
+        .into());
     }
     if lease.start >= lease.end || lease.end > sweep.jobs() {
         return Err(format!(
@@ -110,21 +134,22 @@ fn check_lease(sweep: &Sweep, hash: &str, lease: &Lease) -> Result<(), String> {
             lease.start,
             lease.end,
             sweep.jobs()
-        ));
+        )
+        .into());
     }
     Ok(())
 }
 
 /// Which jobs of the lease failed as a whole, by offset in the lease.
-fn failed_offsets(lease: &Lease, hand_in: &HandIn) -> Result<Vec<bool>, String> {
+fn failed_offsets(lease: &Lease, hand_in: &HandIn) -> Result<Vec<bool>, Invalid> {
     let mut failed = vec![false; lease.jobs() as usize];
     for f in &hand_in.header.failed {
         if !(lease.start..lease.end).contains(&f.job) {
-            return Err(format!("failed job {} lies outside the lease", f.job));
+            return Err(format!("failed job {} lies outside the lease", f.job).into());
         }
         let slot = &mut failed[(f.job - lease.start) as usize];
         if *slot {
-            return Err(format!("failed job {} is listed twice", f.job));
+            return Err(format!("failed job {} is listed twice", f.job).into());
         }
         *slot = true;
     }
@@ -135,17 +160,18 @@ fn with_dims(
     table: &str,
     batches: Result<Vec<RecordBatch>, tactbench_tables::TableError>,
     dims: &[u32],
-) -> Result<Vec<(u32, RecordBatch)>, String> {
-    let batches = batches.map_err(|e| e.to_string())?;
+) -> Result<Vec<(u32, RecordBatch)>, Invalid> {
+    let batches = batches?;
     if batches.len() != dims.len() {
         return Err(format!(
             "{table}: {} record batches but {} dims",
             batches.len(),
             dims.len()
-        ));
+        )
+        .into());
     }
     if let Some(dim) = dims.iter().find(|&&d| !(1..=64).contains(&d)) {
-        return Err(format!("{table}: dim {dim} is out of range"));
+        return Err(format!("{table}: dim {dim} is out of range").into());
     }
     Ok(dims.iter().copied().zip(batches).collect())
 }
@@ -231,7 +257,7 @@ impl<'s> Expected<'s> {
     }
 
     /// The offset and expected columns of the job a row names (its `job_id` exactly).
-    fn of_row(&self, table: &str, row: usize, id: &str) -> Result<(usize, &JobColumns), String> {
+    fn of_row(&self, table: &str, row: usize, id: &str) -> Result<(usize, &JobColumns), Invalid> {
         self.sweep
             .job_index(id)
             .and_then(|index| index.checked_sub(self.start))
@@ -240,7 +266,9 @@ impl<'s> Expected<'s> {
                 (job.job_id == id).then_some((offset as usize, job))
             })
             .ok_or_else(|| {
-                format!("{table} row {row}: job {id:?} is not a job of the lease that did not fail")
+                Invalid(format!(
+                    "{table} row {row}: job {id:?} is not a job of the lease that did not fail"
+                ))
             })
     }
 }
@@ -251,11 +279,15 @@ fn column<'b, T: Array + 'static>(
     table: &str,
     batch: &'b RecordBatch,
     name: &str,
-) -> Result<&'b T, String> {
+) -> Result<&'b T, Invalid> {
     batch
         .column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<T>())
-        .ok_or_else(|| format!("{table}: column {name} is missing or of the wrong type"))
+        .ok_or_else(|| {
+            Invalid(format!(
+                "{table}: column {name} is missing or of the wrong type"
+            ))
+        })
 }
 
 fn opt_u64(column: &UInt64Array, row: usize) -> Option<u64> {
@@ -266,7 +298,7 @@ fn opt_bool(column: &BooleanArray, row: usize) -> Option<bool> {
     column.is_valid(row).then(|| column.value(row))
 }
 
-fn list(column: &ListArray, row: usize) -> Result<Vec<u32>, String> {
+fn list(column: &ListArray, row: usize) -> Result<Vec<u32>, Invalid> {
     let values = column.value(row);
     let values = values
         .as_any()
@@ -294,7 +326,7 @@ struct SceneColumnsOf<'b> {
 }
 
 impl<'b> SceneColumnsOf<'b> {
-    fn new(table: &str, batch: &'b RecordBatch) -> Result<Self, String> {
+    fn new(table: &str, batch: &'b RecordBatch) -> Result<Self, Invalid> {
         Ok(SceneColumnsOf {
             job_id: column(table, batch, "job_id")?,
             point: column(table, batch, "point")?,
@@ -316,7 +348,7 @@ impl<'b> SceneColumnsOf<'b> {
         row: usize,
         dim: u32,
         job: &JobColumns,
-    ) -> Result<Option<&'static str>, String> {
+    ) -> Result<Option<&'static str>, Invalid> {
         let density = self.density.is_valid(row).then(|| self.density.value(row));
         let sides = list(self.sides, row)?;
         let cells: u64 = sides.iter().map(|&s| u64::from(s)).product();
@@ -364,7 +396,7 @@ fn check_scenes(
     dim: u32,
     batch: &RecordBatch,
     facts: &mut [Option<SceneFacts>],
-) -> Result<(), String> {
+) -> Result<(), Invalid> {
     let table = "scenes";
     let scene = SceneColumnsOf::new(table, batch)?;
     let start: &ListArray = column(table, batch, "start")?;
@@ -379,7 +411,7 @@ fn check_scenes(
     for row in 0..batch.num_rows() {
         let id = scene.job_id.value(row);
         let (offset, job) = expected.of_row(table, row, id)?;
-        let problem = |what: String| format!("scenes row {row} (job {id}): {what}");
+        let problem = |what: String| Invalid(format!("scenes row {row} (job {id}): {what}"));
         if let Some(name) = scene.mismatch(row, dim, job)? {
             return Err(problem(format!("{name} is not the job's")));
         }
@@ -473,7 +505,7 @@ struct RunColumnsOf<'b> {
 }
 
 impl<'b> RunColumnsOf<'b> {
-    fn new(batch: &'b RecordBatch) -> Result<Self, String> {
+    fn new(batch: &'b RecordBatch) -> Result<Self, Invalid> {
         let t = "runs";
         Ok(RunColumnsOf {
             planner: column(t, batch, "planner")?,
@@ -526,7 +558,7 @@ fn check_runs(
     dim: u32,
     batch: &RecordBatch,
     seen: &mut [bool],
-) -> Result<(), String> {
+) -> Result<(), Invalid> {
     let scene = SceneColumnsOf::new("runs", batch)?;
     let run = RunColumnsOf::new(batch)?;
     let planners = &context.sweep.planners;
@@ -537,15 +569,22 @@ fn check_runs(
         if seen[offset] {
             return Err(format!(
                 "runs row {row} (job {id}): the job's runs are not next to each other"
-            ));
+            )
+            .into());
         }
         seen[offset] = true;
-        let fact = context.facts[offset]
-            .ok_or_else(|| format!("runs row {row} (job {id}): the job has no scenes row"))?;
+        let fact = context.facts[offset].ok_or_else(|| {
+            Invalid(format!(
+                "runs row {row} (job {id}): the job has no scenes row"
+            ))
+        })?;
         for (k, wanted) in planners.iter().enumerate() {
             let at = row + k;
-            let problem =
-                |what: String| format!("runs row {at} (job {id}, planner {wanted}): {what}");
+            let problem = |what: String| {
+                Invalid(format!(
+                    "runs row {at} (job {id}, planner {wanted}): {what}"
+                ))
+            };
             if at >= batch.num_rows() || scene.job_id.value(at) != id {
                 return Err(problem(
                     "missing: a job has one run per planner of the sweep, in order".into(),
@@ -554,7 +593,7 @@ fn check_runs(
             if let Some(name) = scene.mismatch(at, dim, job)? {
                 return Err(problem(format!("{name} is not the job's")));
             }
-            check_run(context, &run, at, wanted, &fact).map_err(problem)?;
+            check_run(context, &run, at, wanted, &fact).map_err(|e| problem(e.0))?;
         }
         row += planners.len();
     }
@@ -568,21 +607,24 @@ fn check_run(
     row: usize,
     wanted: &str,
     scene: &SceneFacts,
-) -> Result<(), String> {
+) -> Result<(), Invalid> {
     let spec = run.spec.value(row);
     if !same_planner(wanted, spec) {
-        return Err(format!(
-            "planner_spec {spec:?} is not the sweep's {wanted:?}"
-        ));
+        return Err(format!("planner_spec {spec:?} is not the sweep's {wanted:?}").into());
     }
     if spec.split(':').next() != Some(run.planner.value(row)) {
         return Err(format!(
             "planner {:?} is not the name of {spec:?}",
             run.planner.value(row)
-        ));
+        )
+        .into());
     }
-    let status = status_of(run.status.value(row))
-        .ok_or_else(|| format!("status {:?} is not a status", run.status.value(row)))?;
+    let status = status_of(run.status.value(row)).ok_or_else(|| {
+        Invalid(format!(
+            "status {:?} is not a status",
+            run.status.value(row)
+        ))
+    })?;
     let moves = run.moves.value(row);
     let split = [run.line, run.search, run.backtrack].map(|c| opt_u64(c, row));
     let finished = matches!(status, Status::Reached | Status::NoPath);
@@ -683,7 +725,7 @@ fn check_run(
         ),
     ];
     match facts.iter().find(|(_, ok)| !ok) {
-        Some((what, _)) => Err((*what).to_string()),
+        Some((what, _)) => Err(Invalid((*what).to_string())),
         None => Ok(()),
     }
 }

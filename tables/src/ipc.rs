@@ -25,15 +25,20 @@ pub enum Compression {
     Zstd,
 }
 
-impl std::str::FromStr for Compression {
-    type Err = String;
+/// A compression name that is not `none`, `lz4` or `zstd`.
+#[derive(Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0:?} is not none, lz4 or zstd")]
+pub struct UnknownCompression(pub String);
 
-    fn from_str(name: &str) -> Result<Self, String> {
+impl std::str::FromStr for Compression {
+    type Err = UnknownCompression;
+
+    fn from_str(name: &str) -> Result<Self, UnknownCompression> {
         match name {
             "none" => Ok(Compression::None),
             "lz4" => Ok(Compression::Lz4),
             "zstd" => Ok(Compression::Zstd),
-            other => Err(format!("{other:?} is not none, lz4 or zstd")),
+            other => Err(UnknownCompression(other.to_string())),
         }
     }
 }
@@ -145,7 +150,11 @@ mod tests {
             assert_eq!(back, both, "{compression:?}");
         }
         assert_eq!("lz4".parse(), Ok(Compression::Lz4));
-        assert!("gzip".parse::<Compression>().unwrap_err().contains("gzip"));
+        assert!("gzip"
+            .parse::<Compression>()
+            .unwrap_err()
+            .to_string()
+            .contains("gzip"));
     }
 
     #[test]

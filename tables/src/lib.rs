@@ -5,10 +5,12 @@
 //!
 //! - [`columns`]: rows → record batches of the runs and scenes tables, and their schemas;
 //! - [`ipc`]: record batches ⇄ Arrow IPC stream bytes, checked against a schema;
+//! - [`layout`]: the results folder (paths, part file names, atomic writes);
 //! - [`rows`]: per-row job indices, keeping the rows of some jobs, sorting by job.
 
 pub mod columns;
 pub mod ipc;
+pub mod layout;
 pub mod rows;
 
 pub use columns::{run_batch, run_schema, scene_batch, scene_schema};

@@ -12,6 +12,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
+use tactbench_schemas::messages::ErrorCode;
 
 /// A binary of this workspace, built next to `tactbench`.
 pub fn binary(name: &str) -> PathBuf {
@@ -470,7 +471,7 @@ pub fn forge_hand_ins(
     worker: &str,
     credentials: &tactbench_bus::session::Credentials,
     leases: usize,
-) -> Vec<(String, String)> {
+) -> Vec<(ErrorCode, String)> {
     use tactbench_bus::call::CallError;
     use tactbench_bus::{session, Keys};
     use tactbench_schemas::messages::{decode, Lease, WorkReply};
@@ -535,10 +536,10 @@ pub fn forge_hand_ins(
 
 /// Checks what [`forge_hand_ins`] got back: three refusals of forged rows, one of jobs
 /// not leased to `worker`.
-pub fn assert_forgeries_refused(refusals: &[(String, String)], worker: &str) {
+pub fn assert_forgeries_refused(refusals: &[(ErrorCode, String)], worker: &str) {
     assert_eq!(refusals.len(), 4, "{refusals:?}");
     for (code, message) in &refusals[..3] {
-        assert_eq!(code, "invalid");
+        assert_eq!(*code, ErrorCode::Invalid);
         assert!(
             message.contains("reached in fewer moves than the shortest path")
                 || message.contains("correct does not follow")

@@ -14,7 +14,7 @@ use std::time::Instant;
 use tactbench_bus::worker::{Executor, LeaseOutput};
 use tactbench_schemas::messages::FailedJob;
 use tactbench_schemas::sweep::Sweep;
-use tactbench_schemas::{RunRecord, SceneRecord};
+use tactbench_schemas::{PlannerSpecError, RunRecord, SceneRecord};
 use tactbench_tables::ipc;
 pub use tactbench_tables::ipc::Compression;
 use tactbench_tables::{run_batch, run_schema, scene_batch, scene_schema, TableError};
@@ -30,11 +30,11 @@ pub struct JobOutput {
 }
 
 /// The planners of a sweep, built once per lease.
-pub fn sweep_planners(sweep: &Sweep) -> Result<Vec<Box<dyn Planner>>, String> {
+pub fn sweep_planners(sweep: &Sweep) -> Result<Vec<Box<dyn Planner>>, PlannerSpecError> {
     sweep
         .planners
         .iter()
-        .map(|s| planner_from_spec(s).map_err(|e| e.to_string()))
+        .map(|s| planner_from_spec(s))
         .collect()
 }
 
@@ -43,7 +43,7 @@ pub fn sweep_planners(sweep: &Sweep) -> Result<Vec<Box<dyn Planner>>, String> {
 pub fn execute(
     sweep: &Sweep,
     index: u64,
-    planners: &Result<Vec<Box<dyn Planner>>, String>,
+    planners: &Result<Vec<Box<dyn Planner>>, PlannerSpecError>,
     worker: &str,
     host: &str,
 ) -> JobOutput {
@@ -57,7 +57,7 @@ pub fn execute(
     };
     let planners = match planners {
         Ok(p) => p,
-        Err(e) => return failed(e.clone()),
+        Err(e) => return failed(e.to_string()),
     };
     let limits = Limits {
         max_moves: sweep.limits.moves,

@@ -10,16 +10,39 @@ use std::fmt::Write as _;
 use tactbench_schemas::scene::check_sides;
 use tactbench_schemas::{Boundary, SpecError};
 
+/// What is wrong with a map file: the line (when one is to blame) and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct MapError(pub String);
+
+impl From<String> for MapError {
+    fn from(reason: String) -> Self {
+        MapError(reason)
+    }
+}
+
+impl From<&str> for MapError {
+    fn from(reason: &str) -> Self {
+        MapError(reason.to_string())
+    }
+}
+
+impl From<SpecError> for MapError {
+    fn from(error: SpecError) -> Self {
+        MapError(error.to_string())
+    }
+}
+
 /// Loads a `.map` or `.3dmap` file (recognised by its first line). Start and goal are set
 /// to the first box cube; the caller places them.
 pub fn load(path: &str, boundary: Boundary) -> Result<Scene, SpecError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| SpecError::new("map", path, &format!("cannot be read: {e}")))?;
-    parse(&text, boundary).map_err(|e| SpecError::new("map", path, &e))
+    parse(&text, boundary).map_err(|e| SpecError::new("map", path, &e.0))
 }
 
 /// Parses map text. Errors say which line is wrong and why.
-pub fn parse(text: &str, boundary: Boundary) -> Result<Scene, String> {
+pub fn parse(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
     let first = text.lines().next().unwrap_or("").trim();
     if first.starts_with("voxel") {
         parse_voxels(text, boundary)
@@ -28,13 +51,14 @@ pub fn parse(text: &str, boundary: Boundary) -> Result<Scene, String> {
     } else {
         Err(format!(
             "line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap), found `{first}`"
-        ))
+        )
+        .into())
     }
 }
 
-fn header_value(line: Option<(usize, &str)>, key: &str) -> Result<u32, String> {
+fn header_value(line: Option<(usize, &str)>, key: &str) -> Result<u32, MapError> {
     let Some((number, line)) = line else {
-        return Err(format!("the file ends before its `{key}` line"));
+        return Err(format!("the file ends before its `{key}` line").into());
     };
     let mut words = line.split_whitespace();
     match (
@@ -47,31 +71,28 @@ fn header_value(line: Option<(usize, &str)>, key: &str) -> Result<u32, String> {
             "line {}: expected `{key} N`, found `{}`",
             number + 1,
             line.trim()
-        )),
+        )
+        .into()),
     }
 }
 
-fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, String> {
+fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
     let mut lines = text.lines().enumerate().skip(1);
     let height = header_value(lines.next(), "height")?;
     let width = header_value(lines.next(), "width")?;
     match lines.next() {
         Some((_, l)) if l.trim() == "map" => {}
         Some((n, l)) => {
-            return Err(format!(
-                "line {}: expected `map`, found `{}`",
-                n + 1,
-                l.trim()
-            ))
+            return Err(format!("line {}: expected `map`, found `{}`", n + 1, l.trim()).into())
         }
         None => return Err("the file ends before its `map` line".into()),
     }
     let sides = [width, height];
-    check_sides(2, &sides).map_err(|e| e.to_string())?;
-    let mut scene = Scene::empty(&sides, boundary, &[0, 0], &[0, 0]).map_err(|e| e.to_string())?;
+    check_sides(2, &sides)?;
+    let mut scene = Scene::empty(&sides, boundary, &[0, 0], &[0, 0])?;
     for y in 0..height {
         let Some((number, row)) = lines.next() else {
-            return Err(format!("the grid has {y} rows, the header says {height}"));
+            return Err(format!("the grid has {y} rows, the header says {height}").into());
         };
         let row = row.trim_end_matches('\r');
         if row.chars().count() != width as usize {
@@ -79,7 +100,8 @@ fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, String> {
                 "line {}: row {y} has {} cells, the header says {width}",
                 number + 1,
                 row.chars().count()
-            ));
+            )
+            .into());
         }
         for (x, cell) in row.chars().enumerate() {
             let blocked = match cell {
@@ -90,7 +112,8 @@ fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, String> {
                         "line {}, column {}: unknown map cell `{other}`",
                         number + 1,
                         x + 1
-                    ))
+                    )
+                    .into())
                 }
             };
             if blocked {
@@ -102,14 +125,13 @@ fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, String> {
     Ok(scene)
 }
 
-fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, String> {
+fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
     let mut lines = text.lines().enumerate();
     let (_, header) = lines.next().ok_or("empty file")?;
     let sides = parse_triple(header.trim().strip_prefix("voxel").unwrap_or(""))
         .ok_or_else(|| format!("line 1: expected `voxel X Y Z`, found `{}`", header.trim()))?;
-    check_sides(3, &sides).map_err(|e| e.to_string())?;
-    let mut scene =
-        Scene::empty(&sides, boundary, &[0, 0, 0], &[0, 0, 0]).map_err(|e| e.to_string())?;
+    check_sides(3, &sides)?;
+    let mut scene = Scene::empty(&sides, boundary, &[0, 0, 0], &[0, 0, 0])?;
     for (number, line) in lines {
         if line.trim().is_empty() {
             continue;
@@ -131,7 +153,8 @@ fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, String> {
                 sides[0],
                 sides[1],
                 sides[2]
-            ));
+            )
+            .into());
         }
         let index = scene.frame().index_of_box_point(&voxel);
         scene.set_blocked(index, true);
@@ -151,12 +174,13 @@ fn parse_triple(text: &str) -> Option<[u32; 3]> {
 
 /// A 2-D scene as a MovingAI `.map` (`@` blocked, `.` free). Start and goal are not part
 /// of the format.
-pub fn to_map_text(scene: &Scene) -> Result<String, String> {
+pub fn to_map_text(scene: &Scene) -> Result<String, MapError> {
     if scene.dim() != 2 {
         return Err(format!(
             "a .map file holds 2-D scenes; this one has dim {}",
             scene.dim()
-        ));
+        )
+        .into());
     }
     let sides = scene.frame().sides();
     let (width, height) = (sides[0], sides[1]);
@@ -183,11 +207,17 @@ mod tests {
         )
         .unwrap();
         assert_eq!(scene.blocked_cubes(), 2);
-        let err = parse("type octile\nheight 2\nwidth 3\nmap\n.@T\n", Boundary::Open).unwrap_err();
+        let err = parse("type octile\nheight 2\nwidth 3\nmap\n.@T\n", Boundary::Open)
+            .unwrap_err()
+            .0;
         assert!(err.contains("1 rows"), "{err}");
-        let err = parse("type octile\nheight 1\nwidth 3\nmap\n.x.\n", Boundary::Open).unwrap_err();
+        let err = parse("type octile\nheight 1\nwidth 3\nmap\n.x.\n", Boundary::Open)
+            .unwrap_err()
+            .0;
         assert!(err.contains("line 5, column 2"), "{err}");
-        let err = parse("type octile\nheight two\n", Boundary::Open).unwrap_err();
+        let err = parse("type octile\nheight two\n", Boundary::Open)
+            .unwrap_err()
+            .0;
         assert!(err.contains("line 2"), "{err}");
     }
 
@@ -195,9 +225,9 @@ mod tests {
     fn reads_voxel_maps_and_names_bad_lines() {
         let scene = parse("voxel 2 2 2\n0 0 0\n1 1 1\n", Boundary::Open).unwrap();
         assert_eq!(scene.blocked_cubes(), 2);
-        let err = parse("voxel 2 2 2\n0 0 2\n", Boundary::Open).unwrap_err();
+        let err = parse("voxel 2 2 2\n0 0 2\n", Boundary::Open).unwrap_err().0;
         assert!(err.contains("line 2") && err.contains("outside"), "{err}");
-        let err = parse("voxel 2 2 2\n0 0\n", Boundary::Open).unwrap_err();
+        let err = parse("voxel 2 2 2\n0 0\n", Boundary::Open).unwrap_err().0;
         assert!(err.contains("line 2"), "{err}");
     }
 

@@ -150,7 +150,11 @@ pub fn run_planner(
     let mut robot = Robot::new(scene, limits, record_path).count_probes(boundary);
     let started = Instant::now();
     let (status, error, report) = match planner.applicable(scene.dim()) {
-        Err(reason) => (Status::NotApplicable, Some(reason), Default::default()),
+        Err(reason) => (
+            Status::NotApplicable,
+            Some(reason.to_string()),
+            Default::default(),
+        ),
         Ok(()) => {
             let rng = rng::seeded(derive(scene_seed, hash_str(&spec)));
             let mut run = RunContext::new(&mut robot, rng, planner.knowledge(), scene);

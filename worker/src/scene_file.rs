@@ -9,7 +9,7 @@ use crate::rng::fnv1a;
 use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use tactbench_schemas::scene::{check_dim, check_point, check_sides, format_list};
-use tactbench_schemas::Boundary;
+use tactbench_schemas::{Boundary, SpecError};
 
 /// The 16-hex-digit fingerprint of a scene.
 pub fn fingerprint(scene: &Scene) -> String {
@@ -84,31 +84,28 @@ impl SceneFile {
     }
 
     /// Rebuilds the scene, checking every field and that the fingerprint matches.
-    pub fn to_scene(&self) -> Result<Scene, String> {
+    pub fn to_scene(&self) -> Result<Scene, SceneFileError> {
         if self.format != FORMAT {
-            return Err(format!("format = {:?}: expected {FORMAT:?}", self.format));
+            return Err(format!("format = {:?}: expected {FORMAT:?}", self.format).into());
         }
         if self.version != VERSION {
             return Err(format!(
                 "version = {}: this tactbench reads version {VERSION}",
                 self.version
-            ));
+            )
+            .into());
         }
-        check_dim(self.dim).map_err(|e| e.to_string())?;
-        check_sides(self.dim, &self.sides).map_err(|e| e.to_string())?;
-        let mut scene = Scene::empty(&self.sides, self.boundary, &self.start, &self.goal)
-            .map_err(|e| e.to_string())?;
+        check_dim(self.dim)?;
+        check_sides(self.dim, &self.sides)?;
+        let mut scene = Scene::empty(&self.sides, self.boundary, &self.start, &self.goal)?;
         for (i, cube) in self.blocked.iter().enumerate() {
-            check_point(&format!("blocked[{i}]"), cube, &self.sides).map_err(|e| e.to_string())?;
+            check_point(&format!("blocked[{i}]"), cube, &self.sides)?;
             let index = scene.frame().index_of_box_point(cube);
             scene.set_blocked(index, true);
         }
         for (field, point) in [("start", &self.start), ("goal", &self.goal)] {
             if scene.is_blocked(scene.frame().index_of_box_point(point)) {
-                return Err(format!(
-                    "{field} = {}: is a blocked cube",
-                    format_list(point)
-                ));
+                return Err(format!("{field} = {}: is a blocked cube", format_list(point)).into());
             }
         }
         let actual = fingerprint(&scene);
@@ -116,14 +113,38 @@ impl SceneFile {
             return Err(format!(
                 "fingerprint = {}: the cubes give {actual}; the file is damaged or edited",
                 self.fingerprint
-            ));
+            )
+            .into());
         }
         Ok(scene)
     }
 }
 
+/// Why an exported scene file was refused: the field and what is wrong with it.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct SceneFileError(pub String);
+
+impl From<String> for SceneFileError {
+    fn from(reason: String) -> Self {
+        SceneFileError(reason)
+    }
+}
+
+impl From<SpecError> for SceneFileError {
+    fn from(error: SpecError) -> Self {
+        SceneFileError(error.to_string())
+    }
+}
+
+impl From<serde_json::Error> for SceneFileError {
+    fn from(error: serde_json::Error) -> Self {
+        SceneFileError(error.to_string())
+    }
+}
+
 /// Reads an exported scene from JSON text.
-pub fn parse(text: &str) -> Result<Scene, String> {
-    let file: SceneFile = serde_json::from_str(text).map_err(|e| e.to_string())?;
+pub fn parse(text: &str) -> Result<Scene, SceneFileError> {
+    let file: SceneFile = serde_json::from_str(text)?;
     file.to_scene()
 }

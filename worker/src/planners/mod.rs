@@ -19,7 +19,7 @@ use crate::robot::{Halt, Robot};
 use crate::scene::Scene;
 use tactbench_schemas::PlannerSpec;
 
-pub use registry::{planner_from_spec, CATALOGUE};
+pub use registry::{check_spec, planner_from_spec, CATALOGUE};
 
 /// What a planner may know of the world.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -108,13 +108,14 @@ pub struct Description {
 }
 
 impl Description {
-    /// `Err(reason)` when the planner is not defined for this dimension.
-    pub fn applicable(&self, dim: usize) -> Result<(), String> {
+    /// An error when the planner is not defined for this dimension.
+    pub fn applicable(&self, dim: usize) -> Result<(), NotApplicable> {
         match self.dims {
-            Dims::Only(only, why) if only != dim => Err(format!(
-                "{} is defined for dim {only} only ({why})",
-                self.name
-            )),
+            Dims::Only(only, why) if only != dim => Err(NotApplicable {
+                planner: self.name,
+                only,
+                why,
+            }),
             _ => Ok(()),
         }
     }
@@ -132,6 +133,15 @@ impl Description {
             .expect("a parameter of this planner");
         spec.param(key).unwrap_or(default)
     }
+}
+
+/// A planner asked to run in a dimension it is not defined for.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{planner} is defined for dim {only} only ({why})")]
+pub struct NotApplicable {
+    pub planner: &'static str,
+    pub only: usize,
+    pub why: &'static str,
 }
 
 /// A planner: its description, its canonical spec, and a run on one scene.
@@ -155,7 +165,7 @@ pub trait Planner: Send + Sync {
         self.describe().splits_moves
     }
 
-    fn applicable(&self, dim: usize) -> Result<(), String> {
+    fn applicable(&self, dim: usize) -> Result<(), NotApplicable> {
         self.describe().applicable(dim)
     }
 }

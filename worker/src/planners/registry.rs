@@ -83,6 +83,12 @@ pub fn planner_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecErro
     Ok((entry.build)(&spec))
 }
 
+/// Whether a spec names a known planner with known parameters: the check
+/// [`tactbench_schemas::sweep::Sweep::parse`] takes.
+pub fn check_spec(text: &str) -> Result<(), PlannerSpecError> {
+    planner_from_spec(text).map(|_| ())
+}
+
 /// The canonical spec: name plus the parameters that differ from their defaults, in
 /// the description's order.
 pub(crate) fn canonical(description: &Description, values: &[(&str, &str)]) -> String {
