@@ -125,3 +125,56 @@ pub fn sanitize(name: &str) -> String {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeSet;
+
+    /// Every key of the key table in `schemas/PROTOCOL.md`: the first column, and the
+    /// wildcard a queryable is declared on (in parentheses).
+    fn documented() -> BTreeSet<String> {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../schemas/PROTOCOL.md");
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut keys = BTreeSet::new();
+        for row in text.lines().filter(|l| l.starts_with("| `P/")) {
+            let cells: Vec<&str> = row.split('|').collect();
+            for cell in &cells[1..3] {
+                for (i, part) in cell.split('`').enumerate() {
+                    if i % 2 == 1 && part.starts_with("P/") {
+                        keys.insert(part.to_string());
+                    }
+                }
+            }
+        }
+        keys
+    }
+
+    #[test]
+    fn the_key_table_of_the_protocol_is_the_key_space_of_the_code() {
+        let keys = Keys::new("P");
+        let (w, s) = ("<worker>", "<sweep>");
+        let code: BTreeSet<String> = [
+            keys.jobs_next(w),
+            keys.jobs_next_any(),
+            keys.jobs_renew(w),
+            keys.jobs_renew_any(),
+            keys.sweeps_text(),
+            keys.results_submit(w),
+            keys.results_submit_any(),
+            keys.sweeps_submit(),
+            keys.sweeps_status(),
+            keys.sweeps_cancel(),
+            keys.workers_list(),
+            keys.jobs_available(),
+            keys.progress(s),
+            keys.coordinator_token(),
+            keys.worker_token("<name>"),
+        ]
+        .into_iter()
+        .collect();
+        assert_eq!(documented(), code);
+        assert_eq!(keys.worker_of("P/jobs/next/lab-7"), Some("lab-7"));
+        assert_eq!(keys.worker_of_token("P/alive/workers/lab-7"), Some("lab-7"));
+    }
+}
