@@ -255,3 +255,54 @@ fn every_module_says_what_it_is_for_in_a_doc_comment() {
         "no //! doc at the top of: {undocumented:?}"
     );
 }
+
+/// The dependency names of a manifest's `[dependencies]`, `[dev-dependencies]` and
+/// `[build-dependencies]` tables.
+fn declared_dependencies(manifest: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut in_dependencies = false;
+    for line in manifest.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            in_dependencies = line.ends_with("dependencies]");
+        } else if in_dependencies && !line.is_empty() && !line.starts_with('#') {
+            let key = line.split(['=', '.', ' ']).next().unwrap_or("");
+            out.push(key.to_string());
+        }
+    }
+    out
+}
+
+#[test]
+fn every_declared_dependency_is_used() {
+    // (What `cargo machete` checks, without installing it.) The client's integration
+    // tests live in the workspace's tests/ folder.
+    let crates: &[(&str, &[&str])] = &[
+        ("schemas", &["schemas"]),
+        ("tables", &["tables"]),
+        ("bus", &["bus"]),
+        ("worker", &["worker"]),
+        ("service", &["service"]),
+        ("client", &["client", "tests"]),
+    ];
+    let mut unused = Vec::new();
+    for (folder, code_folders) in crates {
+        let code: String = code_folders
+            .iter()
+            .flat_map(|f| files(f, &[".rs"]))
+            .map(|f| read(&f))
+            .collect();
+        for dependency in declared_dependencies(&read(&format!("{folder}/Cargo.toml"))) {
+            let in_code = dependency.replace('-', "_");
+            if !code.contains(&format!("{in_code}::")) && !code.contains(&format!("use {in_code}"))
+            {
+                unused.push(format!("{folder}/Cargo.toml: {dependency}"));
+            }
+        }
+    }
+    assert!(
+        unused.is_empty(),
+        "declared but never used:\n{}",
+        unused.join("\n")
+    );
+}
