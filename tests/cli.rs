@@ -3,52 +3,9 @@
 //! and one test per kind of bad input (one-line error naming the value, exit 1, no panic).
 
 use serde_json::Value;
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 use tactbench_schemas::record::RUN_COLUMNS;
-
-fn tactbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tactbench"))
-        .args(args)
-        .output()
-        .expect("the tactbench binary starts")
-}
-
-fn stdout(output: &Output) -> String {
-    String::from_utf8(output.stdout.clone()).unwrap()
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8(output.stderr.clone()).unwrap()
-}
-
-/// A fresh directory under the system temp dir, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("tactbench-cli-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        TempDir(dir)
-    }
-
-    fn file(&self, name: &str, contents: &str) -> String {
-        let path = self.0.join(name);
-        std::fs::write(&path, contents).unwrap();
-        path.to_string_lossy().into_owned()
-    }
-
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).to_string_lossy().into_owned()
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+use tactbench_testkit::{stderr, stdout, tactbench, TempDir};
 
 fn json_lines(output: &Output) -> Vec<Value> {
     assert!(output.status.success(), "stderr: {}", stderr(output));
@@ -541,12 +498,7 @@ fn render_draws_one_path_per_planner_with_a_segment_per_move_in_svg_and_png_the_
 /// Failures other than bad input have their own exit status, listed in `--help`.
 #[test]
 fn a_command_that_finds_no_coordinator_exits_with_the_unreachable_status() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let nowhere = format!("tcp/127.0.0.1:{port}");
+    let nowhere = format!("tcp/127.0.0.1:{}", tactbench_testkit::free_port());
     let output = tactbench(&["status", "--connect", &nowhere]);
     let err = stderr(&output);
     assert_eq!(output.status.code(), Some(4), "{err}");

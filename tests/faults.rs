@@ -2,12 +2,10 @@
 //! small tmpfs (mounted here; this needs root, as on the CI machines) that fills up while
 //! a sweep runs.
 
-mod support;
-
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
-use support::*;
+use tactbench_testkit::*;
 
 const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
 

@@ -4,12 +4,10 @@
 //! coordinator is killed with -9 and restarted; the sweep still completes with exactly
 //! the rows of `tactbench run`.
 
-mod support;
-
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use support::*;
+use tactbench_testkit::*;
 
 const SWEEP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/hosts.toml");
 const JOBS: u64 = 2_080;

@@ -3,13 +3,11 @@
 //! the README tells operators to), and the refusal to listen openly off loopback. All
 //! with the real binaries on loopback.
 
-mod support;
-
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use support::*;
 use tactbench_bus::session::Credentials;
+use tactbench_testkit::*;
 
 const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
 
@@ -45,10 +43,6 @@ fn login(dir: &TempDir, user: &str) -> Vec<String> {
         "--password-file".into(),
         file.to_string_lossy().into_owned(),
     ]
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 /// A deployment whose service takes the users of [`USERS`]; its own commands log in as

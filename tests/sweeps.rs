@@ -4,11 +4,9 @@
 //! row per (job, planner); two sweeps progress together; malformed messages are dropped;
 //! bad sweeps are refused before anything is sent.
 
-mod support;
-
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
-use support::*;
+use tactbench_testkit::*;
 
 const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
 const E2E_LONG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e-long.toml");

@@ -284,6 +284,7 @@ fn every_declared_dependency_is_used() {
         ("worker", &["worker"]),
         ("service", &["service"]),
         ("client", &["client", "tests"]),
+        ("testkit", &["testkit"]),
     ];
     let mut unused = Vec::new();
     for (folder, code_folders) in crates {

@@ -239,7 +239,33 @@ pub fn valid_name(name: &str) -> bool {
 
 impl Sweep {
     /// Parses and validates sweep text. `check_planner` tells whether a planner spec
-    /// names a known planner with known parameters (the worker's registry).
+    /// names a known planner with known parameters (the worker's registry,
+    /// `tactbench_worker::planners::check_spec`). Errors name the line and the field.
+    ///
+    /// ```
+    /// use tactbench_schemas::sweep::Sweep;
+    ///
+    /// let text = r#"
+    /// name = "small"
+    /// seed = 1
+    /// trials = 2
+    /// planners = ["bfs", "makepath"]
+    ///
+    /// [[grid]]
+    /// dim = [2, 3]
+    /// side = 10
+    /// generator = "uniform"
+    /// density = [0.1, 0.3]
+    /// "#;
+    /// let any_planner = |_: &str| Ok(());
+    /// let sweep = Sweep::parse(text, &any_planner).unwrap();
+    /// assert_eq!(sweep.jobs(), 2 * 2 * 2); // dims × densities × trials
+    /// let job = sweep.job(5).unwrap();
+    /// assert_eq!(sweep.job_index(&job.job_id), Some(5));
+    ///
+    /// let error = Sweep::parse(&text.replace("trials = 2", "trials = 0"), &any_planner);
+    /// assert_eq!(error.unwrap_err().field, "trials");
+    /// ```
     pub fn parse(
         text: &str,
         check_planner: &dyn Fn(&str) -> Result<(), PlannerSpecError>,

@@ -47,6 +47,34 @@ pub struct JobKey {
 }
 
 /// Generates the scene of `spec` and runs every planner on it.
+///
+/// ```
+/// use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec, Status};
+/// use tactbench_worker::planners::planner_from_spec;
+/// use tactbench_worker::robot::Limits;
+/// use tactbench_worker::run::{run_spec, JobKey};
+///
+/// let spec = SceneSpec {
+///     dim: 2,
+///     sides: vec![20, 20],
+///     boundary: Boundary::Walled,
+///     placement: Placement::random(&[20, 20], None),
+///     generator: Generator::Boxes { density: 0.2, max_side: 4 },
+///     seed: 7,
+/// };
+/// let planners = vec![
+///     planner_from_spec("bfs").unwrap(),
+///     planner_from_spec("makepath:backtrack=tree").unwrap(),
+/// ];
+/// let run = run_spec(&spec, &planners, Limits::default(), true, &JobKey::default()).unwrap();
+/// let (bfs, makepath) = (&run.runs[0].record, &run.runs[1].record);
+/// // Makepath finds the goal exactly when BFS does, and never in fewer moves.
+/// assert_eq!(bfs.status == Status::Reached, makepath.status == Status::Reached);
+/// if makepath.status == Status::Reached {
+///     assert!(makepath.moves >= bfs.moves);
+///     assert_eq!(run.runs[1].path.as_ref().unwrap().len() as u64, makepath.moves + 1);
+/// }
+/// ```
 pub fn run_spec(
     spec: &SceneSpec,
     planners: &[Box<dyn Planner>],

@@ -14,6 +14,29 @@ use tactbench_schemas::scene::{check_point, format_list};
 use tactbench_schemas::{Generator, Placement, SceneSpec, SpecError};
 
 /// Builds the scene a spec describes. Errors name the field at fault.
+///
+/// ```
+/// use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
+/// use tactbench_worker::generate::generate;
+///
+/// let spec = SceneSpec {
+///     dim: 3,
+///     sides: vec![8, 8, 8],
+///     boundary: Boundary::Walled,
+///     placement: Placement::random(&[8, 8, 8], None),
+///     generator: Generator::Uniform { density: 0.2 },
+///     seed: 42,
+/// };
+/// let scene = generate(&spec).unwrap();
+/// assert_eq!(scene.dim(), 3);
+/// assert!(!scene.is_blocked(scene.start()) && !scene.is_blocked(scene.goal()));
+/// // The same spec and seed give the same scene, on any machine.
+/// let again = generate(&spec).unwrap();
+/// assert_eq!((again.start(), again.goal()), (scene.start(), scene.goal()));
+///
+/// let bad = SceneSpec { dim: 0, ..spec };
+/// assert_eq!(generate(&bad).unwrap_err().field, "dim");
+/// ```
 pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
     spec.validate()?;
     if let Generator::Map { path } = &spec.generator {

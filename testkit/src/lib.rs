@@ -1,0 +1,18 @@
+//! tactbench-testkit: what the end-to-end tests share (a dev-dependency only).
+//!
+//! - [`process`]: the real binaries (built when missing or stale, so `cargo test -p
+//!   tactbench` works alone), child processes killed when dropped, free ports, temporary
+//!   folders, bounded waits;
+//! - [`deployment`]: a service, workers and `tactbench` commands under one prefix;
+//! - [`tables`]: the Parquet tables read back, and the exactness check;
+//! - [`forge`]: workers that forge or corrupt results, for the trust tests.
+
+pub mod deployment;
+pub mod forge;
+pub mod process;
+pub mod tables;
+
+pub use deployment::*;
+pub use forge::*;
+pub use process::*;
+pub use tables::*;

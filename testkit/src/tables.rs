@@ -1,0 +1,159 @@
+//! The result tables read back from Parquet (through the results layout of
+//! `tactbench_tables::layout`), and the exactness check of the end-to-end sweeps.
+
+use arrow_array::{
+    Array, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
+    UInt32Array, UInt64Array,
+};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// The record batches of a table's files for a sweep, each with its `dim` (from the
+/// path); hidden (temporary) files are skipped.
+pub fn table_batches(results: &Path, table: &str, sweep: &str) -> Vec<(String, RecordBatch)> {
+    let root = results.join(table).join(format!("sweep={sweep}"));
+    let mut out = Vec::new();
+    for dim in std::fs::read_dir(&root).into_iter().flatten() {
+        let dim = dim.unwrap().path();
+        let dim_value = dim.file_name().unwrap().to_string_lossy();
+        let dim_value = dim_value.trim_start_matches("dim=").to_string();
+        for file in std::fs::read_dir(&dim).unwrap() {
+            let path = file.unwrap().path();
+            if path.file_name().unwrap().to_string_lossy().starts_with('.') {
+                continue;
+            }
+            let reader =
+                ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap())
+                    .unwrap()
+                    .build()
+                    .unwrap();
+            out.extend(reader.map(|batch| (dim_value.clone(), batch.unwrap())));
+        }
+    }
+    out
+}
+
+/// All rows of a table for a sweep, as maps from column name to a printed value.
+pub fn read_table(
+    results: &Path,
+    table: &str,
+    sweep: &str,
+) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut rows = Vec::new();
+    for (dim, batch) in table_batches(results, table, sweep) {
+        for i in 0..batch.num_rows() {
+            let mut row = row_of(&batch, i);
+            row.insert("dim".into(), dim.clone());
+            rows.push(row);
+        }
+    }
+    rows
+}
+
+fn row_of(batch: &RecordBatch, i: usize) -> std::collections::BTreeMap<String, String> {
+    let schema = batch.schema();
+    schema
+        .fields()
+        .iter()
+        .zip(batch.columns())
+        .map(|(field, column)| (field.name().clone(), cell(column.as_ref(), i)))
+        .collect()
+}
+
+fn cell(column: &dyn Array, i: usize) -> String {
+    if column.is_null(i) {
+        return "null".into();
+    }
+    let any = column.as_any();
+    if let Some(a) = any.downcast_ref::<StringArray>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<UInt64Array>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<UInt32Array>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<Int64Array>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<Float64Array>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
+        a.value(i).to_string()
+    } else if let Some(a) = any.downcast_ref::<ListArray>() {
+        let values = a.value(i);
+        let values = values
+            .as_any()
+            .downcast_ref::<UInt32Array>()
+            .expect("list<u32>");
+        format!("{:?}", values.values().to_vec())
+    } else {
+        panic!("unexpected column type {:?}", column.data_type())
+    }
+}
+
+/// Rows without the columns that may differ between runs (timing, worker, host).
+pub fn comparable(mut rows: Vec<std::collections::BTreeMap<String, String>>) -> Vec<String> {
+    let mut out: Vec<String> = rows
+        .iter_mut()
+        .map(|row| {
+            for column in ["wall_ns", "gen_ns", "worker", "host"] {
+                row.remove(column);
+            }
+            format!("{row:?}")
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+/// The values of some string columns of a table, one tuple per row (fast enough for
+/// hundreds of thousands of rows).
+pub fn read_columns(
+    results: &Path,
+    table: &str,
+    sweep: &str,
+    columns: &[&str],
+) -> Vec<Vec<String>> {
+    let mut rows = Vec::new();
+    for (_, batch) in table_batches(results, table, sweep) {
+        let arrays: Vec<&StringArray> = columns
+            .iter()
+            .map(|c| {
+                batch
+                    .column_by_name(c)
+                    .and_then(|a| a.as_any().downcast_ref::<StringArray>())
+                    .unwrap_or_else(|| panic!("{table} has no string column {c}"))
+            })
+            .collect();
+        for i in 0..batch.num_rows() {
+            rows.push(arrays.iter().map(|a| a.value(i).to_string()).collect());
+        }
+    }
+    rows
+}
+
+/// Jobs and planners of the end-to-end sweeps (`tests/data/e2e.toml`, `e2e-long.toml`).
+pub const JOBS: usize = 520;
+pub const PLANNERS: usize = 4;
+
+/// Exactly jobs × planners runs rows and jobs scenes rows, no (job, planner) twice, every
+/// applicable run correct, partition columns only in the path.
+pub fn assert_exact(results: &Path, sweep: &str) {
+    let runs = read_table(results, "runs", sweep);
+    let scenes = read_table(results, "scenes", sweep);
+    assert_eq!(runs.len(), JOBS * PLANNERS, "runs rows");
+    assert_eq!(scenes.len(), JOBS, "scenes rows");
+    let pairs: BTreeSet<(String, String)> = runs
+        .iter()
+        .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
+        .collect();
+    assert_eq!(pairs.len(), runs.len(), "a (job, planner) appears twice");
+    let jobs: BTreeSet<&String> = scenes.iter().map(|s| &s["job_id"]).collect();
+    assert_eq!(jobs.len(), JOBS, "a scene appears twice");
+    for row in &runs {
+        if row["status"] == "not_applicable" {
+            assert!(row["planner"] == "bug2" && row["dim"] != "2", "{row:?}");
+        } else {
+            assert_eq!(row["correct"], "true", "{row:?}");
+        }
+    }
+}
