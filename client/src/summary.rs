@@ -9,7 +9,8 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ProjectionMask;
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+use tactbench_tables::layout::{self, PartFile};
 
 #[derive(Default)]
 struct Group {
@@ -22,48 +23,16 @@ struct Group {
     within: u64,
 }
 
-/// Every `part-*.parquet` below `runs/` (hidden temporary files skipped), with its dim.
-fn run_files(results: &Path, sweep: Option<&str>) -> Result<Vec<(u32, PathBuf)>> {
-    let root = results.join("runs");
-    if !root.is_dir() {
+/// Every part file of the runs table (temporary files skipped), with its dim.
+fn run_files(results: &Path, sweep: Option<&str>) -> Result<Vec<PartFile>> {
+    if !layout::table_folder(results, "runs").is_dir() {
         bail!(
             "{} has no runs table (expected {}/runs/sweep=*/dim=*/part-*.parquet)",
             results.display(),
             results.display()
         );
     }
-    let mut out = Vec::new();
-    for sweep_dir in std::fs::read_dir(&root)? {
-        let sweep_dir = sweep_dir?.path();
-        let name = sweep_dir
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        if sweep.is_some_and(|s| name != format!("sweep={s}")) {
-            continue;
-        }
-        for dim_dir in std::fs::read_dir(&sweep_dir)? {
-            let dim_dir = dim_dir?.path();
-            let dim_name = dim_dir
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let Some(dim) = dim_name.strip_prefix("dim=").and_then(|d| d.parse().ok()) else {
-                continue;
-            };
-            for file in std::fs::read_dir(&dim_dir)? {
-                let path = file?.path();
-                let file_name = path
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default();
-                if file_name.starts_with("part-") && file_name.ends_with(".parquet") {
-                    out.push((dim, path));
-                }
-            }
-        }
-    }
-    Ok(out)
+    Ok(layout::list_parts(results, "runs", sweep)?.parts)
 }
 
 fn column<'a, T: 'static>(batch: &'a RecordBatch, name: &str) -> Result<&'a T> {
@@ -172,15 +141,6 @@ fn cell(column: &dyn Array, row: usize) -> Result<String> {
     bail!("cannot group by a column of type {}", column.data_type())
 }
 
-/// The sweep of a runs file, from its `sweep=` folder.
-fn sweep_of(path: &Path) -> String {
-    path.parent()
-        .and_then(Path::parent)
-        .and_then(Path::file_name)
-        .map(|n| n.to_string_lossy().trim_start_matches("sweep=").to_string())
-        .unwrap_or_default()
-}
-
 /// Reads the runs table below `results` and prints the summary per planner and dim.
 pub fn print(results: &Path, sweep: Option<&str>) -> Result<()> {
     print_with(results, sweep, &Options::default())
@@ -206,7 +166,7 @@ pub fn print_with(results: &Path, sweep: Option<&str>, options: &Options) -> Res
     Ok(())
 }
 
-fn read_groups(files: &[(u32, PathBuf)], by: &[String]) -> Result<BTreeMap<Vec<String>, Group>> {
+fn read_groups(files: &[PartFile], by: &[String]) -> Result<BTreeMap<Vec<String>, Group>> {
     let mut groups: BTreeMap<Vec<String>, Group> = BTreeMap::new();
     let read: Vec<&str> = by
         .iter()
@@ -214,7 +174,10 @@ fn read_groups(files: &[(u32, PathBuf)], by: &[String]) -> Result<BTreeMap<Vec<S
         .filter(|c| *c != "dim" && *c != "sweep")
         .chain(COLUMNS)
         .collect();
-    for (dim, path) in files {
+    for PartFile {
+        dim, path, sweep, ..
+    } in files
+    {
         let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
             .with_context(|| format!("{} is not a readable Parquet file", path.display()))?;
         for name in &read {
@@ -227,9 +190,8 @@ fn read_groups(files: &[(u32, PathBuf)], by: &[String]) -> Result<BTreeMap<Vec<S
         }
         let only = ProjectionMask::columns(builder.parquet_schema(), read.iter().copied());
         let reader = builder.with_projection(only).build()?;
-        let sweep = sweep_of(path);
         for batch in reader {
-            add_batch(&mut groups, &batch?, by, *dim, &sweep)?;
+            add_batch(&mut groups, &batch?, by, *dim, sweep)?;
         }
     }
     Ok(groups)

@@ -8,28 +8,22 @@ use arrow_array::{
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::collections::BTreeSet;
 use std::path::Path;
+use tactbench_tables::layout;
 
 /// The record batches of a table's files for a sweep, each with its `dim` (from the
 /// path); hidden (temporary) files are skipped.
 pub fn table_batches(results: &Path, table: &str, sweep: &str) -> Vec<(String, RecordBatch)> {
-    let root = results.join(table).join(format!("sweep={sweep}"));
     let mut out = Vec::new();
-    for dim in std::fs::read_dir(&root).into_iter().flatten() {
-        let dim = dim.unwrap().path();
-        let dim_value = dim.file_name().unwrap().to_string_lossy();
-        let dim_value = dim_value.trim_start_matches("dim=").to_string();
-        for file in std::fs::read_dir(&dim).unwrap() {
-            let path = file.unwrap().path();
-            if path.file_name().unwrap().to_string_lossy().starts_with('.') {
-                continue;
-            }
-            let reader =
-                ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap())
-                    .unwrap()
-                    .build()
-                    .unwrap();
-            out.extend(reader.map(|batch| (dim_value.clone(), batch.unwrap())));
-        }
+    for part in layout::list_parts(results, table, Some(sweep))
+        .unwrap()
+        .parts
+    {
+        let file = std::fs::File::open(&part.path).unwrap();
+        let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+            .unwrap()
+            .build()
+            .unwrap();
+        out.extend(reader.map(|batch| (part.dim.to_string(), batch.unwrap())));
     }
     out
 }
