@@ -4,7 +4,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use tactbench_schemas::record::SceneColumns;
 use tactbench_schemas::scene::format_list;
-use tactbench_schemas::scene::GeneratorParams;
+use tactbench_schemas::scene::{GeneratorParams, GENERATOR_NAMES};
 use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
 use tactbench_worker::run::{scene_columns, JobKey};
@@ -161,9 +161,15 @@ impl SceneArgs {
             map: None,
         };
         Generator::from_name(&self.generator, &params, sides).ok_or_else(|| {
+            let known: Vec<&str> = GENERATOR_NAMES
+                .iter()
+                .filter(|n| **n != "map")
+                .copied()
+                .collect();
             anyhow!(
-                "generator = {}: unknown (known: empty, uniform, boxes, balls, maze, trap, shell; or --map FILE)",
-                self.generator
+                "generator = {}: unknown (known: {}; or --map FILE)",
+                self.generator,
+                known.join(", ")
             )
         })
     }

@@ -104,11 +104,18 @@ pub struct SweepLimits {
     pub seconds: f64,
 }
 
+impl SweepLimits {
+    /// Moves per run when a sweep (or `tactbench plan`) sets none.
+    pub const DEFAULT_MOVES: u64 = 50_000_000;
+    /// Seconds per run when a sweep (or `tactbench plan`) sets none.
+    pub const DEFAULT_SECONDS: f64 = 60.0;
+}
+
 impl Default for SweepLimits {
     fn default() -> Self {
         SweepLimits {
-            moves: 50_000_000,
-            seconds: 60.0,
+            moves: SweepLimits::DEFAULT_MOVES,
+            seconds: SweepLimits::DEFAULT_SECONDS,
         }
     }
 }
@@ -135,6 +142,21 @@ enum Size {
     Cells(u64),
     Side(u32),
     Sides(Vec<u32>),
+}
+
+impl Size {
+    /// The sides of a box of this size in `dim` dimensions: `cells` becomes the side
+    /// `round(cells^(1/dim))` (at least 1) on every axis.
+    fn sides(&self, dim: u32) -> Vec<u32> {
+        match self {
+            Size::Sides(sides) => sides.clone(),
+            Size::Side(side) => vec![*side; dim as usize],
+            Size::Cells(cells) => {
+                let side = (*cells as f64).powf(1.0 / f64::from(dim)).round() as u32;
+                vec![side.max(1); dim as usize]
+            }
+        }
+    }
 }
 
 impl Grid {
@@ -432,13 +454,7 @@ fn grid_point(grid: &Grid, mut index: u64, seed: u64) -> SceneSpec {
         index /= radix[axis] as u64;
     }
     let dim = grid.dims[digit[0]];
-    let sides = match &grid.size[digit[1]] {
-        Size::Sides(s) => s.clone(),
-        Size::Side(s) => vec![*s; dim as usize],
-        Size::Cells(c) => {
-            vec![((*c as f64).powf(1.0 / f64::from(dim)).round() as u32).max(1); dim as usize]
-        }
-    };
+    let sides = grid.size[digit[1]].sides(dim);
     let params = GeneratorParams {
         density: grid.densities[digit[3]],
         max_side: grid.max_sides[digit[4]],
@@ -659,15 +675,7 @@ fn parse_size(
     };
     for s in &size {
         for &dim in dims {
-            let sides = match s {
-                Size::Sides(v) => v.clone(),
-                Size::Side(v) => vec![*v; dim as usize],
-                Size::Cells(c) => vec![
-                    ((*c as f64).powf(1.0 / f64::from(dim)).round() as u32)
-                        .max(1);
-                    dim as usize
-                ],
-            };
+            let sides = s.sides(dim);
             check_sides(dim, &sides).map_err(|e: SpecError| {
                 let field = if raw.cells.is_some() {
                     "cells"

@@ -11,6 +11,7 @@ use crate::cubeset::CubeSet;
 use crate::frame::Frame;
 use crate::scene::Scene;
 use std::time::{Duration, Instant};
+use tactbench_schemas::sweep::SweepLimits;
 
 /// Per-run limits (DESIGN §5: `step_limit`, `time_limit`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,8 +23,8 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            max_moves: 50_000_000,
-            max_seconds: 60.0,
+            max_moves: SweepLimits::DEFAULT_MOVES,
+            max_seconds: SweepLimits::DEFAULT_SECONDS,
         }
     }
 }
