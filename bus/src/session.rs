@@ -225,6 +225,13 @@ pub fn client(
     if wait_for_router {
         set(&mut config, "connect/timeout_ms", "-1")?;
         set(&mut config, "connect/exit_on_failure", "false")?;
+        // Zenoh's default first retry comes after 1 s, then 2 s, 4 s: a worker started
+        // before its coordinator would start working up to seconds after it is up.
+        set(
+            &mut config,
+            "connect/retry",
+            "{ period_init_ms: 50, period_max_ms: 1000, period_increase_factor: 2 }",
+        )?;
     }
     set(
         &mut config,
