@@ -83,6 +83,10 @@ struct Ended {
     worker: String,
 }
 
+/// The least work per worker thread a lease carries once the job time is known: about
+/// ten round trips' worth on loopback, so a sweep's tail is not latency-bound.
+const MIN_LEASE_WORK: Duration = Duration::from_millis(10);
+
 /// Ended leases remembered per sweep; older ones are forgotten.
 const ENDED_KEPT: usize = 4096;
 
@@ -489,16 +493,20 @@ impl Coordinator {
 
     /// Jobs for a lease to a worker with `threads` threads: `lease_target` of work per
     /// thread at the observed job time (one job per thread until a time is known), at
-    /// most this worker's share of half of what is left.
+    /// most this worker's share of half of what is left, and at least [`MIN_LEASE_WORK`]
+    /// per thread (so the last leases of a sweep of small jobs are not one round trip per
+    /// job).
     fn lease_size(&self, active: &Active, threads: u64) -> u64 {
-        let target = self.settings.lease_target.as_nanos() as f64;
-        let per_thread = active
-            .job_ns
-            .map_or(1, |ns| (target / ns.max(1.0)).clamp(1.0, 1e9) as u64);
-        let wanted = threads.saturating_mul(per_thread);
+        let jobs_in = |work: Duration| {
+            active.job_ns.map_or(1, |ns| {
+                (work.as_nanos() as f64 / ns.max(1.0)).clamp(1.0, 1e9) as u64
+            })
+        };
+        let wanted = threads.saturating_mul(jobs_in(self.settings.lease_target));
+        let floor = threads.saturating_mul(jobs_in(MIN_LEASE_WORK));
         let share = (active.unleased() * threads).div_ceil(2 * self.active_threads());
         wanted
-            .min(share.max(threads))
+            .min(share.max(floor))
             .clamp(1, self.settings.max_lease_jobs)
     }
 
@@ -1396,12 +1404,11 @@ generator = ["empty", "uniform"]
             "one job per thread at first"
         );
         f.c.accept(hand_in(&f.c, &first[0], &[])).unwrap();
-        // 1 µs per job: a 150 ms lease would be huge, but at most a share of what is left.
+        // 1 µs per job: a share of what is left would be 2 jobs, but a lease carries at
+        // least MIN_LEASE_WORK per thread (10,000 jobs here), so the rest goes at once.
         let second = f.c.lease("w", "h", 2);
-        assert_eq!((second[0].start, second[0].end), (2, 4));
-        let third = f.c.lease("b", "h", 2);
-        assert_eq!((third[0].start, third[0].end), (4, 6));
-        assert!(f.c.lease("c", "h", 2).is_empty());
+        assert_eq!((second[0].start, second[0].end), (2, 6));
+        assert!(f.c.lease("b", "h", 2).is_empty());
         assert_eq!(f.c.status(Some("unit")).unwrap()[0].leased_jobs, 4);
     }
 
