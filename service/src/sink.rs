@@ -1,6 +1,7 @@
 //! The Parquet sink: runs and scenes tables, hive-partitioned by sweep and dim
 //! (DESIGN §9), in the folder layout of [`tactbench_tables::layout`], which also writes
 //! every file atomically. `sweep` and `dim` live only in the path; files are zstd-compressed
+//! (Snappy under [`ZSTD_FROM_ROWS`] rows)
 //! and carry `tactbench.schema_version`, `tactbench.version` and `tactbench.sweep` in the
 //! footer. `k` is the flush sequence number of the sweep: a flush writes one file per
 //! (table, dim) it has rows for, and only counts once the manifest records it
@@ -31,6 +32,9 @@ use tactbench_tables::rows;
 
 /// Version of the table schemas; bumped when a (nullable) column is added.
 pub const SCHEMA_VERSION: u32 = 2;
+
+/// Files of at least this many rows are zstd-compressed, smaller ones Snappy.
+pub const ZSTD_FROM_ROWS: usize = 10_000;
 
 /// Rows per row group of compacted files.
 pub const ROW_GROUP_ROWS: usize = 100_000;
@@ -80,8 +84,11 @@ impl Buffered {
 /// slower, and its per-column compression contexts, about 30 MB for one open file, took
 /// the service's peak memory from 150 to 200 MiB on the 10,000,000-job sweep), min/max
 /// statistics per column chunk (page-level ones cost 25% more time), delta encoding for
-/// `point` and `trial`, and the footer metadata.
-fn properties(sweep: &str, row_group: Option<usize>) -> WriterProperties {
+/// `point` and `trial`, and the footer metadata. Files under [`ZSTD_FROM_ROWS`] rows are
+/// Snappy-compressed instead: a zstd context per column costs more than the bytes it
+/// saves there (the quick sweep's last flush, 2,400 rows in six files: 13-16 ms with
+/// zstd, 8-9 ms with Snappy); they are few, or compaction rewrites them.
+fn properties(sweep: &str, row_group: Option<usize>, rows: usize) -> WriterProperties {
     let metadata = vec![
         KeyValue::new(
             "tactbench.schema_version".into(),
@@ -91,9 +98,11 @@ fn properties(sweep: &str, row_group: Option<usize>) -> WriterProperties {
         KeyValue::new("tactbench.sweep".into(), sweep.to_string()),
     ];
     let mut builder = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(
-            ZstdLevel::try_new(1).expect("zstd level 1 exists"),
-        ))
+        .set_compression(if rows < ZSTD_FROM_ROWS {
+            Compression::SNAPPY
+        } else {
+            Compression::ZSTD(ZstdLevel::try_new(1).expect("zstd level 1 exists"))
+        })
         .set_dictionary_enabled(false)
         .set_statistics_enabled(EnabledStatistics::Chunk)
         .set_key_value_metadata(Some(metadata))
@@ -107,7 +116,8 @@ fn properties(sweep: &str, row_group: Option<usize>) -> WriterProperties {
 
 /// Writes one Parquet file atomically (see [`layout::write_atomic_with`]).
 pub fn write_file(path: &Path, batches: &[RecordBatch], sweep: &str) -> Result<(), StoreError> {
-    write_file_with(path, batches, properties(sweep, None))
+    let rows = batches.iter().map(RecordBatch::num_rows).sum();
+    write_file_with(path, batches, properties(sweep, None, rows))
 }
 
 fn write_file_with(
@@ -256,7 +266,7 @@ fn write_sorted(
     write_file_with(
         &path,
         &[sorted],
-        properties(&sweep.name, Some(ROW_GROUP_ROWS)),
+        properties(&sweep.name, Some(ROW_GROUP_ROWS), ZSTD_FROM_ROWS),
     )
 }
 
