@@ -491,12 +491,13 @@ impl Coordinator {
             .max(1)
     }
 
-    /// Jobs for a lease to a worker with `threads` threads: `lease_target` of work per
+    /// Jobs for a lease to `worker` with `threads` threads: `lease_target` of work per
     /// thread at the observed job time (one job per thread until a time is known), at
-    /// most this worker's share of half of what is left, and at least [`MIN_LEASE_WORK`]
-    /// per thread (so the last leases of a sweep of small jobs are not one round trip per
-    /// job).
-    fn lease_size(&self, active: &Active, threads: u64) -> u64 {
+    /// most this worker's share of half of what is left less what it holds already (a
+    /// worker keeps a lease or two in hand; without this, the first to ask took three
+    /// shares), and at least [`MIN_LEASE_WORK`] per thread (so the last leases of a sweep
+    /// of small jobs are not one round trip per job).
+    fn lease_size(&self, active: &Active, worker: &str, threads: u64) -> u64 {
         let jobs_in = |work: Duration| {
             active.job_ns.map_or(1, |ns| {
                 (work.as_nanos() as f64 / ns.max(1.0)).clamp(1.0, 1e9) as u64
@@ -504,9 +505,15 @@ impl Coordinator {
         };
         let wanted = threads.saturating_mul(jobs_in(self.settings.lease_target));
         let floor = threads.saturating_mul(jobs_in(MIN_LEASE_WORK));
+        let held: u64 = active
+            .leases
+            .iter()
+            .filter(|(_, granted)| granted.worker == worker)
+            .map(|(start, granted)| granted.end - start)
+            .sum();
         let share = (active.unleased() * threads).div_ceil(2 * self.active_threads());
         wanted
-            .min(share.max(floor))
+            .min(share.saturating_sub(held).max(floor))
             .clamp(1, self.settings.max_lease_jobs)
     }
 
@@ -546,7 +553,7 @@ impl Coordinator {
         for _ in 0..names.len() {
             let name = &names[self.turn % names.len()];
             self.turn = self.turn.wrapping_add(1);
-            let size = self.lease_size(&self.sweeps[name], threads);
+            let size = self.lease_size(&self.sweeps[name], worker, threads);
             let deadline = Instant::now() + self.settings.lease;
             let active = self.sweeps.get_mut(name).expect("listed");
             let range = match active.verification_range(worker) {
