@@ -2,7 +2,7 @@
 //!
 //! - [`scene`], [`frame`], [`bitset`]: the n-dimensional world and its storage;
 //! - [`robot`]: the sensing gate, the only door sensor-based planners have to the world;
-//! - [`line`]: the digitised line both Makepath and Bug2 follow;
+//! - [`line`](mod@line): the digitised line both Makepath and Bug2 follow;
 //! - [`generate`], [`maps`], [`scene_file`]: scenes from specs, MovingAI maps and files;
 //! - [`stats`], [`search`]: BFS, reachability and boundary-cube counts (the oracle);
 //! - [`planners`]: bfs, makepath, bug2 behind one trait, and their registry;

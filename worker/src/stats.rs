@@ -10,7 +10,7 @@
 //! edge neighbours add the shifts of each `F_a` along every other axis. No shift wraps
 //! into a free cube: in open mode every blocked cube lies inside the box, so its shifts
 //! stay in the frame; in walled mode a shift that wraps past the end of a row lands on the
-//! frame's outer layer, which is blocked. [`reference`] keeps the cube-by-cube count.
+//! frame's outer layer, which is blocked. [`reference`](mod@reference) keeps the cube-by-cube count.
 
 use crate::bitset::BitSet;
 use crate::scene::Scene;

@@ -10,7 +10,7 @@
 //!   2n axis shifts, masked by the free cubes not yet reached; best when a word of the
 //!   frame holds many short rows (high dimensions).
 //!
-//! [`reach`] picks one by [`Method::for_frame`]. [`reference`] is the original queue BFS
+//! [`reach`] picks one by [`Method::for_frame`]. [`reference`](mod@reference) is the original queue BFS
 //! with parent pointers, kept to check and measure the others.
 //!
 //! Everything a search reports is independent of the method and of queue order:
