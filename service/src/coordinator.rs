@@ -1420,6 +1420,22 @@ generator = ["empty", "uniform"]
     }
 
     #[test]
+    fn a_lease_is_a_share_of_what_is_left_less_what_the_worker_holds() {
+        let mut f = fixture("shares", Duration::from_secs(60));
+        f.c.submit(&SWEEP.replace("trials = 3", "trials = 500"))
+            .unwrap();
+        // 0.25 ms per job: 150 ms of work is 600 jobs a thread, the 10 ms floor 40.
+        f.c.sweeps.get_mut("unit").unwrap().job_ns = Some(250_000.0);
+        let range = |leases: Vec<Lease>| (leases[0].start, leases[0].end);
+        // Alone, worker a gets half of the 1,000 jobs; then a and b share what is left.
+        assert_eq!(range(f.c.lease("a", "h", 1)), (0, 500));
+        assert_eq!(range(f.c.lease("b", "h", 1)), (500, 625));
+        // a's share of half of the 375 left is 94, but it holds 500 already: the floor.
+        assert_eq!(range(f.c.lease("a", "h", 1)), (625, 665));
+        assert_eq!(range(f.c.lease("b", "h", 1)), (665, 705));
+    }
+
+    #[test]
     fn duplicate_and_overlapping_hand_ins_keep_each_job_once() {
         let mut f = fixture("dedupe", Duration::from_secs(60));
         f.c.submit(SWEEP).unwrap();

@@ -287,3 +287,44 @@ pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>, StoreError> {
         .map_err(StoreError::parquet(path))?;
     Ok(reader.collect::<Result<Vec<_>, _>>()?)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::UInt64Array;
+    use std::sync::Arc;
+
+    fn compression_of(path: &Path) -> Compression {
+        parquet_reader(path)
+            .unwrap()
+            .metadata()
+            .row_group(0)
+            .column(0)
+            .compression()
+    }
+
+    #[test]
+    fn small_files_are_snappy_and_larger_ones_zstd() {
+        let dir = std::env::temp_dir().join(format!("tactbench-sink-{}", std::process::id()));
+        let batch = |rows: usize| {
+            let column = UInt64Array::from_iter_values((0..rows as u64).map(|i| i % 7));
+            RecordBatch::try_from_iter([("moves", Arc::new(column) as _)]).unwrap()
+        };
+        let (small, large) = (dir.join("small.parquet"), dir.join("large.parquet"));
+        write_file(&small, &[batch(ZSTD_FROM_ROWS - 1)], "unit").unwrap();
+        write_file(&large, &[batch(ZSTD_FROM_ROWS)], "unit").unwrap();
+        let (small_codec, large_codec) = (compression_of(&small), compression_of(&large));
+        let rows: usize = read_parquet(&large)
+            .unwrap()
+            .iter()
+            .map(RecordBatch::num_rows)
+            .sum();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(small_codec, Compression::SNAPPY);
+        assert!(
+            matches!(large_codec, Compression::ZSTD(_)),
+            "{large_codec:?}"
+        );
+        assert_eq!(rows, ZSTD_FROM_ROWS);
+    }
+}
