@@ -6,6 +6,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
+use tactbench_tables::layout;
 use tactbench_testkit::*;
 
 const E2E: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
@@ -32,7 +33,7 @@ fn three_workers_complete_a_sweep_exactly_and_match_tactbench_run() {
     );
     assert_exact(&deployment.results, "e2e");
     let manifest: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(deployment.results.join("sweeps/e2e/manifest.json")).unwrap(),
+        &std::fs::read(layout::manifest_path(&deployment.results, "e2e")).unwrap(),
     )
     .unwrap();
     assert_eq!(manifest["state"], "completed");
@@ -381,7 +382,7 @@ fn cancel_stops_handing_out_jobs_and_workers_lists_live_workers() {
     assert_eq!(deployment.done_jobs("e2e-long"), settled);
     assert!(settled < JOBS as u64);
     let manifest: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(deployment.results.join("sweeps/e2e-long/manifest.json")).unwrap(),
+        &std::fs::read(layout::manifest_path(&deployment.results, "e2e-long")).unwrap(),
     )
     .unwrap();
     assert_eq!(manifest["state"], "cancelled");
@@ -459,11 +460,11 @@ fn a_200000_job_tiny_sweep_through_two_workers_stores_each_run_once() {
     let scenes = read_columns(&deployment.results, "scenes", "big", &["job_id"]);
     let ids: BTreeSet<&Vec<String>> = scenes.iter().collect();
     assert_eq!((scenes.len(), ids.len()), (jobs, jobs), "scenes rows");
-    for dim in ["dim=2", "dim=3"] {
-        let files = std::fs::read_dir(deployment.results.join("runs/sweep=big").join(dim))
+    for dim in [2, 3] {
+        let files = std::fs::read_dir(layout::partition(&deployment.results, "runs", "big", dim))
             .unwrap()
             .count();
-        assert!(files <= 4, "{dim}: {files} files after compaction");
+        assert!(files <= 4, "dim {dim}: {files} files after compaction");
     }
 }
 
@@ -838,7 +839,7 @@ fn a_coordinator_stopped_by_sigterm_commits_what_it_holds_exits_0_and_resumes() 
     assert!(status.is_some_and(|s| s.success()), "SIGTERM: {status:?}");
     // Everything it took in is committed: the manifest and the files agree.
     let manifest: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(deployment.results.join("sweeps/e2e-long/manifest.json")).unwrap(),
+        &std::fs::read(layout::manifest_path(&deployment.results, "e2e-long")).unwrap(),
     )
     .unwrap();
     let rows = read_table(&deployment.results, "runs", "e2e-long").len() as u64;
@@ -986,7 +987,7 @@ fn verification_catches_every_corruption_among_verified_jobs_and_stores_none() {
         }
     }
     let manifest =
-        std::fs::read_to_string(deployment.results.join("sweeps/e2e/manifest.json")).unwrap();
+        std::fs::read_to_string(layout::manifest_path(&deployment.results, "e2e")).unwrap();
     let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
     assert_eq!(manifest["mismatches"].as_array().unwrap(), &mismatches);
 
