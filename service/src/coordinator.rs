@@ -3,8 +3,9 @@
 //!
 //! A lease is a range of job indices of one sweep. Its size follows the sweep's observed
 //! job time (about `lease_target` of work per worker thread, fewer near the end of the
-//! sweep so that the last leases finish together), so tiny and huge jobs both cost the
-//! bus little per job. Fresh ranges come from a cursor; ranges whose lease ended (worker
+//! sweep so that the last leases finish together, less what the worker holds already,
+//! and never under `MIN_LEASE_WORK` per thread), so tiny and huge jobs both cost the bus
+//! little per job. Fresh ranges come from a cursor; ranges whose lease ended (worker
 //! gone, lease expired) are requeued whole and trimmed of jobs stored meanwhile. Workers
 //! get leases round-robin across running sweeps, so several sweeps progress together.
 //!
