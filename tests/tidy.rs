@@ -196,19 +196,26 @@ fn library_files() -> Vec<String> {
     .collect()
 }
 
-#[test]
-fn library_errors_are_typed_not_strings() {
-    let mut broken = Vec::new();
+/// `file:line: code` of every line of library code (as `lines` of a file's text gives
+/// them) that `broken` flags.
+fn library_lines_where(lines: fn(&str) -> Vec<String>, broken: fn(&str) -> bool) -> Vec<String> {
+    let mut out = Vec::new();
     for relative in library_files() {
-        for (i, line) in code_lines(&read(&relative)).iter().enumerate() {
-            let string_error = line
-                .find("Result<")
-                .is_some_and(|at| line[at..].contains(", String>"));
-            if string_error {
-                broken.push(format!("{relative}:{}: {}", i + 1, line.trim()));
+        for (i, line) in lines(&read(&relative)).iter().enumerate() {
+            if broken(line) {
+                out.push(format!("{relative}:{}: {}", i + 1, line.trim()));
             }
         }
     }
+    out
+}
+
+#[test]
+fn library_errors_are_typed_not_strings() {
+    let broken = library_lines_where(code_lines, |line| {
+        line.find("Result<")
+            .is_some_and(|at| line[at..].contains(", String>"))
+    });
     assert!(
         broken.is_empty(),
         "Result<_, String> in library code (give the error a type):\n{}",
@@ -220,14 +227,7 @@ fn library_errors_are_typed_not_strings() {
 fn library_code_does_not_unwrap() {
     // Data from the bus and from files is checked and its errors returned; what cannot
     // fail is an `expect` that says why.
-    let mut broken = Vec::new();
-    for relative in library_files() {
-        for (i, line) in code_outside_tests(&read(&relative)).iter().enumerate() {
-            if line.contains(".unwrap()") {
-                broken.push(format!("{relative}:{}: {}", i + 1, line.trim()));
-            }
-        }
-    }
+    let broken = library_lines_where(code_outside_tests, |line| line.contains(".unwrap()"));
     assert!(
         broken.is_empty(),
         "unwrap() in library code:\n{}",
