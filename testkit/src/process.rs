@@ -70,7 +70,11 @@ pub fn binary(name: &str) -> PathBuf {
             .find(|(binary, _, _)| *binary == name)
             .unwrap_or_else(|| panic!("{name} is not a binary of this workspace"));
         let built = path.metadata().and_then(|m| m.modified()).ok();
-        if built.is_none_or(|b| b < newest_source(sources)) {
+        let stale = match built {
+            None => true,
+            Some(built) => built < newest_source(sources),
+        };
+        if stale {
             build(name, package);
         }
         checked.push(name.to_string());
