@@ -74,11 +74,10 @@ pub trait Coordinate: Send {
     fn has_work(&self) -> bool;
 }
 
-fn payload(query: &Query) -> Vec<u8> {
-    query
-        .payload()
-        .map(|p| p.to_bytes().into_owned())
-        .unwrap_or_default()
+/// A query's payload, borrowed when Zenoh holds it in one piece (a hand-in is megabytes:
+/// no copy before it is decoded).
+fn payload(query: &Query) -> std::borrow::Cow<'_, [u8]> {
+    query.payload().map(|p| p.to_bytes()).unwrap_or_default()
 }
 
 fn refused(query: &Query, e: DecodeError) -> ErrorReply {
