@@ -23,6 +23,19 @@ struct Group {
     within: u64,
 }
 
+impl Group {
+    /// Adds the runs of `other` (the same group, read from other files).
+    fn merge(&mut self, mut other: Group) {
+        self.runs += other.runs;
+        self.reached += other.reached;
+        self.correct += other.correct;
+        self.moves.append(&mut other.moves);
+        self.ratios.append(&mut other.ratios);
+        self.bound_known += other.bound_known;
+        self.within += other.within;
+    }
+}
+
 /// Every part file of the runs table (temporary files skipped), with its dim.
 fn run_files(results: &Path, sweep: Option<&str>) -> Result<Vec<PartFile>> {
     if !layout::table_folder(results, "runs").is_dir() {
@@ -166,21 +179,52 @@ pub fn print_with(results: &Path, sweep: Option<&str>, options: &Options) -> Res
     Ok(())
 }
 
+/// Groups of all files, read on a few threads at once (the sweep is over when the
+/// summary of `tactbench run` is read, so its cores are free).
 fn read_groups(files: &[PartFile], by: &[String]) -> Result<BTreeMap<Vec<String>, Group>> {
-    let mut groups: BTreeMap<Vec<String>, Group> = BTreeMap::new();
     let read: Vec<&str> = by
         .iter()
         .map(|b| by_column(b))
         .filter(|c| *c != "dim" && *c != "sweep")
         .chain(COLUMNS)
         .collect();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let share = files.len().div_ceil(threads).max(1);
+    let parts = std::thread::scope(|scope| {
+        let readers: Vec<_> = files
+            .chunks(share)
+            .map(|some| scope.spawn(|| read_files(some, by, &read)))
+            .collect();
+        readers
+            .into_iter()
+            .map(|r| {
+                r.join()
+                    .unwrap_or_else(|_| bail!("a reader thread panicked"))
+            })
+            .collect::<Result<Vec<_>>>()
+    })?;
+    let mut groups: BTreeMap<Vec<String>, Group> = BTreeMap::new();
+    for part in parts {
+        for (key, group) in part {
+            groups.entry(key).or_default().merge(group);
+        }
+    }
+    Ok(groups)
+}
+
+fn read_files(
+    files: &[PartFile],
+    by: &[String],
+    read: &[&str],
+) -> Result<BTreeMap<Vec<String>, Group>> {
+    let mut groups: BTreeMap<Vec<String>, Group> = BTreeMap::new();
     for PartFile {
         dim, path, sweep, ..
     } in files
     {
         let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
             .with_context(|| format!("{} is not a readable Parquet file", path.display()))?;
-        for name in &read {
+        for name in read {
             if builder.schema().column_with_name(name).is_none() {
                 bail!(
                     "--by {name}: the runs table has no such column ({})",

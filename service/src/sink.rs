@@ -139,6 +139,9 @@ fn write_file_with(
     })
 }
 
+/// Files of one flush written at once, per core.
+const WRITERS_PER_CORE: usize = 4;
+
 /// Writes one flush of a sweep: one file per table and dim, several at once (each file
 /// is encoded and compressed on one thread; the last flush of a sweep is what its end
 /// waits for). Returns the files written, runs files first.
@@ -156,8 +159,9 @@ pub fn write_flush(
             files.push((path, batches.as_slice()));
         }
     }
-    let at_once = std::thread::available_parallelism().map_or(1, |n| n.get());
-    for group in files.chunks(at_once) {
+    // More writers than cores: a file's two fsyncs wait on the disk, not the CPU.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for group in files.chunks(WRITERS_PER_CORE * cores) {
         std::thread::scope(|scope| {
             let writers: Vec<_> = group
                 .iter()

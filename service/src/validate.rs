@@ -298,16 +298,36 @@ fn opt_bool(column: &BooleanArray, row: usize) -> Option<bool> {
     column.is_valid(row).then(|| column.value(row))
 }
 
-fn list(column: &ListArray, row: usize) -> Result<Vec<u32>, Invalid> {
-    let values = column.value(row);
-    let values = values
-        .as_any()
-        .downcast_ref::<UInt32Array>()
-        .ok_or("a list column is not of u32")?;
-    if values.null_count() > 0 {
-        return Err("a list has a null entry".into());
+/// A `List<u32>` column read in place: each row's values are a slice of the child
+/// array (no array is sliced and nothing is copied per row).
+#[derive(Clone, Copy)]
+struct ListColumn<'b> {
+    column: &'b ListArray,
+    values: &'b UInt32Array,
+}
+
+impl<'b> ListColumn<'b> {
+    fn new(column: &'b ListArray) -> Result<Self, Invalid> {
+        let values = column
+            .values()
+            .as_any()
+            .downcast_ref::<UInt32Array>()
+            .ok_or("a list column is not of u32")?;
+        Ok(ListColumn { column, values })
     }
-    Ok(values.values().to_vec())
+
+    /// The values of `row`; a null among them is an error.
+    fn get(&self, row: usize) -> Result<&'b [u32], Invalid> {
+        let offsets = self.column.value_offsets();
+        let (from, to) = (offsets[row] as usize, offsets[row + 1] as usize);
+        if self.values.null_count() > 0 && (from..to).any(|i| self.values.is_null(i)) {
+            return Err("a list has a null entry".into());
+        }
+        self.values
+            .values()
+            .get(from..to)
+            .ok_or_else(|| "a list's offsets are out of order".into())
+    }
 }
 
 /// The scene columns of a batch of either table.
@@ -316,7 +336,7 @@ struct SceneColumnsOf<'b> {
     point: &'b UInt32Array,
     trial: &'b UInt32Array,
     scene_seed: &'b UInt64Array,
-    sides: &'b ListArray,
+    sides: ListColumn<'b>,
     cells: &'b UInt64Array,
     generator: &'b StringArray,
     density: &'b Float64Array,
@@ -332,7 +352,7 @@ impl<'b> SceneColumnsOf<'b> {
             point: column(table, batch, "point")?,
             trial: column(table, batch, "trial")?,
             scene_seed: column(table, batch, "scene_seed")?,
-            sides: column(table, batch, "sides")?,
+            sides: ListColumn::new(column(table, batch, "sides")?)?,
             cells: column(table, batch, "cells")?,
             generator: column(table, batch, "generator")?,
             density: column(table, batch, "density")?,
@@ -350,7 +370,7 @@ impl<'b> SceneColumnsOf<'b> {
         job: &JobColumns,
     ) -> Result<Option<&'static str>, Invalid> {
         let density = self.density.is_valid(row).then(|| self.density.value(row));
-        let sides = list(self.sides, row)?;
+        let sides = self.sides.get(row)?;
         let cells: u64 = sides.iter().map(|&s| u64::from(s)).product();
         let checks = [
             ("dim", dim == job.dim),
@@ -361,7 +381,7 @@ impl<'b> SceneColumnsOf<'b> {
                 "sides",
                 job.sides
                     .as_ref()
-                    .map_or(sides.len() == job.dim as usize, |s| *s == sides),
+                    .map_or(sides.len() == job.dim as usize, |s| s.as_slice() == sides),
             ),
             ("cells", self.cells.value(row) == cells),
             ("generator", self.generator.value(row) == job.generator),
@@ -399,8 +419,8 @@ fn check_scenes(
 ) -> Result<(), Invalid> {
     let table = "scenes";
     let scene = SceneColumnsOf::new(table, batch)?;
-    let start: &ListArray = column(table, batch, "start")?;
-    let goal: &ListArray = column(table, batch, "goal")?;
+    let start = ListColumn::new(column(table, batch, "start")?)?;
+    let goal = ListColumn::new(column(table, batch, "goal")?)?;
     let blocked: &UInt64Array = column(table, batch, "blocked_cubes")?;
     let reachable: &BooleanArray = column(table, batch, "reachable")?;
     let shortest: &UInt64Array = column(table, batch, "shortest")?;
@@ -418,15 +438,15 @@ fn check_scenes(
         if facts[offset].is_some() {
             return Err(problem("a second scenes row".into()));
         }
-        let sides = list(scene.sides, row)?;
-        let (from, to) = (list(start, row)?, list(goal, row)?);
-        let inside = |p: &[u32]| p.len() == sides.len() && p.iter().zip(&sides).all(|(c, s)| c < s);
-        if !inside(&from) || !inside(&to) {
+        let sides = scene.sides.get(row)?;
+        let (from, to) = (start.get(row)?, goal.get(row)?);
+        let inside = |p: &[u32]| p.len() == sides.len() && p.iter().zip(sides).all(|(c, s)| c < s);
+        if !inside(from) || !inside(to) {
             return Err(problem("start or goal lies outside the box".into()));
         }
         let l1: u64 = from
             .iter()
-            .zip(&to)
+            .zip(to)
             .map(|(a, b)| u64::from(a.abs_diff(*b)))
             .sum();
         let fact = SceneFacts {
@@ -562,6 +582,9 @@ fn check_runs(
     let scene = SceneColumnsOf::new("runs", batch)?;
     let run = RunColumnsOf::new(batch)?;
     let planners = &context.sweep.planners;
+    // The last `planner_spec` found to be each planner's: rows repeat it, and
+    // `same_planner` parses both specs.
+    let mut known: Vec<Option<&str>> = vec![None; planners.len()];
     let mut row = 0;
     while row < batch.num_rows() {
         let id = scene.job_id.value(row);
@@ -593,7 +616,8 @@ fn check_runs(
             if let Some(name) = scene.mismatch(at, dim, job)? {
                 return Err(problem(format!("{name} is not the job's")));
             }
-            check_run(context, &run, at, wanted, &fact).map_err(|e| problem(e.0))?;
+            check_run(context, &run, at, (wanted, &mut known[k]), &fact)
+                .map_err(|e| problem(e.0))?;
         }
         row += planners.len();
     }
@@ -601,16 +625,21 @@ fn check_runs(
 }
 
 /// One runs row against itself, its scene and the hand-in.
-fn check_run(
+/// `planner` is the sweep's spec of the row's planner and the last spec of a row found
+/// to be it (which is then not parsed again).
+fn check_run<'b>(
     context: &RunContext,
-    run: &RunColumnsOf,
+    run: &RunColumnsOf<'b>,
     row: usize,
-    wanted: &str,
+    (wanted, known): (&str, &mut Option<&'b str>),
     scene: &SceneFacts,
 ) -> Result<(), Invalid> {
     let spec = run.spec.value(row);
-    if !same_planner(wanted, spec) {
-        return Err(format!("planner_spec {spec:?} is not the sweep's {wanted:?}").into());
+    if *known != Some(spec) {
+        if !same_planner(wanted, spec) {
+            return Err(format!("planner_spec {spec:?} is not the sweep's {wanted:?}").into());
+        }
+        *known = Some(spec);
     }
     if spec.split(':').next() != Some(run.planner.value(row)) {
         return Err(format!(
@@ -727,5 +756,242 @@ fn check_run(
     match facts.iter().find(|(_, ok)| !ok) {
         Some((what, _)) => Err(Invalid((*what).to_string())),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod reference;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::types::UInt32Type;
+    use arrow_array::ArrayRef;
+    use tactbench_schemas::sweep::Sweep;
+    use tactbench_tables::ipc::Compression;
+    use tactbench_worker::job::{execute, pack, sweep_planners, JobOutput};
+    use tactbench_worker::planners::check_spec;
+
+    const SWEEP: &str = r#"
+name = "equal"
+seed = 5
+trials = 4
+planners = ["bfs", "makepath", "makepath:backtrack=tree", "bug2"]
+[[grid]]
+dim = [2, 3]
+side = 5
+generator = ["empty", "uniform", "maze"]
+density = 0.25
+"#;
+
+    /// What a check says, comparable across the two implementations.
+    type Verdict = Result<(Vec<(u32, RecordBatch)>, Vec<(u32, RecordBatch)>, u64), Invalid>;
+
+    fn ours(sweep: &Sweep, hand_in: &HandIn) -> Verdict {
+        check(sweep, "hash", hand_in).map(|c| (c.runs, c.scenes, c.failed_runs))
+    }
+
+    fn reference(sweep: &Sweep, hand_in: &HandIn) -> Verdict {
+        reference::check(sweep, "hash", hand_in)
+            .map(|c| (c.runs, c.scenes, c.failed_runs))
+            .map_err(|e| Invalid(e.0))
+    }
+
+    /// The honest hand-in of jobs `start..end`, job `failed` failed as a whole.
+    fn honest(sweep: &Sweep, start: u64, end: u64, failed: u64) -> HandIn {
+        let planners = sweep_planners(sweep);
+        let outputs: Vec<JobOutput> = (start..end)
+            .map(|job| match job == failed {
+                true => JobOutput {
+                    scene: None,
+                    runs: Vec::new(),
+                    error: Some("no scene".into()),
+                },
+                false => execute(sweep, job, &planners, "w", "h"),
+            })
+            .collect();
+        let lease = Lease {
+            sweep: sweep.name.clone(),
+            sweep_hash: "hash".into(),
+            start,
+            end,
+        };
+        pack(start, &outputs, 1, Compression::None)
+            .unwrap()
+            .into_hand_in("w", "h", lease)
+    }
+
+    /// `array` with row `row` changed in every way its type allows: another value, null
+    /// (where the field may be), and for lists a longer list and a null entry.
+    fn variants(array: &ArrayRef, row: usize, nullable: bool) -> Vec<ArrayRef> {
+        fn each<T, A>(values: impl Iterator<Item = Option<T>>, row: usize, to: Option<T>) -> A
+        where
+            A: FromIterator<Option<T>>,
+        {
+            let mut to = Some(to);
+            values
+                .enumerate()
+                .map(|(i, v)| if i == row { to.take().unwrap() } else { v })
+                .collect()
+        }
+        let mut out: Vec<ArrayRef> = Vec::new();
+        let any = array.as_any();
+        if let Some(a) = any.downcast_ref::<UInt32Array>() {
+            let v = a.is_valid(row).then(|| a.value(row));
+            out.push(Arc::new(each::<_, UInt32Array>(
+                a.iter(),
+                row,
+                Some(v.unwrap_or(0).wrapping_add(1)),
+            )));
+            out.push(Arc::new(each::<_, UInt32Array>(a.iter(), row, None)));
+        } else if let Some(a) = any.downcast_ref::<UInt64Array>() {
+            let v = a.is_valid(row).then(|| a.value(row));
+            out.push(Arc::new(each::<_, UInt64Array>(
+                a.iter(),
+                row,
+                Some(v.unwrap_or(0).wrapping_add(1)),
+            )));
+            out.push(Arc::new(each::<_, UInt64Array>(a.iter(), row, None)));
+        } else if let Some(a) = any.downcast_ref::<Int64Array>() {
+            out.push(Arc::new(each::<_, Int64Array>(
+                a.iter(),
+                row,
+                Some(a.value(row) - 1),
+            )));
+            out.push(Arc::new(each::<_, Int64Array>(a.iter(), row, None)));
+        } else if let Some(a) = any.downcast_ref::<Float64Array>() {
+            let v = a.is_valid(row).then(|| a.value(row));
+            out.push(Arc::new(each::<_, Float64Array>(
+                a.iter(),
+                row,
+                Some(v.unwrap_or(0.0) + 0.5),
+            )));
+            out.push(Arc::new(each::<_, Float64Array>(a.iter(), row, None)));
+        } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
+            let v = a.is_valid(row).then(|| a.value(row));
+            out.push(Arc::new(each::<_, BooleanArray>(
+                a.iter(),
+                row,
+                Some(!v.unwrap_or(false)),
+            )));
+            out.push(Arc::new(each::<_, BooleanArray>(a.iter(), row, None)));
+        } else if let Some(a) = any.downcast_ref::<StringArray>() {
+            let strings = || a.iter().map(|v| v.map(str::to_string));
+            let changed = format!("{}x", a.value(row));
+            out.push(Arc::new(each::<_, StringArray>(
+                strings(),
+                row,
+                Some(changed),
+            )));
+            out.push(Arc::new(each::<_, StringArray>(strings(), row, None)));
+        } else if let Some(a) = any.downcast_ref::<ListArray>() {
+            let lists = || {
+                (0..a.len()).map(|i| {
+                    let values = a.value(i);
+                    let values = values.as_any().downcast_ref::<UInt32Array>().unwrap();
+                    Some(values.iter().collect::<Vec<_>>())
+                })
+            };
+            let mut longer: Vec<Vec<Option<u32>>> = lists().map(Option::unwrap).collect();
+            let mut first_up = longer.clone();
+            let mut with_null = longer.clone();
+            longer[row].push(Some(0));
+            if let Some(first) = first_up[row].first_mut() {
+                *first = first.map(|v| v + 1);
+            }
+            with_null[row].push(None);
+            for rows in [longer, first_up, with_null] {
+                out.push(Arc::new(
+                    ListArray::from_iter_primitive::<UInt32Type, _, _>(rows.into_iter().map(Some)),
+                ));
+            }
+        } else {
+            panic!("no variants for {}", array.data_type());
+        }
+        if !nullable {
+            out.retain(|v| v.null_count() == 0);
+        }
+        out
+    }
+
+    /// `hand_in` with its `table` stream replaced by `batches`.
+    fn with_stream(hand_in: &HandIn, table: &str, batches: &[RecordBatch]) -> HandIn {
+        let schema = batches[0].schema();
+        let bytes = ipc::encode(&schema, batches, Compression::None).unwrap();
+        let mut changed = hand_in.clone();
+        match table {
+            "runs" => (changed.header.runs_bytes, changed.runs) = (bytes.len() as u64, bytes),
+            _ => (changed.header.scenes_bytes, changed.scenes) = (bytes.len() as u64, bytes),
+        }
+        changed
+    }
+
+    /// Every one-value damage of every column of both streams, at the first, a middle
+    /// and the last row of each batch.
+    fn damaged(hand_in: &HandIn) -> Vec<HandIn> {
+        let mut out = Vec::new();
+        for (table, bytes, schema) in [
+            ("runs", &hand_in.runs, run_schema()),
+            ("scenes", &hand_in.scenes, scene_schema()),
+        ] {
+            let batches = ipc::decode("t", bytes, &schema).unwrap();
+            for (b, batch) in batches.iter().enumerate() {
+                let rows = batch.num_rows();
+                for column in 0..batch.num_columns() {
+                    let nullable = schema.field(column).is_nullable();
+                    for row in [0, rows / 2, rows - 1] {
+                        for variant in variants(batch.column(column), row, nullable) {
+                            let mut columns = batch.columns().to_vec();
+                            columns[column] = variant;
+                            let mut all = batches.clone();
+                            all[b] = RecordBatch::try_new(batch.schema(), columns).unwrap();
+                            out.push(with_stream(hand_in, table, &all));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_checks_say_what_the_reference_says_of_honest_and_damaged_hand_ins() {
+        let sweep = Sweep::parse(SWEEP, &check_spec).unwrap();
+        let honest = honest(&sweep, 4, 20, 9);
+        let accepted = ours(&sweep, &honest);
+        assert!(accepted.is_ok(), "{:?}", accepted.err());
+        assert_eq!(accepted, reference(&sweep, &honest));
+        let mut header_damage = Vec::new();
+        for edit in [
+            |h: &mut HandIn| h.header.worker = "x".into(),
+            |h: &mut HandIn| h.header.lease.end += 1,
+            |h: &mut HandIn| h.header.failed.clear(),
+            |h: &mut HandIn| h.header.runs_dims.reverse(),
+            |h: &mut HandIn| h.header.scenes_dims[0] = 65,
+        ] {
+            let mut changed = honest.clone();
+            edit(&mut changed);
+            header_damage.push(changed);
+        }
+        let all = damaged(&honest);
+        assert!(all.len() > 300, "{} damaged hand-ins", all.len());
+        let mut refused = 0;
+        for (i, hand_in) in all.iter().chain(&header_damage).enumerate() {
+            let verdict = ours(&sweep, hand_in);
+            refused += usize::from(verdict.is_err());
+            let expected = reference(&sweep, hand_in);
+            assert!(
+                verdict == expected,
+                "damaged hand-in {i}: {:?}, the reference says {:?}",
+                verdict.map(|v| v.2),
+                expected.map(|v| v.2)
+            );
+        }
+        // Columns that no check can judge (timings, counts of cubes) change freely.
+        assert!(
+            refused > all.len() / 2,
+            "{refused} of {} refused",
+            all.len()
+        );
     }
 }
