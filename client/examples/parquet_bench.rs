@@ -19,9 +19,15 @@ use tactbench_worker::planners::check_spec;
 
 fn batches(sweep: &Sweep, dim: u32) -> Vec<arrow_array::RecordBatch> {
     let planners = sweep_planners(sweep);
+    let started = Instant::now();
     let outputs: Vec<_> = (0..sweep.jobs())
         .map(|i| execute(sweep, i, &planners, "bench0", "host"))
         .collect();
+    println!(
+        "running the {} jobs on one thread: {:.3} s",
+        sweep.jobs(),
+        started.elapsed().as_secs_f64()
+    );
     let rows: Vec<_> = outputs
         .iter()
         .flat_map(|o| o.runs.iter())

@@ -13,8 +13,10 @@
 //! Build the binaries first (`cargo build`), then
 //! `cargo run -p tactbench --example sweep_bench -- [FILE] [--rounds N] [--json]`.
 //! `--json` prints one object `{"jobs","rows","direct_s","stored_s","embedded_s",
-//! "distributed_s"}` (medians); otherwise a table, plus the bytes per runs row and files per `dim=` folder
-//! that the embedded run stored.
+//! "distributed_s","cpu_s"}` (medians; `cpu_s` has the CPU-seconds of each mode);
+//! otherwise a table with wall and CPU seconds, plus the bytes per runs row and files per
+//! `dim=` folder that the embedded run stored. On a machine whose cores are all busy
+//! running jobs, every CPU-second a mode spends besides the jobs costs wall time.
 
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -210,6 +212,34 @@ fn run_and_store(sweep: &Sweep, pool: &rayon::ThreadPool, scratch: &Path) -> Dur
     started.elapsed()
 }
 
+/// CPU-seconds (user + system) from `/proc/self/stat`: this process's own (all its
+/// threads), or its waited-for children's. Clock ticks of 10 ms: read over a whole run.
+fn cpu_seconds(children: bool) -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").expect("/proc/self/stat");
+    let fields: Vec<f64> = stat
+        .rsplit_once(')')
+        .expect("stat has a comm")
+        .1
+        .split_whitespace()
+        .skip(11) // utime is field 14; the split starts at field 3
+        .take(4)
+        .map(|f| f.parse().expect("a number of ticks"))
+        .collect();
+    let ticks = if children {
+        fields[2] + fields[3]
+    } else {
+        fields[0] + fields[1]
+    };
+    ticks / 100.0
+}
+
+/// Wall and CPU seconds of `run` (CPU of this process, or of the children it waits for).
+fn timed<T>(children: bool, run: impl FnOnce() -> T) -> (T, f64) {
+    let before = cpu_seconds(children);
+    let out = run();
+    (out, cpu_seconds(children) - before)
+}
+
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(|a, b| a.total_cmp(b));
     values[values.len() / 2]
@@ -295,17 +325,25 @@ fn main() {
         .build()
         .unwrap();
     let (mut d, mut e, mut x, mut s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut cpu: [Vec<f64>; 4] = Default::default();
     let (mut rows, mut stored) = (0, (0.0, 0));
     for round in 0..options.rounds {
         let scratch =
             std::env::temp_dir().join(format!("tactbench-bench-{}-{round}", std::process::id()));
         let _ = std::fs::remove_dir_all(&scratch);
         std::fs::create_dir_all(&scratch).unwrap();
-        d.push(distributed(&bin, sweep_path, &scratch).as_secs_f64());
-        e.push(embedded(&bin, sweep_path, &scratch).as_secs_f64());
-        let (t, r) = direct(&sweep, &pool);
+        let (t, c) = timed(true, || distributed(&bin, sweep_path, &scratch));
+        d.push(t.as_secs_f64());
+        cpu[0].push(c);
+        let (t, c) = timed(true, || embedded(&bin, sweep_path, &scratch));
+        e.push(t.as_secs_f64());
+        cpu[1].push(c);
+        let ((t, r), c) = timed(false, || direct(&sweep, &pool));
         x.push(t.as_secs_f64());
-        s.push(run_and_store(&sweep, &pool, &scratch).as_secs_f64());
+        cpu[3].push(c);
+        let (t, c) = timed(false, || run_and_store(&sweep, &pool, &scratch));
+        s.push(t.as_secs_f64());
+        cpu[2].push(c);
         rows = r;
         stored = storage(&scratch.join("embedded"), rows);
         let _ = std::fs::remove_dir_all(&scratch);
@@ -315,6 +353,7 @@ fn main() {
         );
     }
     let (d, e, x, s) = (median(d), median(e), median(x), median(s));
+    let cpu = cpu.map(median);
     if options.json {
         println!(
             "{}",
@@ -325,6 +364,12 @@ fn main() {
                 "stored_s": s,
                 "embedded_s": e,
                 "distributed_s": d,
+                "cpu_s": {
+                    "distributed": cpu[0],
+                    "embedded": cpu[1],
+                    "stored": cpu[2],
+                    "direct": cpu[3],
+                },
             })
         );
         return;
@@ -336,22 +381,27 @@ fn main() {
         options.rounds
     );
     println!(
-        "{:<12} {:>8} {:>10} {:>12} {:>12}",
-        "mode", "wall s", "rows/s", "÷ direct", "÷ embedded"
+        "{:<12} {:>8} {:>10} {:>12} {:>12} {:>8} {:>12}",
+        "mode", "wall s", "rows/s", "÷ direct", "÷ embedded", "CPU s", "CPU ÷ direct"
     );
-    for (name, t) in [
-        ("distributed", d),
-        ("embedded", e),
-        ("stored", s),
-        ("direct", x),
+    for (name, t, c) in [
+        ("distributed", d, cpu[0]),
+        ("embedded", e, cpu[1]),
+        ("stored", s, cpu[2]),
+        ("direct", x, cpu[3]),
     ] {
         println!(
-            "{name:<12} {t:>8.2} {:>10.0} {:>12.2} {:>12.2}",
+            "{name:<12} {t:>8.2} {:>10.0} {:>12.2} {:>12.2} {c:>8.2} {:>12.2}",
             rows as f64 / t,
             t / x,
-            t / e
+            t / e,
+            c / cpu[3]
         );
     }
+    println!(
+        "CPU s: user + system of the processes of a mode (distributed: the service and both \
+         workers from their start, and the client)"
+    );
     println!(
         "stored: {:.1} bytes per runs row, at most {} files per dim= folder of runs",
         stored.0, stored.1

@@ -721,8 +721,11 @@ impl Coordinator {
         Ok(accepted)
     }
 
-    /// Whether buffered results should be flushed now: enough rows, old enough, or the
-    /// last jobs of a sweep (nobody waits for a timer at the end).
+    /// Whether buffered results should be flushed now: enough rows, old enough, the
+    /// last jobs of a sweep (nobody waits for a timer at the end), or the first results
+    /// of a short sweep once all its jobs are leased (so that its last flush, which its
+    /// end waits for, holds only the last leases: on the quick sweep that is the files
+    /// of one dim instead of three).
     pub fn flush_due(&self) -> bool {
         self.sweeps.values().any(|a| {
             a.buffer.run_rows() >= self.settings.flush_rows
@@ -731,6 +734,7 @@ impl Coordinator {
                 || (a.buffered_jobs > 0
                     && a.manifest.done_jobs + a.buffered_jobs + a.flushing_jobs()
                         >= a.manifest.total_jobs)
+                || (a.buffered_jobs > 0 && a.manifest.committed_flush == 0 && a.unleased() == 0)
         })
     }
 
