@@ -2,6 +2,7 @@
 
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::ErrorReply;
+use zenoh::bytes::ZBytes;
 use zenoh::query::{ConsolidationMode, QueryTarget};
 use zenoh::Session;
 
@@ -26,7 +27,7 @@ pub enum CallError {
 pub(crate) async fn request(
     session: &Session,
     key: &str,
-    payload: Vec<u8>,
+    payload: ZBytes,
     timeout: Duration,
 ) -> Result<Vec<u8>, CallError> {
     let started = Instant::now();

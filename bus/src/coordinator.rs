@@ -80,6 +80,17 @@ fn payload(query: &Query) -> std::borrow::Cow<'_, [u8]> {
     query.payload().map(|p| p.to_bytes()).unwrap_or_default()
 }
 
+/// A hand-in from a query: its streams are copied once when Zenoh holds the payload in
+/// one piece, not at all when Zenoh had to join pieces (a worker in this process sends
+/// three).
+fn decode_hand_in(query: &Query) -> Result<HandIn, ErrorReply> {
+    match payload(query) {
+        std::borrow::Cow::Borrowed(bytes) => HandIn::decode(bytes),
+        std::borrow::Cow::Owned(bytes) => HandIn::decode_owned(bytes),
+    }
+    .map_err(|e| refused(query, e))
+}
+
 fn refused(query: &Query, e: DecodeError) -> ErrorReply {
     tracing::warn!(key = %query.key_expr(), "refused a message: {e}");
     ErrorReply::from(e)
@@ -184,8 +195,7 @@ pub async fn serve<C: Coordinate>(
                 answer(query, reply).await;
             }
             Ok(query) = results.recv_async() => {
-                let outcome = HandIn::decode(&payload(&query))
-                    .map_err(|e| refused(&query, e))
+                let outcome = decode_hand_in(&query)
                     .and_then(|h| same_worker(keys, &query, &h.header.worker).map(|()| h))
                     .and_then(|hand_in| state.hand_in(hand_in));
                 match outcome {

@@ -6,6 +6,7 @@ use crate::call::CallError;
 use crate::error::BusError;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+use zenoh::bytes::ZBytes;
 use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Subscriber;
@@ -38,6 +39,16 @@ impl Peer {
         &self,
         key: &str,
         payload: Vec<u8>,
+        timeout: Duration,
+    ) -> Result<Vec<u8>, CallError> {
+        crate::call::request(&self.session, key, payload.into(), timeout).await
+    }
+
+    /// [`Peer::request`] with a payload of pieces that are sent without being joined.
+    pub(crate) async fn request_pieces(
+        &self,
+        key: &str,
+        payload: ZBytes,
         timeout: Duration,
     ) -> Result<Vec<u8>, CallError> {
         crate::call::request(&self.session, key, payload, timeout).await

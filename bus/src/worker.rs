@@ -27,6 +27,7 @@ use tactbench_schemas::messages::{
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tokio::sync::{mpsc, watch, OwnedSemaphorePermit, Semaphore};
+use zenoh::bytes::ZBytes;
 
 /// Tells a worker loop to stop taking work (cheap to clone; every clone is the same
 /// signal). The loop notices at once, also while it waits for work.
@@ -84,8 +85,8 @@ impl LeaseOutput {
                 runs_dims: self.runs_dims,
                 scenes_dims: self.scenes_dims,
             },
-            runs: self.runs,
-            scenes: self.scenes,
+            runs: self.runs.into(),
+            scenes: self.scenes.into(),
         }
     }
 }
@@ -489,10 +490,13 @@ async fn hand_in_loop(session: Peer, keys: Keys, mut batches: mpsc::Receiver<Han
 /// Submits one hand-in until it is acknowledged; returns the jobs acknowledged. A hand-in
 /// the coordinator refuses as invalid is reported and dropped (retrying cannot help).
 async fn hand_in(session: &Peer, key: &str, batch: &HandIn) -> u64 {
-    let payload = batch.encode();
+    let payload = hand_in_payload(batch);
     let mut backoff = Backoff::new();
     loop {
-        match session.request(key, payload.clone(), SUBMIT_TIMEOUT).await {
+        match session
+            .request_pieces(key, payload.clone(), SUBMIT_TIMEOUT)
+            .await
+        {
             Ok(bytes) => match decode::<ResultAck>(&bytes) {
                 Ok(ack) => {
                     backoff.reset();
@@ -522,6 +526,16 @@ async fn hand_in(session: &Peer, key: &str, batch: &HandIn) -> u64 {
             Err(error) => backoff.wait(&error).await,
         }
     }
+}
+
+/// A hand-in's payload in three pieces that are not copied (the header, then the two
+/// streams as they are): a retry sends the same pieces again.
+fn hand_in_payload(batch: &HandIn) -> ZBytes {
+    let mut payload = ZBytes::writer();
+    payload.append(batch.header_bytes().into());
+    payload.append(batch.runs.clone().into());
+    payload.append(batch.scenes.clone().into());
+    payload.finish()
 }
 
 /// The first wait after a failed call (a coordinator starting up answers soon).

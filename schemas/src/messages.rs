@@ -2,6 +2,7 @@
 //! field, the protocol version; a peer answers a version it does not know with an error
 //! and drops the message.
 
+use bytes::Bytes;
 use serde::{Deserialize, Serialize};
 
 /// The protocol version this build speaks.
@@ -229,30 +230,64 @@ pub struct HandInHeader {
 /// Layout: a little-endian `u32` n, n bytes of `HandInHeader` JSON, then `runs_bytes` of
 /// an Arrow IPC stream of runs rows, then `scenes_bytes` of an Arrow IPC stream of scenes
 /// rows (both without the partition columns `sweep` and `dim`; one record batch per dim).
+/// The JSON may end in spaces: [`HandIn::header_bytes`] pads it so that the streams
+/// start at a multiple of 8 bytes, where their buffers can be read in place.
+///
+/// The streams are shared bytes: cloning a hand-in, or taking it from a payload the
+/// coordinator owns ([`HandIn::decode_owned`]), copies none of them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HandIn {
     pub header: HandInHeader,
-    pub runs: Vec<u8>,
-    pub scenes: Vec<u8>,
+    pub runs: Bytes,
+    pub scenes: Bytes,
 }
 
 /// The largest hand-in header accepted (the rows follow it as Arrow streams).
 pub const MAX_HEADER_BYTES: usize = 16 << 20;
 
+/// Where the Arrow streams of a hand-in start: a multiple of this many bytes from the
+/// start of the payload (Arrow aligns the buffers inside a stream to 8 bytes).
+pub const STREAMS_ALIGN: usize = 8;
+
 impl HandIn {
     /// The wire form.
     pub fn encode(&self) -> Vec<u8> {
-        let header = encode(&self.header);
-        let mut out = Vec::with_capacity(4 + header.len() + self.runs.len() + self.scenes.len());
-        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
-        out.extend_from_slice(&header);
+        let mut out = self.header_bytes();
+        out.reserve_exact(self.runs.len() + self.scenes.len());
         out.extend_from_slice(&self.runs);
         out.extend_from_slice(&self.scenes);
         out
     }
 
-    /// Parses the wire form; checks the version and that the lengths add up.
+    /// The wire form's start: the header length and the header JSON, padded with spaces
+    /// to a multiple of [`STREAMS_ALIGN`] bytes; the streams follow as they are.
+    pub fn header_bytes(&self) -> Vec<u8> {
+        let mut header = encode(&self.header);
+        let padding = (STREAMS_ALIGN - (4 + header.len()) % STREAMS_ALIGN) % STREAMS_ALIGN;
+        header.resize(header.len() + padding, b' ');
+        let mut out = Vec::with_capacity(4 + header.len());
+        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
+        out.extend_from_slice(&header);
+        out
+    }
+
+    /// Parses the wire form; checks the version and that the lengths add up. The
+    /// streams are copied once, into bytes of their own.
     pub fn decode(payload: &[u8]) -> Result<HandIn, DecodeError> {
+        let (header, streams) = Self::split(payload)?;
+        let streams = Bytes::copy_from_slice(&payload[streams..]);
+        Ok(Self::assemble(header, streams))
+    }
+
+    /// [`HandIn::decode`] of a payload this side owns: the streams stay where they are.
+    pub fn decode_owned(payload: Vec<u8>) -> Result<HandIn, DecodeError> {
+        let (header, streams) = Self::split(&payload)?;
+        let streams = Bytes::from(payload).slice(streams..);
+        Ok(Self::assemble(header, streams))
+    }
+
+    /// The header of a payload and where its streams start, checked.
+    fn split(payload: &[u8]) -> Result<(HandInHeader, usize), DecodeError> {
         within(payload, MAX_HAND_IN_BYTES, "hand-in")?;
         let malformed = |reason: String| DecodeError::Malformed(reason);
         let Some((length, rest)) = payload.split_first_chunk::<4>() else {
@@ -277,12 +312,18 @@ impl HandIn {
                 streams.len()
             )));
         }
-        let (runs, scenes) = streams.split_at(runs);
-        Ok(HandIn {
+        Ok((header, 4 + length))
+    }
+
+    /// A hand-in of a checked header and the streams that follow it.
+    fn assemble(header: HandInHeader, streams: Bytes) -> HandIn {
+        let runs = streams.slice(..header.runs_bytes as usize);
+        let scenes = streams.slice(header.runs_bytes as usize..);
+        HandIn {
             header,
-            runs: runs.to_vec(),
-            scenes: scenes.to_vec(),
-        })
+            runs,
+            scenes,
+        }
     }
 }
 
@@ -490,8 +531,8 @@ mod tests {
                 runs_dims: vec![2],
                 scenes_dims: vec![2],
             },
-            runs: vec![1, 2, 3],
-            scenes: vec![4, 5],
+            runs: vec![1, 2, 3].into(),
+            scenes: vec![4, 5].into(),
         }
     }
 
@@ -500,6 +541,19 @@ mod tests {
         let message = hand_in();
         let wire = message.encode();
         assert_eq!(HandIn::decode(&wire).unwrap(), message);
+        assert_eq!(HandIn::decode_owned(wire.clone()).unwrap(), message);
+        assert_eq!(
+            message.header_bytes().len() % STREAMS_ALIGN,
+            0,
+            "the streams start aligned"
+        );
+        // A header that is not padded (a client that does not pad) reads the same.
+        let json = encode(&message.header);
+        let mut unpadded = (json.len() as u32).to_le_bytes().to_vec();
+        unpadded.extend_from_slice(&json);
+        unpadded.extend_from_slice(&[1, 2, 3, 4, 5]);
+        assert_eq!(HandIn::decode(&unpadded).unwrap(), message);
+        assert_eq!(HandIn::decode_owned(unpadded).unwrap(), message);
         for cut in [0, 3, 10, wire.len() - 1] {
             let err = HandIn::decode(&wire[..cut]).unwrap_err();
             assert_eq!(err.code(), ErrorCode::Malformed, "{cut}: {err}");

@@ -79,8 +79,8 @@ fn valid_hand_in() -> Vec<u8> {
             runs_dims: vec![2],
             scenes_dims: vec![2],
         },
-        runs: vec![1, 2, 3],
-        scenes: vec![4, 5],
+        runs: vec![1, 2, 3].into(),
+        scenes: vec![4, 5].into(),
     }
     .encode()
 }

@@ -1490,7 +1490,7 @@ generator = ["empty", "uniform"]
         let mut outside = hand_in(&f.c, &lease, &[]);
         outside.header.lease.end = 99;
         let mut garbage = hand_in(&f.c, &lease, &[]);
-        garbage.runs = vec![0xff; garbage.runs.len()];
+        garbage.runs = vec![0xff; garbage.runs.len()].into();
         for (what, bad) in [
             ("hash", wrong_hash),
             ("rows", missing_rows),

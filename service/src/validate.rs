@@ -80,12 +80,12 @@ pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Check
     let failed = failed_offsets(lease, hand_in)?;
     let runs = with_dims(
         "runs",
-        ipc::decode("runs", &hand_in.runs, &run_schema()),
+        ipc::decode_shared("runs", hand_in.runs.clone(), &run_schema()),
         &header.runs_dims,
     )?;
     let scenes = with_dims(
         "scenes",
-        ipc::decode("scenes", &hand_in.scenes, &scene_schema()),
+        ipc::decode_shared("scenes", hand_in.scenes.clone(), &scene_schema()),
         &header.scenes_dims,
     )?;
     let jobs = lease.jobs() - failed.iter().filter(|&&f| f).count() as u64;
@@ -920,8 +920,10 @@ density = 0.25
         let bytes = ipc::encode(&schema, batches, Compression::None).unwrap();
         let mut changed = hand_in.clone();
         match table {
-            "runs" => (changed.header.runs_bytes, changed.runs) = (bytes.len() as u64, bytes),
-            _ => (changed.header.scenes_bytes, changed.scenes) = (bytes.len() as u64, bytes),
+            "runs" => {
+                (changed.header.runs_bytes, changed.runs) = (bytes.len() as u64, bytes.into())
+            }
+            _ => (changed.header.scenes_bytes, changed.scenes) = (bytes.len() as u64, bytes.into()),
         }
         changed
     }

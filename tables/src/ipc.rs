@@ -6,10 +6,12 @@
 
 use crate::TableError;
 use arrow_array::RecordBatch;
-use arrow_ipc::reader::StreamReader;
+use arrow_buffer::Buffer;
+use arrow_ipc::reader::StreamDecoder;
 use arrow_ipc::writer::{IpcWriteOptions, StreamWriter};
 use arrow_ipc::CompressionType;
 use arrow_schema::Schema;
+use bytes::Bytes;
 
 /// How the buffers of an IPC stream are compressed.
 ///
@@ -79,22 +81,46 @@ pub fn encode(
 }
 
 /// Decodes an IPC stream whose schema must equal `expected` (field names, types and
-/// nullability, in order; metadata ignored).
+/// nullability, in order; metadata ignored). Copies `bytes` once; see [`decode_shared`].
 pub fn decode(
     table: &'static str,
     bytes: &[u8],
     expected: &Schema,
 ) -> Result<Vec<RecordBatch>, TableError> {
+    decode_shared(table, Bytes::copy_from_slice(bytes), expected)
+}
+
+/// [`decode`] in place: the batches' buffers are slices of `bytes` where the stream
+/// left them uncompressed and 8-byte aligned (a hand-in's streams are), copies of them
+/// elsewhere. The schema is checked before anything the stream's first batch says.
+pub fn decode_shared(
+    table: &'static str,
+    bytes: Bytes,
+    expected: &Schema,
+) -> Result<Vec<RecordBatch>, TableError> {
     let shape = |reason: String| TableError::Shape { table, reason };
-    let reader = StreamReader::try_new(bytes, None).map_err(|e| shape(e.to_string()))?;
-    let schema = reader.schema();
-    if schema.fields() != expected.fields() {
-        return Err(shape(first_difference(&schema, expected)));
+    let mut buffer = Buffer::from(bytes);
+    let mut decoder = StreamDecoder::new();
+    let mut batches = Vec::new();
+    let mut schema_checked = false;
+    loop {
+        let next = decoder.decode(&mut buffer);
+        if let (false, Some(schema)) = (schema_checked, decoder.schema()) {
+            if schema.fields() != expected.fields() {
+                return Err(shape(first_difference(&schema, expected)));
+            }
+            schema_checked = true;
+        }
+        match next.map_err(|e| shape(e.to_string()))? {
+            Some(batch) => batches.push(batch),
+            None => break,
+        }
     }
-    reader
-        .into_iter()
-        .map(|batch| batch.map_err(|e| shape(e.to_string())))
-        .collect()
+    if !schema_checked {
+        return Err(shape("the stream has no schema message".into()));
+    }
+    decoder.finish().map_err(|e| shape(e.to_string()))?;
+    Ok(batches)
 }
 
 /// Names the first field where `got` differs from `want`.
@@ -202,12 +228,82 @@ mod tests {
             if let Some(cut) = cut {
                 bytes.truncate(cut % (bytes.len() + 1));
             }
-            if let Ok(batches) = decode("runs", &bytes, &run_schema()) {
+            let decoded = decode("runs", &bytes, &run_schema());
+            if let Ok(batches) = &decoded {
                 for batch in batches {
                     let (got, want) = (batch.schema(), run_schema());
                     proptest::prop_assert_eq!(got.fields(), want.fields());
                 }
             }
+            let reference = reference_decode(&bytes, &run_schema());
+            proptest::prop_assert!(agrees(&decoded, &reference), "{decoded:?} / {reference:?}");
         }
+    }
+
+    /// Whether `ours` says what the reference says: the same batches, or an error. The
+    /// one difference allowed: ours refuses a stream cut inside a message's length
+    /// prefix, which the reference takes as the end of the stream.
+    fn agrees(
+        ours: &Result<Vec<RecordBatch>, TableError>,
+        reference: &Result<Vec<RecordBatch>, String>,
+    ) -> bool {
+        match (ours, reference) {
+            (Ok(a), Ok(b)) => a == b,
+            (Err(_), _) => true,
+            (Ok(_), Err(_)) => false,
+        }
+    }
+
+    /// How streams were read before [`decode_shared`] (arrow's `StreamReader`, which
+    /// copies every message): the reference it must agree with.
+    fn reference_decode(bytes: &[u8], expected: &Schema) -> Result<Vec<RecordBatch>, String> {
+        let reader =
+            arrow_ipc::reader::StreamReader::try_new(bytes, None).map_err(|e| e.to_string())?;
+        if reader.schema().fields() != expected.fields() {
+            return Err(first_difference(&reader.schema(), expected));
+        }
+        reader
+            .into_iter()
+            .map(|b| b.map_err(|e| e.to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn streams_decode_in_place_as_the_reference_reads_them() {
+        let records = rows(7);
+        let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
+        for compression in [Compression::None, Compression::Lz4, Compression::Zstd] {
+            let both = [batch.clone(), batch.slice(2, 3)];
+            let bytes = encode(&run_schema(), &both, compression).unwrap();
+            let shared = decode_shared("runs", Bytes::from(bytes.clone()), &run_schema()).unwrap();
+            assert_eq!(Ok(shared.clone()), reference_decode(&bytes, &run_schema()));
+            assert_eq!(shared, both, "{compression:?}");
+            // Cut at every byte: never more than the reference reads, and the stream cut
+            // at a message's end reads as it does.
+            let mut same = 0;
+            for cut in 0..bytes.len() {
+                let part = &bytes[..cut];
+                let (ours, reference) = (
+                    decode("runs", part, &run_schema()),
+                    reference_decode(part, &run_schema()),
+                );
+                assert!(agrees(&ours, &reference), "{compression:?}, cut at {cut}");
+                same += usize::from(ours.is_ok());
+            }
+            assert!(
+                same >= 3,
+                "{compression:?}: {same} cuts read as whole messages"
+            );
+        }
+        let bytes = encode(&run_schema(), &[batch], Compression::None).unwrap();
+        assert_eq!(
+            decode("scenes", &bytes, &scene_schema())
+                .unwrap_err()
+                .to_string(),
+            format!(
+                "scenes stream: {}",
+                reference_decode(&bytes, &scene_schema()).unwrap_err()
+            )
+        );
     }
 }
