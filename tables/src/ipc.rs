@@ -245,7 +245,7 @@ mod tests {
     /// prefix, which the reference takes as the end of the stream.
     fn agrees(
         ours: &Result<Vec<RecordBatch>, TableError>,
-        reference: &Result<Vec<RecordBatch>, String>,
+        reference: &Result<Vec<RecordBatch>, TableError>,
     ) -> bool {
         match (ours, reference) {
             (Ok(a), Ok(b)) => a == b,
@@ -256,15 +256,19 @@ mod tests {
 
     /// How streams were read before [`decode_shared`] (arrow's `StreamReader`, which
     /// copies every message): the reference it must agree with.
-    fn reference_decode(bytes: &[u8], expected: &Schema) -> Result<Vec<RecordBatch>, String> {
-        let reader =
-            arrow_ipc::reader::StreamReader::try_new(bytes, None).map_err(|e| e.to_string())?;
+    fn reference_decode(bytes: &[u8], expected: &Schema) -> Result<Vec<RecordBatch>, TableError> {
+        let shape = |reason: String| TableError::Shape {
+            table: "reference",
+            reason,
+        };
+        let reader = arrow_ipc::reader::StreamReader::try_new(bytes, None)
+            .map_err(|e| shape(e.to_string()))?;
         if reader.schema().fields() != expected.fields() {
-            return Err(first_difference(&reader.schema(), expected));
+            return Err(shape(first_difference(&reader.schema(), expected)));
         }
         reader
             .into_iter()
-            .map(|b| b.map_err(|e| e.to_string()))
+            .map(|b| b.map_err(|e| shape(e.to_string())))
             .collect()
     }
 
@@ -276,7 +280,7 @@ mod tests {
             let both = [batch.clone(), batch.slice(2, 3)];
             let bytes = encode(&run_schema(), &both, compression).unwrap();
             let shared = decode_shared("runs", Bytes::from(bytes.clone()), &run_schema()).unwrap();
-            assert_eq!(Ok(shared.clone()), reference_decode(&bytes, &run_schema()));
+            assert_eq!(shared, reference_decode(&bytes, &run_schema()).unwrap());
             assert_eq!(shared, both, "{compression:?}");
             // Cut at every byte: never more than the reference reads, and the stream cut
             // at a message's end reads as it does.
@@ -300,10 +304,10 @@ mod tests {
             decode("scenes", &bytes, &scene_schema())
                 .unwrap_err()
                 .to_string(),
-            format!(
-                "scenes stream: {}",
-                reference_decode(&bytes, &scene_schema()).unwrap_err()
-            )
+            reference_decode(&bytes, &scene_schema())
+                .unwrap_err()
+                .to_string()
+                .replace("reference stream", "scenes stream")
         );
     }
 }
