@@ -3,6 +3,7 @@
 //! the Parquet files and in no batch.
 
 use crate::TableError;
+use arrow_array::builder::StringBuilder;
 use arrow_array::{
     ArrayRef, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
     UInt32Array, UInt64Array,
@@ -13,8 +14,15 @@ use std::sync::Arc;
 use tactbench_schemas::record::SceneColumns;
 use tactbench_schemas::{RunRecord, SceneRecord};
 
-fn strings<'a>(values: impl Iterator<Item = &'a str>) -> ArrayRef {
-    Arc::new(StringArray::from_iter_values(values))
+/// A string column, its buffers sized before they are filled (arrow's `from_iter_values`
+/// grows the values buffer by doubling, a copy and fresh pages each time).
+fn strings<'a>(values: impl Iterator<Item = &'a str> + Clone) -> ArrayRef {
+    let bytes = values.clone().map(str::len).sum();
+    let mut builder = StringBuilder::with_capacity(values.size_hint().0, bytes);
+    for value in values {
+        builder.append_value(value);
+    }
+    Arc::new(builder.finish())
 }
 
 /// A list column of `u32` (child field `item`, nullable, as arrow names it), built from
@@ -261,6 +269,18 @@ pub(crate) fn sample_run(job_id: &str) -> RunRecord {
 mod tests {
     use super::*;
     use arrow_array::types::UInt32Type;
+
+    #[test]
+    fn string_columns_equal_arrows_own_construction() {
+        let values = ["walled", "", "p12-t3", "ünïcode", "open"];
+        let ours = strings(values.iter().copied());
+        let arrows = StringArray::from_iter_values(values);
+        assert_eq!(ours.as_ref(), &arrows as &dyn arrow_array::Array);
+        assert_eq!(
+            ours.to_data().buffers(),
+            arrow_array::Array::to_data(&arrows).buffers()
+        );
+    }
 
     #[test]
     fn list_columns_equal_arrows_own_construction() {
