@@ -446,7 +446,7 @@ async fn wait_for_coordinator(session: &Peer, keys: &Keys) -> Result<()> {
         if started.elapsed() > Duration::from_secs(10) {
             bail!("the embedded coordinator did not start within 10 s");
         }
-        tokio::time::sleep(Duration::from_millis(2)).await;
+        tokio::time::sleep(Duration::from_millis(1)).await;
     }
     Ok(())
 }
