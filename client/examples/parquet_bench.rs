@@ -161,26 +161,20 @@ fn settings() -> Vec<(&'static str, WriterProperties)> {
                 .set_statistics_enabled(EnabledStatistics::None)
                 .build(),
         ),
-        (
-            "current, no stats on job_id, fingerprint",
-            {
-                let mut b = delta(base().set_compression(zstd).set_dictionary_enabled(false));
-                for c in ["job_id", "fingerprint"] {
-                    b = b.set_column_statistics_enabled(ColumnPath::from(c), EnabledStatistics::None);
-                }
-                b.build()
-            },
-        ),
-        (
-            "current, no stats on strings",
-            {
-                let mut b = delta(base().set_compression(zstd).set_dictionary_enabled(false));
-                for c in strs {
-                    b = b.set_column_statistics_enabled(ColumnPath::from(c), EnabledStatistics::None);
-                }
-                b.build()
-            },
-        ),
+        ("current, no stats on job_id, fingerprint", {
+            let mut b = delta(base().set_compression(zstd).set_dictionary_enabled(false));
+            for c in ["job_id", "fingerprint"] {
+                b = b.set_column_statistics_enabled(ColumnPath::from(c), EnabledStatistics::None);
+            }
+            b.build()
+        }),
+        ("current, no stats on strings", {
+            let mut b = delta(base().set_compression(zstd).set_dictionary_enabled(false));
+            for c in strs {
+                b = b.set_column_statistics_enabled(ColumnPath::from(c), EnabledStatistics::None);
+            }
+            b.build()
+        }),
         (
             "current: zstd1, no dict",
             delta(base().set_compression(zstd).set_dictionary_enabled(false)).build(),
