@@ -1,7 +1,8 @@
 //! Benchmark (not a test): what writing the runs table of a sweep costs under several
 //! Parquet writer settings, and what one small file costs (the last flush of a short
 //! sweep writes a few). The dim-2 runs rows of the sweep, in batches of `CHUNK` rows (env,
-//! default 512, as hand-ins bring them), are written in memory; it prints µs and bytes
+//! default 512, as hand-ins bring them), are written to a file in the temporary folder
+//! (no fsync); it prints µs and bytes
 //! per row for each setting, the service's own (`current`) among them.
 //!
 //! `cargo run -p tactbench --example parquet_bench -- [FILE]` (default `examples/tiny.toml`).
@@ -258,6 +259,7 @@ fn main() {
             }
         }
     }
+    let _ = std::fs::remove_file(&out);
 }
 
 /// The cost of one small file, as the last flush of a short sweep writes them.
@@ -327,4 +329,5 @@ fn small_files(batches: &[arrow_array::RecordBatch]) {
         "one fsync of a 1-byte file: {:.2} ms each",
         started.elapsed().as_secs_f64() * 1e3 / 20.0
     );
+    let _ = std::fs::remove_dir_all(&out);
 }
