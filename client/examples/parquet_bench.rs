@@ -2,8 +2,8 @@
 //! Parquet writer settings, and what one small file costs (the last flush of a short
 //! sweep writes a few). The dim-2 runs rows of the sweep, in batches of `CHUNK` rows (env,
 //! default 512, as hand-ins bring them), are written to a file in the temporary folder
-//! (no fsync); it prints µs and bytes
-//! per row for each setting, the service's own (`current`) among them.
+//! (no fsync); it prints µs and bytes per row for each setting, the service's own
+//! (`current`) among them.
 //!
 //! `cargo run -p tactbench --example parquet_bench -- [FILE]` (default `examples/tiny.toml`).
 
