@@ -7,6 +7,7 @@
 //!
 //! `cargo run -p tactbench --example parquet_bench -- [FILE]` (default `examples/tiny.toml`).
 
+use arrow_schema::DataType;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, Encoding, ZstdLevel};
 use parquet::file::properties::{EnabledStatistics, WriterProperties, WriterPropertiesBuilder};
@@ -14,7 +15,7 @@ use parquet::schema::types::ColumnPath;
 use std::path::Path;
 use std::time::Instant;
 use tactbench_schemas::sweep::Sweep;
-use tactbench_tables::run_batch;
+use tactbench_tables::{run_batch, run_schema};
 use tactbench_worker::job::{execute, sweep_planners};
 use tactbench_worker::planners::check_spec;
 
@@ -39,19 +40,23 @@ fn batches(sweep: &Sweep, dim: u32) -> Vec<arrow_array::RecordBatch> {
         .collect()
 }
 
-const LOW: &[&str] = &[
-    "generator",
-    "generator_params",
-    "boundary",
-    "placement",
-    "planner",
-    "planner_spec",
-    "status",
-    "worker",
-    "host",
-    "tactbench_version",
-    "error",
-];
+/// The runs table's integer and string columns, by the schema's types.
+fn columns_of(wanted: impl Fn(&DataType) -> bool) -> Vec<String> {
+    run_schema()
+        .fields()
+        .iter()
+        .filter(|f| wanted(f.data_type()))
+        .map(|f| f.name().clone())
+        .collect()
+}
+
+/// String columns with few values per file (all but the ids).
+fn low_cardinality() -> Vec<String> {
+    columns_of(|t| *t == DataType::Utf8)
+        .into_iter()
+        .filter(|c| c != "job_id" && c != "fingerprint")
+        .collect()
+}
 
 fn base() -> WriterPropertiesBuilder {
     WriterProperties::builder().set_statistics_enabled(EnabledStatistics::Chunk)
@@ -59,6 +64,9 @@ fn base() -> WriterPropertiesBuilder {
 
 fn settings() -> Vec<(&'static str, WriterProperties)> {
     let zstd = Compression::ZSTD(ZstdLevel::try_new(1).unwrap());
+    let ints = columns_of(|t| t.is_integer());
+    let strs = columns_of(|t| *t == DataType::Utf8);
+    let low = low_cardinality();
     let delta = |mut b: WriterPropertiesBuilder| {
         for c in ["point", "trial"] {
             b = b.set_column_encoding(ColumnPath::from(c), Encoding::DELTA_BINARY_PACKED);
@@ -67,75 +75,37 @@ fn settings() -> Vec<(&'static str, WriterProperties)> {
     };
     let lowdict = |mut b: WriterPropertiesBuilder| {
         b = b.set_dictionary_enabled(false);
-        for c in LOW {
-            b = b.set_column_dictionary_enabled(ColumnPath::from(*c), true);
+        for c in &low {
+            b = b.set_column_dictionary_enabled(ColumnPath::from(c.as_str()), true);
         }
         b
     };
-    let ints = [
-        "point",
-        "trial",
-        "scene_seed",
-        "cells",
-        "moves",
-        "line_moves",
-        "search_moves",
-        "backtrack_moves",
-        "surface_searches",
-        "sensed_cubes",
-        "memory_cubes",
-        "expanded",
-        "manhattan",
-        "shortest",
-        "surface",
-        "surface_face",
-        "surface_start",
-        "bound",
-        "excess",
-        "probe_moves",
-        "wall_ns",
-    ];
-    let strs = [
-        "job_id",
-        "fingerprint",
-        "generator",
-        "generator_params",
-        "boundary",
-        "placement",
-        "planner",
-        "planner_spec",
-        "status",
-        "worker",
-        "host",
-        "tactbench_version",
-        "error",
-    ];
     let split = |mut b: WriterPropertiesBuilder, int_codec: Compression, str_codec: Compression| {
         b = b.set_dictionary_enabled(false);
-        for c in ints {
+        for c in &ints {
             b = b
-                .set_column_encoding(ColumnPath::from(c), Encoding::DELTA_BINARY_PACKED)
-                .set_column_compression(ColumnPath::from(c), int_codec);
+                .set_column_encoding(ColumnPath::from(c.as_str()), Encoding::DELTA_BINARY_PACKED)
+                .set_column_compression(ColumnPath::from(c.as_str()), int_codec);
         }
-        for c in strs {
-            b = b.set_column_compression(ColumnPath::from(c), str_codec);
+        for c in &strs {
+            b = b.set_column_compression(ColumnPath::from(c.as_str()), str_codec);
         }
         b
     };
     let split_dict = |mut b: WriterPropertiesBuilder, int_codec: Compression| {
         b = b.set_dictionary_enabled(false);
-        for c in ints {
+        for c in &ints {
             b = b
-                .set_column_encoding(ColumnPath::from(c), Encoding::DELTA_BINARY_PACKED)
-                .set_column_compression(ColumnPath::from(c), int_codec);
+                .set_column_encoding(ColumnPath::from(c.as_str()), Encoding::DELTA_BINARY_PACKED)
+                .set_column_compression(ColumnPath::from(c.as_str()), int_codec);
         }
         for c in ["job_id", "fingerprint"] {
             b = b.set_column_compression(ColumnPath::from(c), zstd);
         }
-        for c in LOW {
+        for c in &low {
             b = b
-                .set_column_dictionary_enabled(ColumnPath::from(*c), true)
-                .set_column_compression(ColumnPath::from(*c), Compression::UNCOMPRESSED);
+                .set_column_dictionary_enabled(ColumnPath::from(c.as_str()), true)
+                .set_column_compression(ColumnPath::from(c.as_str()), Compression::UNCOMPRESSED);
         }
         b
     };
@@ -171,8 +141,11 @@ fn settings() -> Vec<(&'static str, WriterProperties)> {
         }),
         ("current, no stats on strings", {
             let mut b = delta(base().set_compression(zstd).set_dictionary_enabled(false));
-            for c in strs {
-                b = b.set_column_statistics_enabled(ColumnPath::from(c), EnabledStatistics::None);
+            for c in &strs {
+                b = b.set_column_statistics_enabled(
+                    ColumnPath::from(c.as_str()),
+                    EnabledStatistics::None,
+                );
             }
             b.build()
         }),
@@ -262,72 +235,52 @@ fn main() {
     let _ = std::fs::remove_file(&out);
 }
 
+/// Runs `write(i)` for 20 files `i` twice and prints the milliseconds per file of the
+/// second time.
+fn ms_each(what: &str, mut write: impl FnMut(usize)) {
+    (0..20).for_each(&mut write);
+    let started = Instant::now();
+    (0..20).for_each(&mut write);
+    println!(
+        "{what}: {:.2} ms each",
+        started.elapsed().as_secs_f64() * 1e3 / 20.0
+    );
+}
+
+/// `batch` as a Snappy Parquet file in memory.
+fn snappy_file(batch: &arrow_array::RecordBatch) -> Vec<u8> {
+    let props = WriterProperties::builder()
+        .set_compression(Compression::SNAPPY)
+        .set_dictionary_enabled(false)
+        .build();
+    let mut writer = ArrowWriter::try_new(Vec::new(), batch.schema(), Some(props)).unwrap();
+    writer.write(batch).unwrap();
+    writer.into_inner().unwrap()
+}
+
 /// The cost of one small file, as the last flush of a short sweep writes them.
 fn small_files(batches: &[arrow_array::RecordBatch]) {
     let out = std::env::temp_dir().join("tactbench-parquet-small");
     std::fs::create_dir_all(&out).unwrap();
     let batch = batches[0].slice(0, 400.min(batches[0].num_rows()));
-    for round in 0..3 {
-        let started = Instant::now();
-        for i in 0..20 {
-            tactbench_service::sink::write_file(
-                &out.join(format!("dim={i}/part-1.parquet")),
-                std::slice::from_ref(&batch),
-                "s",
-            )
-            .unwrap();
-        }
-        if round == 2 {
-            println!(
-                "small file (400 rows, write_file incl. fsyncs): {:.2} ms each",
-                started.elapsed().as_secs_f64() * 1e3 / 20.0
-            );
-        }
-    }
-    let started = Instant::now();
-    for _ in 0..20 {
-        let props = WriterProperties::builder()
-            .set_compression(Compression::SNAPPY)
-            .set_dictionary_enabled(false)
-            .build();
-        let mut writer = ArrowWriter::try_new(Vec::new(), batch.schema(), Some(props)).unwrap();
-        writer.write(&batch).unwrap();
-        writer.close().unwrap();
-    }
-    println!(
-        "small file (400 rows, in memory): {:.2} ms each",
-        started.elapsed().as_secs_f64() * 1e3 / 20.0
-    );
-    let started = Instant::now();
-    for i in 0..20 {
-        let props = WriterProperties::builder()
-            .set_compression(Compression::SNAPPY)
-            .set_dictionary_enabled(false)
-            .build();
-        let mut writer = ArrowWriter::try_new(Vec::new(), batch.schema(), Some(props)).unwrap();
-        writer.write(&batch).unwrap();
-        let bytes = writer.into_inner().unwrap();
-        tactbench_tables::layout::write_atomic(
-            &out.join(format!("dim={i}/part-2.parquet")),
-            &bytes,
-        )
-        .unwrap();
-    }
-    println!(
-        "small file (400 rows, in memory, then write_atomic): {:.2} ms each",
-        started.elapsed().as_secs_f64() * 1e3 / 20.0
-    );
-    let started = Instant::now();
-    for i in 0..20 {
-        std::fs::write(out.join(format!("dim={i}/empty")), b"x").unwrap();
-        std::fs::File::open(out.join(format!("dim={i}/empty")))
+    let file = |i: usize, name: &str| out.join(format!("dim={i}/{name}"));
+    ms_each("small file (400 rows, write_file incl. fsyncs)", |i| {
+        let path = file(i, "part-1.parquet");
+        tactbench_service::sink::write_file(&path, std::slice::from_ref(&batch), "s").unwrap()
+    });
+    ms_each("small file (400 rows, in memory)", |_| {
+        snappy_file(&batch);
+    });
+    ms_each("small file (400 rows, in memory, then write_atomic)", |i| {
+        let bytes = snappy_file(&batch);
+        tactbench_tables::layout::write_atomic(&file(i, "part-2.parquet"), &bytes).unwrap()
+    });
+    ms_each("one fsync of a 1-byte file", |i| {
+        std::fs::write(file(i, "empty"), b"x").unwrap();
+        std::fs::File::open(file(i, "empty"))
             .unwrap()
             .sync_all()
-            .unwrap();
-    }
-    println!(
-        "one fsync of a 1-byte file: {:.2} ms each",
-        started.elapsed().as_secs_f64() * 1e3 / 20.0
-    );
+            .unwrap()
+    });
     let _ = std::fs::remove_dir_all(&out);
 }
