@@ -933,7 +933,14 @@ fn verification_catches_every_corruption_among_verified_jobs_and_stores_none() {
 
     let text = std::fs::read_to_string(E2E_VERIFY).unwrap();
     let sweep = Sweep::parse(&text, &|_| Ok(())).unwrap();
-    let verified = |id: &String| sweep.job_index(id).is_some_and(|j| sweep.verifies(j));
+    // Which jobs were verified is the coordinator's secret: read from its folder here.
+    let secret = tactbench_service::secret::Secret::read(&deployment.results).unwrap();
+    let hash = tactbench_schemas::sweep::content_hash(&text);
+    let verified = |id: &String| {
+        sweep.job_index(id).is_some_and(|j| {
+            secret.verifies(&sweep.name, &hash, j / sweep.verify_block(), sweep.verify)
+        })
+    };
     let should_be_caught: BTreeSet<String> = corrupted
         .iter()
         .filter(|id| verified(id))

@@ -54,6 +54,7 @@ impl Kind {
             ErrorCode::Invalid => Kind::Input,
             ErrorCode::UnknownSweep => Kind::NotFound,
             ErrorCode::Unavailable => Kind::Unavailable,
+            ErrorCode::Cancelled => Kind::NotFound,
             ErrorCode::Version | ErrorCode::Malformed | ErrorCode::Unknown => Kind::Protocol,
         }
     }

@@ -508,6 +508,17 @@ async fn hand_in(session: &Peer, key: &str, batch: &HandIn) -> u64 {
                         .await
                 }
             },
+            // The sweep was cancelled: drop the results, nothing was wrong with them.
+            Err(CallError::Remote(e)) if e.code == ErrorCode::Cancelled => {
+                let lease = &batch.header.lease;
+                tracing::info!(
+                    sweep = lease.sweep,
+                    "sweep cancelled; the results of jobs {}..{} are dropped",
+                    lease.start,
+                    lease.end
+                );
+                return 0;
+            }
             // `unavailable`: the coordinator cannot store results right now (paused).
             Err(CallError::Remote(e)) if e.code != ErrorCode::Version && !e.code.is_transient() => {
                 let lease = &batch.header.lease;

@@ -198,9 +198,37 @@ pub fn submit(args: &SubmitArgs) -> Result<()> {
             if args.wait && last.state != SweepState::Completed {
                 bail!("sweep {} ended {:?}", last.sweep, last.state);
             }
+            if args.wait && !completed_whole(&last) {
+                bail!(
+                    "sweep {} completed with {} failed and {} disputed jobs (tactbench status {} lists them)",
+                    last.sweep,
+                    last.failed_jobs,
+                    last.disputed_jobs,
+                    last.sweep
+                );
+            }
         }
         Ok(())
     })
+}
+
+/// Whether a sweep completed with every job's rows stored: none failed as a whole, none
+/// disputed.
+pub fn completed_whole(status: &SweepStatus) -> bool {
+    status.state == SweepState::Completed && status.failed_jobs == 0 && status.disputed_jobs == 0
+}
+
+/// The words for a sweep's failed and disputed jobs, empty when there are none.
+fn lost_jobs(status: &SweepStatus) -> String {
+    let mut words = String::new();
+    if status.failed_jobs > 0 {
+        words.push_str(&format!(" with {} failed jobs", status.failed_jobs));
+    }
+    if status.disputed_jobs > 0 {
+        let and = if words.is_empty() { " with" } else { " and" };
+        words.push_str(&format!("{and} {} disputed jobs", status.disputed_jobs));
+    }
+    words
 }
 
 /// `tactbench watch`.
@@ -280,8 +308,12 @@ impl Display {
             Some(reason) => format!(", paused: {reason}"),
             None => String::new(),
         };
+        let failed_jobs = match status.failed_jobs {
+            0 => String::new(),
+            n => format!(", {n} failed jobs"),
+        };
         format!(
-            "{:.0} runs/s, {} workers, {} failed runs{paused}",
+            "{:.0} runs/s, {} workers, {} failed runs{failed_jobs}{paused}",
             status.runs_per_second,
             status.workers.len(),
             status.failed_runs
@@ -311,15 +343,35 @@ impl Display {
         }
         if self.bar.is_some() || self.plain {
             println!(
-                "{}: {:?} — {}/{} jobs in {:.1} s, {} failed runs",
+                "{}: {:?}{} — {}/{} jobs in {:.1} s, {} failed runs",
                 status.sweep,
                 status.state,
+                lost_jobs(status),
                 status.done_jobs,
                 status.total_jobs,
                 status.elapsed_seconds,
                 status.failed_runs
             );
+            print_failed_jobs(status);
         }
+    }
+}
+
+/// The failed jobs a status lists, with their errors (control characters shown escaped).
+fn print_failed_jobs(status: &SweepStatus) {
+    for note in &status.failed_examples {
+        println!(
+            "{}: job {} failed: {}",
+            status.sweep,
+            note.job_id,
+            note.error.escape_debug()
+        );
+    }
+    if status.failed_jobs > status.failed_examples.len() as u64 {
+        println!(
+            "{}: … {} failed jobs in all (manifest.json lists every one)",
+            status.sweep, status.failed_jobs
+        );
     }
 }
 
@@ -335,28 +387,47 @@ pub fn status(args: &StatusArgs) -> Result<()> {
             }
         } else {
             println!(
-                "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10} {:>9}",
-                "sweep", "state", "done", "total", "leased", "failed", "runs/s", "rejected"
+                "{:<24} {:<10} {:>10} {:>10} {:>8} {:>11} {:>11} {:>8} {:>10} {:>9}",
+                "sweep",
+                "state",
+                "done",
+                "total",
+                "leased",
+                "failed jobs",
+                "failed runs",
+                "disputed",
+                "runs/s",
+                "rejected"
             );
             for s in &sweeps {
                 println!(
-                    "{:<24} {:<10} {:>10} {:>10} {:>8} {:>8} {:>10.1} {:>9}",
+                    "{:<24} {:<10} {:>10} {:>10} {:>8} {:>11} {:>11} {:>8} {:>10.1} {:>9}",
                     s.sweep,
                     format!("{:?}", s.state).to_lowercase(),
                     s.done_jobs,
                     s.total_jobs,
                     s.leased_jobs,
+                    s.failed_jobs,
                     s.failed_runs,
+                    s.disputed_jobs,
                     s.runs_per_second,
                     s.rejected_hand_ins.values().sum::<u64>()
                 );
             }
+            sweeps.iter().for_each(print_failed_jobs);
             if let Some(reason) = sweeps.iter().find_map(|s| s.paused.as_ref()) {
                 println!("paused: {reason}");
             }
             for s in &sweeps {
                 for (worker, count) in &s.rejected_hand_ins {
                     println!("{}: {count} hand-ins of worker {worker} refused", s.sweep);
+                }
+                for (worker, reason) in &s.quarantined {
+                    println!(
+                        "{}: worker {worker} quarantined ({}); its rows were run again elsewhere",
+                        s.sweep,
+                        reason.escape_debug()
+                    );
                 }
                 if let Some(v) = &s.verification {
                     print_verification(&s.sweep, v);
@@ -374,8 +445,14 @@ fn print_verification(sweep: &str, v: &Verification) {
         v.share,
         v.agreed_jobs,
         v.waiting_jobs,
-        v.mismatches.len()
+        v.mismatch_count.max(v.mismatches.len() as u64)
     );
+    if v.mismatch_count > v.mismatches.len() as u64 {
+        println!(
+            "{sweep}: the last {} mismatches (manifest.json lists every one):",
+            v.mismatches.len()
+        );
+    }
     for m in &v.mismatches {
         let decided = m.kept.as_ref().map_or_else(
             || "undecided: neither stored yet".to_string(),
@@ -434,6 +511,9 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
                 w.mismatches,
                 w.outvoted
             );
+            if let Some(reason) = &w.quarantined {
+                println!("  quarantined: {}", reason.escape_debug());
+            }
         }
         Ok(())
     })
@@ -527,5 +607,5 @@ pub fn run(args: &RunArgs) -> Result<bool> {
         Ok::<SweepStatus, anyhow::Error>(last)
     })?;
     crate::summary::print(&args.results, Some(&sweep.name))?;
-    Ok(last.state == SweepState::Completed)
+    Ok(completed_whole(&last))
 }

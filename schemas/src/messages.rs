@@ -6,7 +6,7 @@ use bytes::Bytes;
 use serde::{Deserialize, Serialize};
 
 /// The protocol version this build speaks.
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// Why a message was refused before it was used.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -45,6 +45,9 @@ pub enum ErrorCode {
     UnknownSweep,
     /// The coordinator cannot store results right now (a write failed): try again later.
     Unavailable,
+    /// The hand-in is for a sweep that was cancelled: nothing of it is kept, and it is not
+    /// held against the worker (drop it, do not retry).
+    Cancelled,
     /// A code this build does not know (sent by a newer peer).
     #[serde(other)]
     Unknown,
@@ -52,12 +55,13 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code a peer of this version sends.
-    pub const SENT: [ErrorCode; 5] = [
+    pub const SENT: [ErrorCode; 6] = [
         ErrorCode::Version,
         ErrorCode::Malformed,
         ErrorCode::Invalid,
         ErrorCode::UnknownSweep,
         ErrorCode::Unavailable,
+        ErrorCode::Cancelled,
     ];
 
     /// The wire spelling.
@@ -68,6 +72,7 @@ impl ErrorCode {
             ErrorCode::Invalid => "invalid",
             ErrorCode::UnknownSweep => "unknown_sweep",
             ErrorCode::Unavailable => "unavailable",
+            ErrorCode::Cancelled => "cancelled",
             ErrorCode::Unknown => "unknown",
         }
     }
@@ -140,13 +145,23 @@ pub struct WorkRequest {
 
 /// A lease: the jobs `start..end` (job indices, `end` exclusive) of a sweep. The worker
 /// expands them itself from the sweep text whose content hash is `sweep_hash`
-/// (fetched once from `<prefix>/sweeps/text`).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+/// (fetched once from `<prefix>/sweeps/text`). A worker hands the lease back exactly as
+/// it got it: `epoch` and `mac` let the coordinator recognise a lease it granted, also
+/// after a restart.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 pub struct Lease {
     pub sweep: String,
     pub sweep_hash: String,
     pub start: u64,
     pub end: u64,
+    /// The coordinator's epoch (how many times its results folder was opened) when it
+    /// granted the lease.
+    #[serde(default)]
+    pub epoch: u64,
+    /// The coordinator's MAC of (sweep, sweep_hash, start, end, worker, epoch), in hex,
+    /// under a secret only the coordinator knows.
+    #[serde(default)]
+    pub mac: String,
 }
 
 impl Lease {
@@ -384,6 +399,32 @@ pub struct SweepStatus {
     /// Redundant verification (`verify` in the sweep), when the sweep has it.
     #[serde(default)]
     pub verification: Option<Verification>,
+    /// Jobs that failed as a whole (no scene could be built), confirmed by two workers
+    /// where there are several: they count as done and have no rows.
+    #[serde(default)]
+    pub failed_jobs: u64,
+    /// Some of the failed jobs (at most [`LISTED`]), with their errors; the manifest
+    /// lists them all.
+    #[serde(default)]
+    pub failed_examples: Vec<FailedJobNote>,
+    /// Jobs whose results no two workers agreed on in the time allowed: stored as neither
+    /// result (both are in the manifest); they count as done.
+    #[serde(default)]
+    pub disputed_jobs: u64,
+    /// Workers caught fabricating results of this sweep (a scene audit), with what was
+    /// caught: they get no leases of it and their rows were removed and run again.
+    #[serde(default)]
+    pub quarantined: std::collections::BTreeMap<String, String>,
+}
+
+/// How many failed jobs and mismatches a status carries (the manifest has them all).
+pub const LISTED: usize = 20;
+
+/// A job that failed as a whole, and why.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+pub struct FailedJobNote {
+    pub job_id: String,
+    pub error: String,
 }
 
 /// Redundant verification of a sweep: the share of jobs run on two workers and compared.
@@ -395,8 +436,11 @@ pub struct Verification {
     pub agreed_jobs: u64,
     /// Verified jobs with a result in hand, waiting for another worker's.
     pub waiting_jobs: u64,
-    /// Every disagreement (kept in the manifest).
+    /// The last disagreements (at most [`LISTED`]; the manifest keeps every one).
     pub mismatches: Vec<Mismatch>,
+    /// How many disagreements there were.
+    #[serde(default)]
+    pub mismatch_count: u64,
 }
 
 /// Two workers' results of one job that differ (apart from timing, worker and host).
@@ -436,6 +480,9 @@ pub struct WorkerInfo {
     /// Of those, the ones decided against this worker (a third run agreed with the other).
     #[serde(default)]
     pub outvoted: u64,
+    /// Why the worker is quarantined (caught fabricating by a scene audit), if it is.
+    #[serde(default)]
+    pub quarantined: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -492,7 +539,7 @@ mod tests {
 
     #[test]
     fn unknown_versions_and_garbage_are_refused() {
-        assert!(check_version(br#"{"v":3}"#).is_ok());
+        assert!(check_version(br#"{"v":4}"#).is_ok());
         let old = check_version(br#"{"v":2,"x":1}"#).unwrap_err();
         assert_eq!(
             (old.code(), old),
@@ -502,7 +549,7 @@ mod tests {
             check_version(b"\xff\x00").unwrap_err().code(),
             ErrorCode::Malformed
         );
-        let partial = decode::<WorkRequest>(br#"{"v":3,"worker":"w"}"#).unwrap_err();
+        let partial = decode::<WorkRequest>(br#"{"v":4,"worker":"w"}"#).unwrap_err();
         assert!(
             partial.to_string().starts_with("malformed message"),
             "{partial}"
@@ -520,6 +567,7 @@ mod tests {
                     sweep_hash: "00".into(),
                     start: 3,
                     end: 9,
+                    ..Lease::default()
                 },
                 busy_ns: 12,
                 failed: vec![FailedJob {

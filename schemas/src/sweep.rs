@@ -20,7 +20,8 @@
 //! ```
 //!
 //! `verify = 0.02` (optional) runs that share of the jobs twice, on different workers, and
-//! compares the results ([`Sweep::verifies`] picks them).
+//! compares the results. Which jobs is the coordinator's secret (chosen in blocks of
+//! [`Sweep::verify_block`] jobs): nothing here lets a worker tell.
 //!
 //! Scene seeds: `scene_seed(seed, point, trial)` = SplitMix64-finalise(seed ⊕
 //! SplitMix64-finalise(point · 2^32 + trial)), so every (point, trial) has its own stream.
@@ -384,18 +385,6 @@ impl Sweep {
     /// to 64), so that a large sweep checks them in leases of several jobs.
     pub fn verify_block(&self) -> u64 {
         (self.jobs() / 4096).clamp(1, 64)
-    }
-
-    /// Whether job `index` is one of the verified share: its block `b` (`index /
-    /// verify_block`) has SplitMix64-finalise(seed ⊕ SplitMix64-finalise(b)) below
-    /// `verify` · 2^64, so the same jobs on every machine.
-    pub fn verifies(&self, index: u64) -> bool {
-        if self.verify <= 0.0 {
-            return false;
-        }
-        let block = index / self.verify_block();
-        let draw = splitmix_finalise(self.seed ^ splitmix_finalise(block));
-        (draw as f64) < self.verify * 18_446_744_073_709_551_616.0
     }
 
     /// Number of grid points (all grids).
@@ -859,15 +848,7 @@ boundary = ["open", "walled"]
     }
 
     #[test]
-    fn verify_picks_about_its_share_of_jobs_and_refuses_shares_outside_0_to_1() {
-        let text = GOOD.replace("trials = 2", "trials = 2000\nverify = 0.05");
-        let sweep = Sweep::parse(&text, &known).unwrap();
-        let picked = (0..sweep.jobs()).filter(|&j| sweep.verifies(j)).count();
-        assert!(
-            (800..1200).contains(&picked),
-            "{picked} of 20000 jobs verified"
-        );
-        assert!((0..sweep.jobs()).all(|j| !Sweep::parse(GOOD, &known).unwrap().verifies(j)));
+    fn verify_shares_outside_0_to_1_are_refused() {
         for bad in ["1.5", "-0.1"] {
             let e = error(&GOOD.replace("trials = 2", &format!("trials = 2\nverify = {bad}")));
             assert_eq!((e.line, e.field.as_str()), (5, "verify"), "{e}");

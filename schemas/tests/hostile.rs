@@ -18,6 +18,8 @@ fn lease() -> Lease {
         sweep_hash: "0123456789abcdef".into(),
         start: 3,
         end: 9,
+        epoch: 2,
+        mac: "00ff".into(),
     }
 }
 
@@ -134,12 +136,22 @@ fn mutate(base: &[u8], edits: &[(usize, u8, u8)], cut: Option<usize>) -> Vec<u8>
     bytes
 }
 
+/// `cases` from a fixed seed (`PROPTEST_RNG_SEED` chooses another): the same cases on
+/// every run, so a failure is replayed by running the test again.
+fn fixed_seed(cases: u32) -> ProptestConfig {
+    let mut config = ProptestConfig::with_cases(cases);
+    if config.rng_seed == proptest::test_runner::RngSeed::Random {
+        config.rng_seed = proptest::test_runner::RngSeed::Fixed(0x7ac7_0020);
+    }
+    config
+}
+
 fn edits() -> impl Strategy<Value = Vec<(usize, u8, u8)>> {
     prop::collection::vec((any::<usize>(), any::<u8>(), any::<u8>()), 1..8)
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+    #![proptest_config(fixed_seed(2000))]
 
     #[test]
     fn arbitrary_bytes_never_panic_a_decoder(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
@@ -160,7 +172,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 600, ..ProptestConfig::default() })]
+    #![proptest_config(fixed_seed(600))]
 
     #[test]
     fn mutated_sweeps_never_panic_the_parser(

@@ -17,23 +17,28 @@
 //! sweep completes, its parts are compacted. Memory per sweep is the done bitset plus what
 //! is leased and buffered, independent of the number of jobs otherwise.
 
+use crate::audit::Auditor;
 pub use crate::error::Refusal;
 use crate::error::StoreError;
+use crate::flush::SweepFlush;
+pub use crate::flush::{FlushJob, Flushed, Written};
 use crate::jobset::JobSet;
 use crate::metrics::Metrics;
+use crate::secret::Secret;
 #[cfg(test)]
 use crate::sink::write_compacted;
-use crate::sink::{compact, write_flush, Buffered};
+use crate::sink::Buffered;
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
-use crate::validate::{check, error_runs, Checked};
-use crate::verify::{JobResult, Verdict, Verifier, MAX_HELD};
+use crate::validate::{check, check_fixed, error_runs, Checked};
+use crate::verify::{summary, JobResult, Verdict, Verifier, MAX_HELD};
 use arrow_array::RecordBatch;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    HandIn, Lease, SweepState, SweepStatus, Verification, WorkerInfo, PROTOCOL_VERSION,
+    FailedJobNote, HandIn, Lease, SweepState, SweepStatus, Verification, WorkerInfo, LISTED,
+    PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tactbench_schemas::PlannerSpecError;
@@ -51,8 +56,17 @@ pub struct Settings {
     /// The most jobs in one lease.
     pub max_lease_jobs: u64,
     /// Whether sweeps' `verify` shares run twice on different workers (off where there is
-    /// only one worker, as in `tactbench run`).
+    /// only one worker, as in `tactbench run`). Jobs reported failed are then confirmed
+    /// by a second worker too.
     pub verify: bool,
+    /// How long a verified (or failed) job's result waits for another worker to agree
+    /// before the job is settled as disputed.
+    pub verify_wait: Duration,
+    /// The share of handed-in scenes the coordinator builds again and compares (see
+    /// [`crate::audit`]).
+    pub audit_share: f64,
+    /// The most CPU the audits take, as a share of one core.
+    pub audit_budget: f64,
 }
 
 impl Settings {
@@ -65,6 +79,9 @@ impl Settings {
             lease_target: Duration::from_millis(150),
             max_lease_jobs: 100_000,
             verify: true,
+            verify_wait: Duration::from_secs(600),
+            audit_share: 0.05,
+            audit_budget: 0.05,
         }
     }
 }
@@ -127,9 +144,6 @@ struct Active {
     flushing: Vec<(u64, u64)>,
     leases: BTreeMap<u64, Granted>,
     ended: VecDeque<Ended>,
-    /// When this coordinator found the sweep on disk (a restart): hand-ins of leases the
-    /// previous one granted are taken for one lease time after that.
-    resumed: Option<Instant>,
     /// Hand-ins refused as invalid in this session, by worker.
     rejected: BTreeMap<String, u64>,
     requeue: VecDeque<(u64, u64)>,
@@ -148,6 +162,12 @@ struct Active {
     started: Instant,
     runs_this_session: u64,
     seconds_before: f64,
+    /// The manifest changed outside a flush of rows (a cancel, verification records): the
+    /// next flush commits it (the flush thread is the one writer of every manifest).
+    manifest_dirty: bool,
+    /// Quarantined workers whose committed rows are still to be removed (kept until a
+    /// flush commits the purge).
+    purge: std::collections::BTreeSet<String>,
 }
 
 impl Active {
@@ -165,7 +185,6 @@ impl Active {
             flushing: Vec::new(),
             leases: BTreeMap::new(),
             ended: VecDeque::new(),
-            resumed: None,
             rejected: BTreeMap::new(),
             requeue: VecDeque::new(),
             cursor: 0,
@@ -178,6 +197,8 @@ impl Active {
             started: Instant::now(),
             runs_this_session: 0,
             seconds_before,
+            manifest_dirty: false,
+            purge: std::collections::BTreeSet::new(),
         }
     }
 
@@ -197,8 +218,9 @@ impl Active {
     }
 
     /// Whether `worker` may hand in `lease`: it holds it, held it earlier in this
-    /// session, or the lease may be one the coordinator before a restart granted.
-    fn may_hand_in(&self, lease: &Lease, worker: &str, grace: Duration) -> bool {
+    /// session, or the lease carries this folder's MAC for `worker` (one that this or an
+    /// earlier coordinator on the folder granted it, before a restart say).
+    fn may_hand_in(&self, lease: &Lease, worker: &str, secret: &Secret) -> bool {
         let holds = self
             .leases
             .get(&lease.start)
@@ -207,7 +229,7 @@ impl Active {
             .ended
             .iter()
             .any(|e| e.start == lease.start && e.end == lease.end && e.worker == worker);
-        holds || held || self.resumed.is_some_and(|t| t.elapsed() < grace)
+        holds || held || secret.granted(lease, worker)
     }
 
     /// Buffers taken jobs (their rows and whole-job failures), credited to `worker` on
@@ -254,9 +276,12 @@ impl Active {
         self.is_pending(job) || self.verifier.is_held(job)
     }
 
-    /// Whether a result of `job` goes to verification rather than to the buffer.
-    fn is_verified(&self, job: u64) -> bool {
-        self.verifying && self.sweep.verifies(job)
+    /// Whether a result of `job` goes to verification rather than to the buffer: its
+    /// block is among the share `secret` picks (decided when the result comes in; no
+    /// worker can tell beforehand).
+    fn is_verified(&self, job: u64, secret: &Secret) -> bool {
+        let block = job / self.sweep.verify_block();
+        self.verifying && secret.verifies(&self.sweep.name, &self.hash, block, self.sweep.verify)
     }
 
     /// The end of the run of open jobs from `from`, at most `limit`.
@@ -345,10 +370,29 @@ impl Active {
                 share: self.sweep.verify,
                 agreed_jobs: self.manifest.verified_jobs,
                 waiting_jobs: self.verifier.held_jobs() as u64,
-                mismatches: self.manifest.mismatches.clone(),
+                mismatches: last(&self.manifest.mismatches, LISTED).to_vec(),
+                mismatch_count: self.manifest.mismatches.len() as u64,
             }),
+            failed_jobs: self.manifest.failed_jobs.len() as u64,
+            failed_examples: self
+                .manifest
+                .failed_jobs
+                .iter()
+                .take(LISTED)
+                .map(|(job_id, error)| FailedJobNote {
+                    job_id: job_id.clone(),
+                    error: error.clone(),
+                })
+                .collect(),
+            disputed_jobs: self.manifest.disputed_jobs.len() as u64,
+            quarantined: self.manifest.quarantined.clone(),
         }
     }
+}
+
+/// The last `n` of `items`.
+fn last<T>(items: &[T], n: usize) -> &[T] {
+    &items[items.len().saturating_sub(n)..]
 }
 
 #[derive(Default)]
@@ -375,6 +419,10 @@ pub struct Coordinator {
     /// Set while results cannot be written (disk full, permissions, I/O errors).
     paused: Option<Paused>,
     metrics: Arc<Metrics>,
+    /// Signs leases and picks verified jobs.
+    secret: Secret,
+    /// Builds a sample of handed-in scenes again.
+    auditor: Auditor,
 }
 
 /// Planner specs are checked by the client against the worker's registry; the coordinator
@@ -386,6 +434,7 @@ fn any_planner(_: &str) -> Result<(), PlannerSpecError> {
 impl Coordinator {
     /// Opens the results folder and resumes every sweep found there.
     pub fn open(settings: Settings) -> Result<Self, StoreError> {
+        let secret = Secret::open(&settings.results)?;
         let mut sweeps = BTreeMap::new();
         for stored in store::load_all(&settings.results)? {
             let sweep = Sweep::parse(&stored.toml, &any_planner).map_err(|e| {
@@ -393,8 +442,10 @@ impl Coordinator {
                 StoreError::damaged(&path, e)
             })?;
             let mut active = Active::new(sweep, stored.toml, stored.manifest, settings.verify);
-            active.resumed = Some(Instant::now());
-            let failed: Vec<String> = active.manifest.failed_jobs.keys().cloned().collect();
+            let failed: Vec<String> = (active.manifest.failed_jobs.keys())
+                .chain(active.manifest.disputed_jobs.keys())
+                .cloned()
+                .collect();
             let (sweep, done) = (&active.sweep, &mut active.done);
             let mut mark = |id: &str| {
                 if let Some(job) = sweep.job_index(id) {
@@ -414,14 +465,21 @@ impl Coordinator {
             }
             sweeps.insert(active.sweep.name.clone(), active);
         }
+        for active in sweeps.values_mut() {
+            // Quarantined workers' rows not yet removed when the folder was closed.
+            active.purge = active.manifest.quarantined.keys().cloned().collect();
+            active.manifest_dirty |= !active.purge.is_empty();
+        }
         Ok(Coordinator {
-            settings,
             sweeps,
             flushing: false,
             turn: 0,
             workers: BTreeMap::new(),
             paused: None,
             metrics: Arc::new(Metrics::default()),
+            secret,
+            auditor: Auditor::new(settings.audit_share, settings.audit_budget),
+            settings,
         }
         .with_progress_metrics())
     }
@@ -548,7 +606,7 @@ impl Coordinator {
         let names: Vec<String> = self
             .sweeps
             .iter()
-            .filter(|(_, a)| a.running())
+            .filter(|(_, a)| a.running() && !a.manifest.quarantined.contains_key(worker))
             .map(|(n, _)| n.clone())
             .collect();
         for _ in 0..names.len() {
@@ -571,12 +629,15 @@ impl Coordinator {
                 active.leases.insert(start, granted);
                 tracing::debug!(worker, sweep = name, start, end, "lease");
                 Metrics::add(&self.metrics.jobs_leased, end - start);
-                return vec![Lease {
+                let mut lease = Lease {
                     sweep: name.clone(),
                     sweep_hash: active.hash.clone(),
                     start,
                     end,
-                }];
+                    ..Lease::default()
+                };
+                self.secret.sign(&mut lease, worker);
+                return vec![lease];
             }
         }
         Vec::new()
@@ -595,9 +656,13 @@ impl Coordinator {
         let outcome = self.take_in(hand_in);
         match &outcome {
             Ok(accepted) => Metrics::add(&self.metrics.duplicate_jobs, accepted.duplicates),
+            Err(Refusal::Cancelled(_)) => {}
             Err(_) => Metrics::add(&self.metrics.rejected_hand_ins, 1),
         }
-        if outcome.is_err() {
+        if outcome
+            .as_ref()
+            .is_err_and(|e| !matches!(e, Refusal::Cancelled(_)))
+        {
             self.workers.entry(worker.clone()).or_default().rejected += 1;
             if let Some(active) = self.sweeps.get_mut(&lease.sweep) {
                 *active.rejected.entry(worker.clone()).or_default() += 1;
@@ -626,13 +691,47 @@ impl Coordinator {
                 lease.sweep
             )));
         };
+        if active.manifest.state == SweepState::Cancelled {
+            return Err(Refusal::Cancelled(format!(
+                "sweep {:?} was cancelled; its results are no longer taken",
+                lease.sweep
+            )));
+        }
+        if let Some(caught) = active.manifest.quarantined.get(&header.worker) {
+            return Err(Refusal::Invalid(format!(
+                "worker {:?} is quarantined for sweep {:?} ({caught}); its results are not taken",
+                header.worker, lease.sweep
+            )));
+        }
         let checked =
             check(&active.sweep, &active.hash, &hand_in).map_err(|e| Refusal::Invalid(e.0))?;
+        check_fixed(&active.sweep, &checked).map_err(|e| Refusal::Invalid(e.0))?;
+        let (audited, skipped) = (self.auditor.audited, self.auditor.skipped);
+        let audit = self
+            .auditor
+            .audit(&active.sweep, &active.hash, &self.secret, &checked);
+        Metrics::add(&self.metrics.scenes_audited, self.auditor.audited - audited);
+        Metrics::add(&self.metrics.audits_skipped, self.auditor.skipped - skipped);
+        if let Err(fabricated) = audit {
+            let reason = fabricated.to_string();
+            quarantine(active, &header.worker, &reason);
+            Metrics::add(&self.metrics.fabrications_caught, 1);
+            let caught = self
+                .sweeps
+                .values()
+                .filter(|a| !a.manifest.quarantined.is_empty());
+            let workers: std::collections::BTreeSet<&String> =
+                caught.flat_map(|a| a.manifest.quarantined.keys()).collect();
+            self.metrics
+                .quarantined_workers
+                .store(workers.len() as u64, std::sync::atomic::Ordering::Relaxed);
+            return Err(Refusal::Invalid(reason));
+        }
         let open: Vec<bool> = (lease.start..lease.end)
             .map(|j| active.is_open(j))
             .collect();
         let fresh = open.iter().filter(|&&o| o).count() as u64;
-        if fresh > 0 && !active.may_hand_in(lease, &header.worker, self.settings.lease) {
+        if fresh > 0 && !active.may_hand_in(lease, &header.worker, &self.secret) {
             return Err(Refusal::Invalid(format!(
                 "jobs {}..{} of {:?} are not leased to worker {:?}",
                 lease.start, lease.end, lease.sweep, header.worker
@@ -654,10 +753,19 @@ impl Coordinator {
             active.remember_ended(start, granted.end, &granted.worker);
         }
         if fresh > 0 {
+            refuse_impossible_failures(active, header)?;
             record_job_time(active, header.busy_ns, lease.jobs());
+            // A failed job is a claim too: where several workers serve, another one must
+            // fail it as well before it is stored as failed.
+            let failed_here = failed_offsets(header);
+            let secret = &self.secret;
+            let confirm_failures = self.settings.verify;
             let verified: Vec<bool> = (lease.start..lease.end)
                 .zip(&open)
-                .map(|(j, &o)| o && active.is_verified(j))
+                .map(|(j, &o)| {
+                    o && (active.is_verified(j, secret)
+                        || (confirm_failures && failed_here.contains(&j)))
+                })
                 .collect();
             let to_buffer: Vec<bool> = open.iter().zip(&verified).map(|(&o, &v)| o && !v).collect();
             let (rows, held) = if fresh == lease.jobs() && !verified.contains(&true) {
@@ -728,7 +836,8 @@ impl Coordinator {
     /// of one dim instead of three).
     pub fn flush_due(&self) -> bool {
         self.sweeps.values().any(|a| {
-            a.buffer.run_rows() >= self.settings.flush_rows
+            a.manifest_dirty
+                || a.buffer.run_rows() >= self.settings.flush_rows
                 || a.buffered_since
                     .is_some_and(|t| t.elapsed() >= self.settings.flush_interval)
                 || (a.buffered_jobs > 0
@@ -738,17 +847,18 @@ impl Coordinator {
         })
     }
 
-    /// Whether anything is buffered.
+    /// Whether anything is buffered (rows, or a manifest to commit).
     pub fn has_buffered(&self) -> bool {
-        self.sweeps.values().any(|a| a.buffered_jobs > 0)
+        self.sweeps
+            .values()
+            .any(|a| a.buffered_jobs > 0 || a.manifest_dirty)
     }
 
     /// Writes every buffered result to Parquet and commits the manifests; compacts the
     /// sweeps this completes. After `Ok`, everything accepted so far is durable.
     pub fn flush(&mut self) -> Result<(), StoreError> {
         if let Some(job) = self.start_flush() {
-            let written = job.run();
-            self.finish_flush(written)?;
+            self.finish_flush(job.run())?;
         }
         Ok(())
     }
@@ -763,7 +873,7 @@ impl Coordinator {
         }
         let mut sweeps = Vec::new();
         for active in self.sweeps.values_mut() {
-            if active.buffered_jobs > 0 {
+            if active.buffered_jobs > 0 || active.manifest_dirty {
                 sweeps.push(take_buffer(active));
             }
         }
@@ -774,65 +884,108 @@ impl Coordinator {
         })
     }
 
-    /// Takes in a written flush: its jobs are stored now. A flush that failed (nothing of
-    /// it may be acknowledged) pauses the coordinator: the files it wrote are deleted, its
-    /// jobs go back to the queue (their workers hand them in again, or others run them),
-    /// no lease goes out and no result comes in until a test write succeeds
-    /// ([`Coordinator::retry_paused`]). The error is passed on.
-    pub fn finish_flush(
-        &mut self,
-        written: Result<Vec<Written>, StoreError>,
-    ) -> Result<(), StoreError> {
+    /// Takes in a written flush: the jobs of the sweeps it committed are stored now. A
+    /// sweep whose part failed (nothing of it may be acknowledged; its files were rolled
+    /// back by its manifest on disk) gets its jobs back in the queue (their workers hand
+    /// them in again, or others run them), and the coordinator pauses: no lease goes out
+    /// and no result comes in until a test write succeeds ([`Coordinator::retry_paused`]).
+    /// The first error is passed on.
+    pub fn finish_flush(&mut self, flushed: Flushed) -> Result<(), StoreError> {
         self.flushing = false;
-        let written = match written {
-            Ok(written) => written,
-            Err(e) => {
-                self.pause(&e);
-                return Err(e);
-            }
-        };
-        for written in written {
-            let Some(active) = self.sweeps.get_mut(&written.name) else {
+        let Flushed { written, errors } = flushed;
+        let committed: Vec<String> = written.iter().map(|w| w.name.clone()).collect();
+        for part in written {
+            self.take_written(part);
+        }
+        for (name, error) in &errors {
+            tracing::error!(sweep = name, "a flush failed: {error}");
+            let Some(active) = self.sweeps.get_mut(name) else {
                 continue;
             };
-            let mut manifest = written.manifest;
-            if active.manifest.state == SweepState::Cancelled
-                && manifest.state == SweepState::Running
-            {
-                // Cancelled while the flush was being written: keep it cancelled.
-                manifest.state = SweepState::Cancelled;
-                manifest.finished_unix = active.manifest.finished_unix;
-                save_manifest(&self.settings.results, &manifest)?;
+            if committed.contains(name) {
+                continue;
             }
-            if manifest.state == SweepState::Completed && active.running() {
+            for range in std::mem::take(&mut active.flushing).into_iter().rev() {
+                active.requeue.push_front(range);
+            }
+            // What the failed manifest carried beyond rows is committed by a later flush.
+            active.manifest_dirty = true;
+        }
+        match errors.into_iter().next() {
+            Some((_, error)) => {
+                self.pause(&error);
+                Err(error)
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// Takes in one sweep's committed part of a flush.
+    fn take_written(&mut self, written: Written) {
+        let Some(active) = self.sweeps.get_mut(&written.name) else {
+            return;
+        };
+        let mut manifest = written.manifest;
+        if active.manifest.state == SweepState::Cancelled && manifest.state == SweepState::Running {
+            // Cancelled while the flush was being written: keep it cancelled (the next
+            // flush commits that).
+            manifest.state = SweepState::Cancelled;
+            manifest.finished_unix = active.manifest.finished_unix;
+            active.manifest_dirty = true;
+        }
+        // Verification records made while the flush was written are newer than its copy.
+        if active.manifest.verified_jobs != manifest.verified_jobs
+            || active.manifest.mismatches.len() != manifest.mismatches.len()
+            || active.manifest.disputed_jobs.len() != manifest.disputed_jobs.len()
+            || active.manifest.quarantined.len() != manifest.quarantined.len()
+        {
+            manifest.quarantined = std::mem::take(&mut active.manifest.quarantined);
+            manifest.verified_jobs = active.manifest.verified_jobs;
+            manifest.mismatches = std::mem::take(&mut active.manifest.mismatches);
+            manifest.disputed_jobs = std::mem::take(&mut active.manifest.disputed_jobs);
+            active.manifest_dirty = true;
+        }
+        if manifest.state == SweepState::Completed && active.running() {
+            tracing::info!(
+                sweep = written.name,
+                jobs = manifest.total_jobs,
+                runs_rows = manifest.runs_rows,
+                failed_runs = manifest.failed_runs,
+                seconds = manifest.running_seconds,
+                "sweep completed"
+            );
+        }
+        let newly = manifest.done_jobs.saturating_sub(active.manifest.done_jobs);
+        Metrics::add(&self.metrics.jobs_committed, newly);
+        Metrics::add(&self.metrics.runs_committed, written.run_rows);
+        self.metrics.flushed(written.took);
+        self.metrics
+            .sweep(&manifest.name, manifest.done_jobs, manifest.total_jobs);
+        active.manifest = manifest;
+        active.runs_this_session += written.run_rows;
+        for (start, end) in std::mem::take(&mut active.flushing) {
+            (start..end).for_each(|j| {
+                active.done.insert(j);
+            });
+        }
+        if let Some((workers, jobs)) = written.purged {
+            active.purge.retain(|w| !workers.contains(w));
+            for &job in jobs.iter().rev() {
+                active.done.remove(job);
+                active.requeue.push_front((job, job + 1));
+            }
+            if !jobs.is_empty() {
                 tracing::info!(
                     sweep = written.name,
-                    jobs = manifest.total_jobs,
-                    runs_rows = manifest.runs_rows,
-                    failed_runs = manifest.failed_runs,
-                    seconds = manifest.running_seconds,
-                    "sweep completed"
+                    jobs = jobs.len(),
+                    "jobs of quarantined workers handed out again"
                 );
             }
-            let newly = manifest.done_jobs.saturating_sub(active.manifest.done_jobs);
-            Metrics::add(&self.metrics.jobs_committed, newly);
-            Metrics::add(&self.metrics.runs_committed, written.run_rows);
-            self.metrics.flushed(written.took);
-            self.metrics
-                .sweep(&manifest.name, manifest.done_jobs, manifest.total_jobs);
-            active.manifest = manifest;
-            active.runs_this_session += written.run_rows;
-            for (start, end) in std::mem::take(&mut active.flushing) {
-                (start..end).for_each(|j| {
-                    active.done.insert(j);
-                });
-            }
-            if !active.running() {
-                active.leases.clear();
-                active.requeue.clear();
-            }
         }
-        Ok(())
+        if !active.running() {
+            active.leases.clear();
+            active.requeue.clear();
+        }
     }
 
     /// Extends the leases among `leases` that `worker` holds by a lease time; returns how
@@ -860,17 +1013,6 @@ impl Coordinator {
 
     fn pause(&mut self, error: &StoreError) {
         let reason = error.to_string();
-        for active in self.sweeps.values_mut() {
-            for range in std::mem::take(&mut active.flushing).into_iter().rev() {
-                active.requeue.push_front(range);
-            }
-            if let Err(e) = store::remove_uncommitted(&self.settings.results, &active.manifest) {
-                tracing::warn!(
-                    sweep = active.sweep.name,
-                    "could not remove a failed flush's files: {e}"
-                );
-            }
-        }
         tracing::error!(
             "paused: {reason}; results are neither taken nor acknowledged until a write succeeds"
         );
@@ -921,10 +1063,46 @@ impl Coordinator {
         self.requeue_leases(|g| g.worker == worker)
     }
 
-    /// Hands out again the jobs whose lease has run out.
+    /// Hands out again the jobs whose lease has run out, and settles as disputed the
+    /// verified jobs that waited too long for agreement.
     pub fn expire_leases(&mut self) -> u64 {
         let now = Instant::now();
-        self.requeue_leases(|g| g.deadline <= now)
+        let moved = self.requeue_leases(|g| g.deadline <= now);
+        self.settle_disputes();
+        moved
+    }
+
+    /// Verified jobs held for `verify_wait` with no agreement: stored as disputed (no
+    /// rows; every result in hand named in the manifest), so the sweep can end.
+    fn settle_disputes(&mut self) {
+        let wait = self.settings.verify_wait;
+        for active in self.sweeps.values_mut() {
+            let leases = &active.leases;
+            let leased = |job: u64| {
+                leases
+                    .range(..=job)
+                    .next_back()
+                    .is_some_and(|(_, granted)| granted.end > job)
+            };
+            let overdue = active.verifier.overdue(wait, leased);
+            for (job, results) in overdue {
+                let job_id = active
+                    .sweep
+                    .job(job)
+                    .map_or_else(|| job.to_string(), |j| j.job_id);
+                let said: Vec<String> = results.iter().map(summary).collect();
+                tracing::warn!(
+                    sweep = active.sweep.name,
+                    job = job_id,
+                    "no two workers agreed in time; the job is disputed ({})",
+                    said.join("; ")
+                );
+                active.manifest.disputed_jobs.insert(job_id, said);
+                active.pending.push((job, job + 1));
+                active.buffered_jobs += 1;
+                active.buffered_since.get_or_insert_with(Instant::now);
+            }
+        }
     }
 
     /// Ends the leases matching `ends` and queues their ranges first, in job order.
@@ -958,8 +1136,7 @@ impl Coordinator {
             active.manifest.finished_unix = Some(unix_now());
             active.leases.clear();
             active.requeue.clear();
-            save_manifest(&self.settings.results, &active.manifest)
-                .map_err(|e| Refusal::Unavailable(format!("cannot store it: {e}")))?;
+            active.manifest_dirty = true;
             tracing::info!(
                 sweep = name,
                 done_jobs = active.manifest.done_jobs,
@@ -1011,10 +1188,71 @@ impl Coordinator {
                     rejected_hand_ins: stats.map_or(0, |s| s.rejected),
                     mismatches: self.mismatches_of(w, false),
                     outvoted: self.mismatches_of(w, true),
+                    quarantined: self.sweeps.values().find_map(|a| {
+                        let reason = a.manifest.quarantined.get(w)?;
+                        Some(format!("sweep {}: {reason}", a.sweep.name))
+                    }),
                 }
             })
             .collect()
     }
+}
+
+/// Quarantines `worker` for the sweep of `active`: its leases end, its held verification
+/// results are dropped, its committed rows are removed by the next flush and their jobs
+/// run again; no lease of the sweep goes to it and none of its hand-ins is taken.
+fn quarantine(active: &mut Active, worker: &str, reason: &str) {
+    tracing::error!(
+        sweep = active.sweep.name,
+        worker,
+        "worker caught fabricating results ({reason}); quarantined, its rows run again elsewhere"
+    );
+    active
+        .manifest
+        .quarantined
+        .insert(worker.to_string(), reason.to_string());
+    active.purge.insert(worker.to_string());
+    active.manifest_dirty = true;
+    active.verifier.drop_worker(worker);
+    let held: Vec<u64> = active
+        .leases
+        .iter()
+        .filter(|(_, g)| g.worker == worker)
+        .map(|(&s, _)| s)
+        .collect();
+    for start in held.into_iter().rev() {
+        let granted = active.leases.remove(&start).expect("listed");
+        active.requeue.push_front((start, granted.end));
+    }
+}
+
+/// The jobs a hand-in reports failed as a whole.
+fn failed_offsets(header: &tactbench_schemas::messages::HandInHeader) -> Vec<u64> {
+    header.failed.iter().map(|f| f.job).collect()
+}
+
+/// Refuses a hand-in that reports a job failed whose scene cannot fail to build (see
+/// `SceneSpec::can_fail`): dropping jobs from a study is not a way out.
+fn refuse_impossible_failures(
+    active: &Active,
+    header: &tactbench_schemas::messages::HandInHeader,
+) -> Result<(), Refusal> {
+    for failed in &header.failed {
+        let Some(job) = active.sweep.job(failed.job) else {
+            continue;
+        };
+        if !job.scene.can_fail() {
+            return Err(Refusal::Invalid(format!(
+                "job {} ({}) is reported failed ({:?}), but its scene ({} generator, {} placement) is always built",
+                failed.job,
+                job.job_id,
+                failed.error,
+                job.scene.generator.name(),
+                job.scene.placement.name()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Jobs taken into a sweep's buffer: their ranges, rows and whole-job failures.
@@ -1128,66 +1366,21 @@ fn record_job_time(active: &mut Active, busy_ns: u64, jobs: u64) {
     active.job_ns = Some(active.job_ns.map_or(sample, |old| 0.5 * old + 0.5 * sample));
 }
 
-/// A flush taken from the coordinator, to be written (see [`Coordinator::start_flush`]).
-pub struct FlushJob {
-    results: PathBuf,
-    sweeps: Vec<SweepFlush>,
-}
-
-/// One sweep's part of a flush: its buffer, the manifest that commits it, and the sweep
-/// (for compaction) when this flush completes it.
-struct SweepFlush {
-    buffer: Buffered,
-    manifest: Manifest,
-    completes: Option<Sweep>,
-}
-
-/// A sweep's flush, written and committed.
-pub struct Written {
-    name: String,
-    manifest: Manifest,
-    run_rows: u64,
-    took: Duration,
-}
-
-impl FlushJob {
-    /// Writes the Parquet files, commits each sweep's manifest, and compacts the sweeps
-    /// this flush completes.
-    pub fn run(self) -> Result<Vec<Written>, StoreError> {
-        let mut out = Vec::new();
-        for part in self.sweeps {
-            let started = Instant::now();
-            let name = part.manifest.name.clone();
-            let sequence = part.manifest.committed_flush;
-            write_flush(&self.results, &name, sequence, &part.buffer)?;
-            save_manifest(&self.results, &part.manifest)?;
-            let manifest = match &part.completes {
-                Some(sweep) => compact(&self.results, sweep, &part.manifest)?,
-                None => part.manifest,
-            };
-            tracing::debug!(
-                sweep = name,
-                flush = sequence,
-                runs_rows = part.buffer.run_rows(),
-                ms = started.elapsed().as_millis() as u64,
-                completes = part.completes.is_some(),
-                "flush committed"
-            );
-            out.push(Written {
-                name,
-                manifest,
-                run_rows: part.buffer.run_rows() as u64,
-                took: started.elapsed(),
-            });
-        }
-        Ok(out)
-    }
-}
-
 /// Moves a sweep's buffer into a flush, with the manifest that will commit it.
 fn take_buffer(active: &mut Active) -> SweepFlush {
+    active.manifest_dirty = false;
     let buffer = std::mem::take(&mut active.buffer);
     let mut manifest = active.manifest.clone();
+    let purge = (!active.purge.is_empty()).then(|| (active.sweep.clone(), active.purge.clone()));
+    if active.buffered_jobs == 0 {
+        // A manifest-only commit (a cancel, verification records, a purge): no new files.
+        return SweepFlush {
+            buffer,
+            manifest,
+            completes: None,
+            purge,
+        };
+    }
     manifest.committed_flush += 1;
     manifest.done_jobs += active.buffered_jobs;
     manifest.runs_rows += buffer.run_rows() as u64;
@@ -1211,6 +1404,7 @@ fn take_buffer(active: &mut Active) -> SweepFlush {
         buffer,
         manifest,
         completes: completes.then(|| active.sweep.clone()),
+        purge,
     }
 }
 
@@ -1249,6 +1443,9 @@ generator = ["empty", "uniform"]
             std::process::id()
         ));
         let _ = std::fs::remove_dir_all(&dir);
+        // A fixed secret, so that the verified share of these tests is the same every run.
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("coordinator.secret"), [7u8; 32]).unwrap();
         let mut settings = Settings::new(dir.clone());
         settings.lease = lease;
         Fixture {
@@ -1287,18 +1484,24 @@ generator = ["empty", "uniform"]
 
     /// Jobs `start..end` of the unit sweep, leased to worker `w`.
     fn lease_of(c: &mut Coordinator, start: u64, end: u64) -> Lease {
+        lease_in(c, "unit", start, end)
+    }
+
+    /// Jobs `start..end` of sweep `name`, leased to worker `w`.
+    fn lease_in(c: &mut Coordinator, name: &str, start: u64, end: u64) -> Lease {
         let granted = Granted {
             worker: "w".into(),
             end,
             deadline: Instant::now() + Duration::from_secs(60),
         };
-        let active = c.sweeps.get_mut("unit").unwrap();
+        let active = c.sweeps.get_mut(name).unwrap();
         active.leases.insert(start, granted);
         Lease {
-            sweep: "unit".into(),
+            sweep: name.into(),
             sweep_hash: active.hash.clone(),
             start,
             end,
+            ..Lease::default()
         }
     }
 
@@ -1328,8 +1531,10 @@ generator = ["empty", "uniform"]
         let mut f = fixture("verify", Duration::from_secs(60));
         f.c.submit(&SWEEP.replace("trials = 3", "trials = 3\nverify = 0.5"))
             .unwrap();
-        let sweep = f.c.sweeps["unit"].sweep.clone();
-        let verified: Vec<u64> = (0..6).filter(|&j| sweep.verifies(j)).collect();
+        let active = &f.c.sweeps["unit"];
+        let verified: Vec<u64> = (0..6)
+            .filter(|&j| active.is_verified(j, &f.c.secret))
+            .collect();
         assert!(!verified.is_empty() && verified.len() < 6, "{verified:?}");
         let first = f.c.lease("w1", "h", 6);
         assert_eq!((first[0].start, first[0].end), (0, 6));
@@ -1511,8 +1716,58 @@ generator = ["empty", "uniform"]
             "a refused hand-in leaves nothing behind"
         );
         let lease = lease_of(&mut f.c, 0, 3);
-        let fine = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap();
-        assert_eq!(fine.stored, 3, "a job failed as a whole counts as done");
+        let err = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap_err();
+        assert!(err.to_string().contains("is always built"), "{err}");
+    }
+
+    /// The unit sweep with random endpoints some distance apart: a job's scene can fail.
+    fn failing(sweep: &str) -> String {
+        sweep.replace(
+            "side = 4",
+            "side = 4\nplacement = \"random\"\nmin_distance = 2",
+        )
+    }
+
+    #[test]
+    fn a_failed_job_is_stored_only_once_a_second_worker_fails_it_too() {
+        let mut f = fixture("failures", Duration::from_secs(60));
+        f.c.submit(&failing(SWEEP)).unwrap();
+        let first = f.c.lease("w", "h", 64).remove(0);
+        assert_eq!((first.start, first.end), (0, 6));
+        let ack = f.c.accept(hand_in(&f.c, &first, &[1, 4])).unwrap();
+        assert_eq!(ack.stored, 6);
+        f.c.flush().unwrap();
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert_eq!((status.done_jobs, status.failed_jobs), (4, 0), "held");
+        assert!(
+            f.c.lease("w", "h", 64).is_empty(),
+            "not back to the same worker"
+        );
+        let second = f.c.lease("w2", "h", 64).remove(0);
+        assert_eq!((second.start, second.end), (1, 2));
+        let confirm = {
+            let sweep = &f.c.sweeps["unit"].sweep;
+            let mut h = hand_in_of(&second, &outputs(sweep, &second, &[1]));
+            h.header.worker = "w2".into();
+            h
+        };
+        f.c.accept(confirm).unwrap();
+        let third = f.c.lease("w2", "h", 64).remove(0);
+        assert_eq!((third.start, third.end), (4, 5));
+        let confirm = {
+            let sweep = &f.c.sweeps["unit"].sweep;
+            let mut h = hand_in_of(&third, &outputs(sweep, &third, &[4]));
+            h.header.worker = "w2".into();
+            h
+        };
+        f.c.accept(confirm).unwrap();
+        f.c.flush().unwrap();
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert_eq!(
+            (status.state, status.failed_jobs),
+            (SweepState::Completed, 2)
+        );
+        assert_eq!(status.failed_examples[0].job_id, "p0-t1");
     }
 
     #[test]
@@ -1613,6 +1868,7 @@ generator = ["empty", "uniform"]
             sweep_hash: f.c.sweeps["unit"].hash.clone(),
             start: 4,
             end: 6,
+            ..Lease::default()
         };
         let err = f.c.accept(hand_in(&f.c, &never, &[])).unwrap_err();
         assert!(
@@ -1636,27 +1892,29 @@ generator = ["empty", "uniform"]
         assert_eq!(f.c.accept(late.clone()).unwrap().stored, 2);
         // The same hand-in again (its ack was lost): duplicates, not a refusal.
         assert_eq!(f.c.accept(late).unwrap().duplicates, 2);
-        // After a restart, hand-ins of leases the previous coordinator granted are taken
-        // for one lease time.
+        // After a restart: a lease the previous coordinator granted (its MAC checks) is
+        // taken; a range it never granted is not, nor that lease from another worker.
+        let in_flight = f.c.lease("w", "h", 2).remove(0);
         f.c.flush().unwrap();
         let mut resumed = Coordinator::open(f.c.settings.clone()).unwrap();
-        assert_eq!(
-            resumed
-                .accept(hand_in(&resumed, &never, &[]))
-                .unwrap()
-                .stored,
-            2
-        );
+        let err = resumed.accept(hand_in(&resumed, &never, &[])).unwrap_err();
+        assert!(err.to_string().contains("not leased"), "{err}");
+        let mut stolen = hand_in(&resumed, &in_flight, &[]);
+        stolen.header.worker = "other".into();
+        assert!(resumed.accept(stolen).is_err(), "the MAC names the worker");
+        let taken = resumed.accept(hand_in(&resumed, &in_flight, &[])).unwrap();
+        assert_eq!(taken.stored, in_flight.jobs());
     }
 
     #[test]
     fn jobs_of_a_lost_worker_or_an_expired_lease_go_to_others() {
         let mut f = fixture("requeue", Duration::from_millis(1));
         f.c.submit(SWEEP).unwrap();
+        let range = |l: &[Lease]| l.iter().map(|l| (l.start, l.end)).collect::<Vec<_>>();
         let held = f.c.lease("lost", "h", 2);
         assert_eq!(f.c.worker_gone("lost"), 2);
         let retaken = f.c.lease("other", "h", 2);
-        assert_eq!(held, retaken, "the same range, first");
+        assert_eq!(range(&held), range(&retaken), "the same range, first");
         std::thread::sleep(Duration::from_millis(5));
         assert_eq!(f.c.expire_leases(), 2);
         // A requeued range is trimmed of jobs stored meanwhile.
@@ -1685,7 +1943,9 @@ generator = ["empty", "uniform"]
     #[test]
     fn a_restart_resumes_without_handing_out_finished_jobs() {
         let mut f = fixture("resume", Duration::from_secs(60));
-        f.c.submit(SWEEP).unwrap();
+        // One worker, as in `tactbench run`: a failure is stored without a second opinion.
+        f.c.settings.verify = false;
+        f.c.submit(&failing(SWEEP)).unwrap();
         // Jobs 0..3 are stored (job 2 failed as a whole); 3..6 never came back.
         {
             let l = lease_of(&mut f.c, 0, 3);
@@ -1783,5 +2043,112 @@ generator = ["empty", "uniform"]
         assert_eq!(jobs, [1, 1, 2, 2, 3, 3, 4, 4, 5, 5], "rows in job order");
         let resumed = Coordinator::open(f.c.settings.clone()).unwrap();
         assert_eq!(resumed.status(Some("unit")).unwrap()[0].done_jobs, 6);
+    }
+
+    /// A read-only bind mount of a folder over itself, undone when dropped.
+    struct ReadOnly(PathBuf);
+
+    impl ReadOnly {
+        fn mount(folder: &std::path::Path) -> Option<ReadOnly> {
+            let run = |args: &[&str]| {
+                std::process::Command::new("mount")
+                    .args(args)
+                    .status()
+                    .is_ok_and(|s| s.success())
+            };
+            let path = folder.to_str().expect("a UTF-8 temporary path");
+            if !run(&["--bind", path, path]) {
+                return None;
+            }
+            let guard = ReadOnly(folder.to_path_buf());
+            run(&["-o", "remount,ro,bind", path]).then_some(guard)
+        }
+    }
+
+    impl Drop for ReadOnly {
+        fn drop(&mut self) {
+            let _ = std::process::Command::new("umount").arg(&self.0).status();
+        }
+    }
+
+    /// The job index of every runs row of sweep `name` on disk, sorted.
+    fn stored_jobs(c: &Coordinator, dir: &std::path::Path, name: &str) -> Vec<u64> {
+        let sweep = &c.sweeps[name].sweep;
+        let mut jobs = Vec::new();
+        for part in store::part_files(dir, "runs", name).unwrap() {
+            for batch in crate::sink::read_parquet(&part.path).unwrap() {
+                jobs.extend(rows::job_indices("runs", &batch, &|id| sweep.job_index(id)).unwrap());
+            }
+        }
+        jobs.sort();
+        jobs
+    }
+
+    #[test]
+    fn a_failed_commit_of_the_second_sweep_in_a_flush_loses_nothing_of_the_first() {
+        let mut f = fixture("two-sweeps", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        f.c.submit(&SWEEP.replace("name = \"unit\"", "name = \"vunit\""))
+            .unwrap();
+        for name in ["unit", "vunit"] {
+            let l = lease_in(&mut f.c, name, 0, 3);
+            f.c.accept(hand_in(&f.c, &l, &[])).unwrap();
+        }
+        f.c.flush().unwrap();
+        // The second sweep's manifest cannot be written: its folder is read-only.
+        let Some(read_only) = ReadOnly::mount(&layout::sweep_folder(&f.dir, "vunit")) else {
+            eprintln!("skipped: a read-only bind mount needs root and mount(8)");
+            return;
+        };
+        for name in ["unit", "vunit"] {
+            let l = lease_in(&mut f.c, name, 3, 6);
+            f.c.accept(hand_in(&f.c, &l, &[])).unwrap();
+        }
+        let error = f.c.flush().unwrap_err();
+        assert!(error.to_string().contains("Read-only"), "{error}");
+        assert!(f.c.paused().is_some());
+        // The first sweep committed, completed and compacted; the second kept its first
+        // flush and nothing of the failed one.
+        let unit = &f.c.sweeps["unit"].manifest;
+        assert_eq!((unit.state, unit.done_jobs), (SweepState::Completed, 6));
+        let every =
+            |jobs: std::ops::Range<u64>| -> Vec<u64> { jobs.flat_map(|j| [j, j]).collect() };
+        assert_eq!(stored_jobs(&f.c, &f.dir, "unit"), every(0..6));
+        assert_eq!(stored_jobs(&f.c, &f.dir, "vunit"), every(0..3));
+        assert_eq!(f.c.sweeps["vunit"].manifest.done_jobs, 3);
+        drop(read_only);
+        // Once writes work again the second sweep's jobs are handed in again.
+        f.c.paused.as_mut().unwrap().retry_at = Instant::now();
+        assert!(f.c.retry_paused());
+        let again = f.c.lease("w", "h", 64);
+        assert_eq!(
+            (again[0].sweep.as_str(), again[0].start, again[0].end),
+            ("vunit", 3, 6)
+        );
+        f.c.accept(hand_in(&f.c, &again[0], &[])).unwrap();
+        f.c.flush().unwrap();
+        let reopened = Coordinator::open(f.c.settings.clone()).unwrap();
+        for name in ["unit", "vunit"] {
+            let status = &reopened.status(Some(name)).unwrap()[0];
+            assert_eq!((status.state, status.done_jobs), (SweepState::Completed, 6));
+            assert_eq!(stored_jobs(&reopened, &f.dir, name), every(0..6), "{name}");
+        }
+    }
+
+    #[test]
+    fn a_cancel_is_committed_by_the_flush_thread() {
+        let mut f = fixture("cancel", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        f.c.cancel("unit").unwrap();
+        let on_disk = store::load_manifest(&f.dir, "unit").unwrap();
+        assert_eq!(on_disk.state, SweepState::Running, "not written by cancel");
+        assert!(f.c.flush_due());
+        f.c.flush().unwrap();
+        let on_disk = store::load_manifest(&f.dir, "unit").unwrap();
+        assert_eq!(on_disk.state, SweepState::Cancelled);
+        assert_eq!(
+            on_disk.committed_flush, 0,
+            "no files for a manifest-only commit"
+        );
     }
 }

@@ -70,6 +70,10 @@ pub enum Refusal {
     /// again later.
     #[error("{0}")]
     Unavailable(String),
+    /// A hand-in for a sweep that was cancelled: nothing of it is kept, and it does not
+    /// count against the worker.
+    #[error("{0}")]
+    Cancelled(String),
 }
 
 impl Refusal {
@@ -79,6 +83,7 @@ impl Refusal {
             Refusal::UnknownSweep(_) => ErrorCode::UnknownSweep,
             Refusal::Invalid(_) => ErrorCode::Invalid,
             Refusal::Unavailable(_) => ErrorCode::Unavailable,
+            Refusal::Cancelled(_) => ErrorCode::Cancelled,
         }
     }
 }

@@ -37,6 +37,16 @@ impl JobSet {
         true
     }
 
+    /// Takes a job out; returns whether it was in.
+    pub fn remove(&mut self, job: u64) -> bool {
+        if !self.contains(job) {
+            return false;
+        }
+        self.words[(job / 64) as usize] &= !(1 << (job % 64));
+        self.count -= 1;
+        true
+    }
+
     /// The first job at or after `from` (below `len`) that is not in the set.
     pub fn first_absent(&self, from: u64) -> Option<u64> {
         let mut job = from;

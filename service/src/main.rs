@@ -37,6 +37,17 @@ struct Args {
     /// Seconds a worker may hold a lease before its jobs are handed to another.
     #[arg(long, default_value_t = 300)]
     lease_seconds: u64,
+    /// Seconds a verified job's result (or a job reported failed) waits for another
+    /// worker to agree; then the job is stored as disputed (no rows) and the sweep goes on.
+    #[arg(long, default_value_t = 600)]
+    verify_wait_seconds: u64,
+    /// Share of handed-in scenes the coordinator builds again and compares, to catch
+    /// workers that make scenes up (0 to 1; a caught worker is quarantined).
+    #[arg(long, default_value_t = 0.05, value_parser = share)]
+    audit_share: f64,
+    /// The most CPU the scene audits take, as a share of one core (0 to 1).
+    #[arg(long, default_value_t = 0.05, value_parser = share)]
+    audit_budget: f64,
     /// Users who may connect (TOML: [[users]] name, role = worker|client|reader,
     /// password); each role may do only its part (see SECURITY.md). Without it anyone who
     /// reaches the endpoint may do anything.
@@ -154,6 +165,9 @@ fn run(args: Args) -> Result<()> {
         settings.flush_rows = args.flush_rows.max(1);
         settings.flush_interval = Duration::from_millis(args.flush_ms);
         settings.lease = Duration::from_secs(args.lease_seconds.max(1));
+        settings.verify_wait = Duration::from_secs(args.verify_wait_seconds);
+        settings.audit_share = args.audit_share;
+        settings.audit_budget = args.audit_budget;
         let coordinator = Coordinator::open(settings)?;
         if let Some(address) = args.metrics {
             let listener = tokio::net::TcpListener::bind(address)
@@ -193,5 +207,14 @@ async fn wait_for_signal() {
     tokio::select! {
         _ = tokio::signal::ctrl_c() => {}
         _ = term.recv() => {}
+    }
+}
+
+/// A share from 0 to 1 (`--audit-share`, `--audit-budget`).
+fn share(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        Ok(x) => Err(format!("{x} is not between 0 and 1")),
+        Err(e) => Err(format!("{text:?} is not a number: {e}")),
     }
 }

@@ -27,6 +27,10 @@ pub struct Metrics {
     pub runs_committed: AtomicU64,
     pub duplicate_jobs: AtomicU64,
     pub rejected_hand_ins: AtomicU64,
+    pub scenes_audited: AtomicU64,
+    pub audits_skipped: AtomicU64,
+    pub fabrications_caught: AtomicU64,
+    pub quarantined_workers: AtomicU64,
     pub active_workers: AtomicU64,
     pub paused: AtomicU64,
     flushes: Mutex<Histogram>,
@@ -93,6 +97,21 @@ impl Metrics {
                 "Hand-ins refused.",
                 &self.rejected_hand_ins,
             ),
+            (
+                "tactbench_scenes_audited_total",
+                "Handed-in scenes built again by the coordinator and compared.",
+                &self.scenes_audited,
+            ),
+            (
+                "tactbench_audits_skipped_total",
+                "Scenes sampled for an audit but skipped: the audit CPU budget was spent.",
+                &self.audits_skipped,
+            ),
+            (
+                "tactbench_fabrications_caught_total",
+                "Hand-ins refused because an audited scene was not the job's.",
+                &self.fabrications_caught,
+            ),
         ];
         for (name, help, value) in counters {
             let value = value.load(Ordering::Relaxed);
@@ -111,6 +130,11 @@ impl Metrics {
                 "tactbench_paused",
                 "1 while results cannot be written.",
                 &self.paused,
+            ),
+            (
+                "tactbench_quarantined_workers",
+                "Workers caught fabricating: they get no leases, their rows are re-run.",
+                &self.quarantined_workers,
             ),
         ];
         for (name, help, value) in gauges {

@@ -2,7 +2,7 @@
 //! loop drives (the loop owns the Zenoh side: queryables, liveliness, ticks, parked acks).
 //! Here each request becomes a coordinator call and each refusal an error code.
 
-use crate::coordinator::{Coordinator, FlushJob, Written};
+use crate::coordinator::{Coordinator, FlushJob, Flushed};
 use crate::error::StoreError;
 use tactbench_bus::coordinator::{Coordinate, HandInOutcome};
 use tactbench_bus::{BusError, Keys, Peer};
@@ -98,7 +98,7 @@ impl Coordinate for Coordinator {
     }
 
     type Flush = FlushJob;
-    type Written = Result<Vec<Written>, StoreError>;
+    type Written = Flushed;
     type FlushError = StoreError;
 
     fn start_flush(&mut self, force: bool) -> Option<FlushJob> {
@@ -110,15 +110,12 @@ impl Coordinate for Coordinator {
         }
     }
 
-    fn write_flush(flush: FlushJob) -> Result<Vec<Written>, StoreError> {
+    fn write_flush(flush: FlushJob) -> Flushed {
         flush.run()
     }
 
-    fn finish_flush(
-        &mut self,
-        written: Result<Vec<Written>, StoreError>,
-    ) -> Result<(), StoreError> {
-        Coordinator::finish_flush(self, written)
+    fn finish_flush(&mut self, flushed: Flushed) -> Result<(), StoreError> {
+        Coordinator::finish_flush(self, flushed)
     }
 
     fn retry_paused(&mut self) {

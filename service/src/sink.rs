@@ -204,6 +204,18 @@ pub fn write_compacted(
     sweep: &Sweep,
     manifest: &Manifest,
 ) -> Result<Option<u64>, StoreError> {
+    rewrite(results, sweep, manifest, None)
+}
+
+/// Writes every partition again under the next flush number (not yet committed), keeping
+/// only the rows of jobs `keep` says (all rows without it; then a sweep whose partitions
+/// are few already is left alone and `None` returned).
+fn rewrite(
+    results: &Path,
+    sweep: &Sweep,
+    manifest: &Manifest,
+    keep: Option<&dyn Fn(u64) -> bool>,
+) -> Result<Option<u64>, StoreError> {
     let sequence = manifest.committed_flush + 1;
     let mut partitions = Vec::new();
     for table in layout::TABLES {
@@ -213,26 +225,113 @@ pub fn write_compacted(
         }
         partitions.extend(by_dim.into_iter().map(|(dim, files)| (table, dim, files)));
     }
-    if partitions
-        .iter()
-        .all(|(_, _, files)| files.len() <= FEW_FILES)
+    if keep.is_none()
+        && partitions
+            .iter()
+            .all(|(_, _, files)| files.len() <= FEW_FILES)
     {
         return Ok(None);
     }
     for (table, dim, files) in partitions {
-        compact_partition(results, table, sweep, dim, sequence, &files)?;
+        let place = Place {
+            results,
+            table,
+            sweep,
+            dim,
+            sequence,
+        };
+        compact_partition(&place, &files, keep)?;
     }
     Ok(Some(sequence))
 }
 
-/// Rewrites one partition's files as chunks of whole files, each sorted by job.
-fn compact_partition(
+/// What a purge took out of a sweep's tables.
+pub struct Purged {
+    /// The manifest that committed the purge.
+    pub manifest: Manifest,
+    /// The jobs whose rows were removed (to be run again).
+    pub jobs: Vec<u64>,
+}
+
+/// Removes every row of the jobs whose runs rows name one of `workers` (caught
+/// fabricating), in both tables: the sweep's partitions are written again without them
+/// and committed like a compaction (the manifest lists the new files before any old one
+/// is deleted). `None` when those workers have no rows here.
+pub fn purge(
     results: &Path,
-    table: &'static str,
     sweep: &Sweep,
+    manifest: &Manifest,
+    workers: &std::collections::BTreeSet<String>,
+) -> Result<Option<Purged>, StoreError> {
+    let (jobs, runs_rows, failed_runs) = rows_of_workers(results, sweep, workers)?;
+    if jobs.is_empty() {
+        return Ok(None);
+    }
+    let keep = |job: u64| !jobs.contains(&job);
+    let sequence = rewrite(results, sweep, manifest, Some(&keep))?.expect("always rewritten");
+    let mut committed = manifest.clone();
+    committed.committed_flush = sequence;
+    committed.superseded_below = sequence;
+    committed.done_jobs = committed.done_jobs.saturating_sub(jobs.len() as u64);
+    committed.runs_rows = committed.runs_rows.saturating_sub(runs_rows);
+    committed.scenes_rows = committed.scenes_rows.saturating_sub(jobs.len() as u64);
+    committed.failed_runs = committed.failed_runs.saturating_sub(failed_runs);
+    for worker in workers {
+        committed.workers.remove(worker);
+    }
+    if committed.state == tactbench_schemas::messages::SweepState::Completed {
+        committed.state = tactbench_schemas::messages::SweepState::Running;
+        committed.finished_unix = None;
+    }
+    save_manifest(results, &committed)?;
+    crate::store::remove_superseded(results, &committed)?;
+    Ok(Some(Purged {
+        manifest: committed,
+        jobs: jobs.into_iter().collect(),
+    }))
+}
+
+/// The jobs whose committed runs rows name one of `workers`, with those rows' count and
+/// how many of them are `error` runs.
+fn rows_of_workers(
+    results: &Path,
+    sweep: &Sweep,
+    workers: &std::collections::BTreeSet<String>,
+) -> Result<(std::collections::BTreeSet<u64>, u64, u64), StoreError> {
+    let mut jobs = std::collections::BTreeSet::new();
+    let (mut rows_out, mut errors) = (0u64, 0u64);
+    for part in part_files(results, "runs", &sweep.name)? {
+        for batch in read_parquet(&part.path)? {
+            let names = rows::string_column("runs", &batch, "worker")?;
+            let statuses = rows::string_column("runs", &batch, "status")?;
+            let indices = rows::job_indices("runs", &batch, &|id| sweep.job_index(id))?;
+            for (row, job) in indices.into_iter().enumerate() {
+                if workers.contains(names.value(row)) {
+                    jobs.insert(job);
+                    rows_out += 1;
+                    errors += u64::from(statuses.value(row) == "error");
+                }
+            }
+        }
+    }
+    Ok((jobs, rows_out, errors))
+}
+
+/// Where a partition is written again: its table, sweep, dim and the new flush number.
+struct Place<'a> {
+    results: &'a Path,
+    table: &'static str,
+    sweep: &'a Sweep,
     dim: u32,
     sequence: u64,
+}
+
+/// Rewrites one partition's files as chunks of whole files, each sorted by job, keeping
+/// only the rows of the jobs `keep` says (all without it).
+fn compact_partition(
+    place: &Place,
     files: &[PathBuf],
+    keep: Option<&dyn Fn(u64) -> bool>,
 ) -> Result<(), StoreError> {
     let mut chunk: Vec<RecordBatch> = Vec::new();
     let mut chunk_rows = 0u64;
@@ -240,27 +339,36 @@ fn compact_partition(
     for file in files {
         let rows_in_file = parquet_rows(file)?;
         if chunk_rows > 0 && chunk_rows + rows_in_file > COMPACT_FILE_ROWS {
-            write_sorted(results, table, sweep, dim, sequence, index, &chunk)?;
+            write_sorted(place, index, &chunk)?;
             (chunk, chunk_rows, index) = (Vec::new(), 0, index + 1);
         }
-        chunk.extend(read_parquet(file)?);
+        for batch in read_parquet(file)? {
+            chunk.push(match keep {
+                None => batch,
+                Some(keep) => {
+                    let jobs =
+                        rows::job_indices(place.table, &batch, &|id| place.sweep.job_index(id))?;
+                    let kept: Vec<bool> = jobs.into_iter().map(keep).collect();
+                    rows::keep_rows(&batch, &kept)?
+                }
+            });
+        }
         chunk_rows += rows_in_file;
     }
-    if !chunk.is_empty() {
-        write_sorted(results, table, sweep, dim, sequence, index, &chunk)?;
+    if chunk.iter().any(|b| b.num_rows() > 0) {
+        write_sorted(place, index, &chunk)?;
     }
     Ok(())
 }
 
-fn write_sorted(
-    results: &Path,
-    table: &'static str,
-    sweep: &Sweep,
-    dim: u32,
-    sequence: u64,
-    index: usize,
-    batches: &[RecordBatch],
-) -> Result<(), StoreError> {
+fn write_sorted(place: &Place, index: usize, batches: &[RecordBatch]) -> Result<(), StoreError> {
+    let Place {
+        results,
+        table,
+        sweep,
+        dim,
+        sequence,
+    } = *place;
     let schema = batches[0].schema();
     let all = arrow_select::concat::concat_batches(&schema, batches)?;
     let jobs = rows::job_indices(table, &all, &|id| sweep.job_index(id))?;

@@ -59,6 +59,14 @@ pub struct Manifest {
     /// Disagreements between two workers' results of a verified job.
     #[serde(default)]
     pub mismatches: Vec<tactbench_schemas::messages::Mismatch>,
+    /// Verified jobs no two workers agreed on in the time allowed, with each worker's
+    /// result in short (`worker: summary`): no rows; they count as done.
+    #[serde(default)]
+    pub disputed_jobs: BTreeMap<String, Vec<String>>,
+    /// Workers caught fabricating results of this sweep (a scene audit), with what was
+    /// caught: their hand-ins are refused and their rows removed and run again.
+    #[serde(default)]
+    pub quarantined: BTreeMap<String, String>,
 }
 
 impl Manifest {
@@ -84,6 +92,8 @@ impl Manifest {
             superseded_below: 0,
             verified_jobs: 0,
             mismatches: Vec::new(),
+            disputed_jobs: BTreeMap::new(),
+            quarantined: BTreeMap::new(),
         }
     }
 }
@@ -115,6 +125,14 @@ pub struct Stored {
     pub toml: String,
 }
 
+/// The manifest of sweep `name` as it is on disk (the committed state).
+pub fn load_manifest(results: &Path, name: &str) -> Result<Manifest, StoreError> {
+    let path = layout::manifest_path(results, name);
+    let bytes = std::fs::read(&path).map_err(FileError::at(&path))?;
+    serde_json::from_slice(&bytes)
+        .map_err(|e| StoreError::damaged(&path, format!("not a tactbench manifest: {e}")))
+}
+
 /// Every sweep in the results folder, after removing uncommitted and superseded files.
 pub fn load_all(results: &Path) -> Result<Vec<Stored>, StoreError> {
     let folder = layout::sweeps_folder(results);
@@ -129,14 +147,10 @@ pub fn load_all(results: &Path) -> Result<Vec<Stored>, StoreError> {
     names.sort();
     let mut out = Vec::new();
     for name in names {
-        let manifest_path = layout::manifest_path(results, &name);
-        if !manifest_path.exists() {
+        if !layout::manifest_path(results, &name).exists() {
             continue;
         }
-        let bytes = std::fs::read(&manifest_path).map_err(FileError::at(&manifest_path))?;
-        let manifest: Manifest = serde_json::from_slice(&bytes).map_err(|e| {
-            StoreError::damaged(&manifest_path, format!("not a tactbench manifest: {e}"))
-        })?;
+        let manifest = load_manifest(results, &name)?;
         let text_path = layout::sweep_text_path(results, &name);
         let toml = std::fs::read_to_string(&text_path).map_err(FileError::at(&text_path))?;
         remove_uncommitted(results, &manifest)?;

@@ -759,6 +759,9 @@ fn check_run<'b>(
     }
 }
 
+mod fixed;
+pub(crate) use fixed::check_fixed;
+
 #[cfg(test)]
 mod reference;
 
@@ -815,6 +818,7 @@ density = 0.25
             sweep_hash: "hash".into(),
             start,
             end,
+            ..Lease::default()
         };
         pack(start, &outputs, 1, Compression::None)
             .unwrap()

@@ -10,6 +10,10 @@
 //! workers and the first differing field) and the result is held too, so the job's rows
 //! come from neither until a run by yet another worker agrees with one of them.
 //!
+//! A job held longer than the sweep's wait (a second or third worker never came, or
+//! the results never agreed) is settled as *disputed*: neither result is stored, both are
+//! named in the manifest, and the job counts as done, so verification always ends.
+//!
 //! What is held is only in memory: after a restart the job is simply not done and runs
 //! again. The coordinator stops leasing a sweep's fresh jobs while [`MAX_HELD`] of its
 //! jobs wait for a second worker, so memory stays bounded when there is only one.
@@ -19,6 +23,7 @@
 use crate::validate::Checked;
 use arrow_array::{Array, RecordBatch};
 use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
 use tactbench_schemas::messages::Mismatch;
 
 /// Jobs of one sweep held for verification at most, before its fresh jobs wait.
@@ -55,6 +60,8 @@ pub(crate) enum Verdict {
 #[derive(Default)]
 pub(crate) struct Verifier {
     held: BTreeMap<u64, Vec<JobResult>>,
+    /// When each held job's first result came in.
+    since: BTreeMap<u64, Instant>,
 }
 
 impl Verifier {
@@ -93,6 +100,7 @@ impl Verifier {
         result: JobResult,
         mismatches: &mut Vec<Mismatch>,
     ) -> Verdict {
+        self.since.entry(job).or_insert_with(Instant::now);
         let results = self.held.entry(job).or_default();
         if results.iter().any(|r| r.worker == result.worker) {
             return Verdict::Repeat;
@@ -107,6 +115,7 @@ impl Verifier {
                 .remove(&job)
                 .expect("present")
                 .swap_remove(agreeing);
+            self.since.remove(&job);
             for record in mismatches
                 .iter_mut()
                 .filter(|m| m.job_id == job_id && m.kept.is_none())
@@ -133,6 +142,56 @@ impl Verifier {
         }
         results.push(result);
         Verdict::Held
+    }
+}
+
+impl Verifier {
+    /// Forgets every result of `worker` (caught fabricating); a job left with none is no
+    /// longer held, and is run again as usual.
+    pub fn drop_worker(&mut self, worker: &str) {
+        for results in self.held.values_mut() {
+            results.retain(|r| r.worker != worker);
+        }
+        let empty: Vec<u64> = (self.held.iter())
+            .filter(|(_, r)| r.is_empty())
+            .map(|(&job, _)| job)
+            .collect();
+        for job in empty {
+            self.held.remove(&job);
+            self.since.remove(&job);
+        }
+    }
+
+    /// Takes out the jobs held for `wait` or longer that `leased` does not say are out
+    /// right now, with every result in hand: they are to be settled as disputed.
+    pub fn overdue(
+        &mut self,
+        wait: Duration,
+        leased: impl Fn(u64) -> bool,
+    ) -> Vec<(u64, Vec<JobResult>)> {
+        let due: Vec<u64> = self
+            .since
+            .iter()
+            .filter(|(&job, since)| since.elapsed() >= wait && !leased(job))
+            .map(|(&job, _)| job)
+            .collect();
+        due.into_iter()
+            .map(|job| {
+                self.since.remove(&job);
+                (job, self.held.remove(&job).unwrap_or_default())
+            })
+            .collect()
+    }
+}
+
+/// A result in a few words, for the manifest's record of a disputed job.
+pub(crate) fn summary(result: &JobResult) -> String {
+    match &result.failed {
+        Some(error) => format!("{}: failed: {error}", result.worker),
+        None => {
+            let rows: usize = result.rows.runs.iter().map(|(_, b)| b.num_rows()).sum();
+            format!("{}: {rows} runs", result.worker)
+        }
     }
 }
 

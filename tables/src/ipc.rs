@@ -99,6 +99,7 @@ pub fn decode_shared(
     expected: &Schema,
 ) -> Result<Vec<RecordBatch>, TableError> {
     let shape = |reason: String| TableError::Shape { table, reason };
+    refuse_headerless_messages(&bytes).map_err(shape)?;
     let mut buffer = Buffer::from(bytes);
     let mut decoder = StreamDecoder::new();
     let mut batches = Vec::new();
@@ -121,6 +122,53 @@ pub fn decode_shared(
     }
     decoder.finish().map_err(|e| shape(e.to_string()))?;
     Ok(batches)
+}
+
+/// Walks the stream's message framing and refuses a message whose header type is `NONE`,
+/// which arrow's `StreamDecoder` skips in silence (so a batch whose header was damaged
+/// would read as no rows) and its `StreamReader`, the reference, refuses. Framing that
+/// cannot be walked to the end is left to the decoder, which refuses it.
+fn refuse_headerless_messages(bytes: &[u8]) -> Result<(), String> {
+    const CONTINUATION: [u8; 4] = [0xff; 4];
+    let word = |at: usize| -> Option<u32> {
+        let four = bytes.get(at..at.checked_add(4)?)?;
+        Some(u32::from_le_bytes(four.try_into().expect("four bytes")))
+    };
+    let mut at = 0usize;
+    while let Some(mut length) = word(at) {
+        at += 4;
+        if bytes[at - 4..at] == CONTINUATION {
+            let Some(after) = word(at) else { break };
+            length = after;
+            at += 4;
+        }
+        if length == 0 {
+            break;
+        }
+        let Some(header) = at
+            .checked_add(length as usize)
+            .and_then(|end| bytes.get(at..end))
+        else {
+            break;
+        };
+        let Ok(message) = arrow_ipc::root_as_message(header) else {
+            break;
+        };
+        if message.header_type() == arrow_ipc::MessageHeader::NONE {
+            return Err(format!(
+                "a message at byte {} has no header (type NONE)",
+                at - 4
+            ));
+        }
+        let Some(next) = usize::try_from(message.bodyLength())
+            .ok()
+            .and_then(|body| at.checked_add(length as usize)?.checked_add(body))
+        else {
+            break;
+        };
+        at = next;
+    }
+    Ok(())
 }
 
 /// Names the first field where `got` differs from `want`.
@@ -206,8 +254,35 @@ mod tests {
         let _ = decode("runs", &flipped, &run_schema());
     }
 
+    /// 500 cases from a fixed seed (`PROPTEST_RNG_SEED` chooses another): the same cases
+    /// on every run, so a failure is replayed by running the test again.
+    fn fixed_seed_config() -> proptest::prelude::ProptestConfig {
+        use proptest::test_runner::RngSeed;
+        let mut config = proptest::prelude::ProptestConfig::with_cases(500);
+        if config.rng_seed == RngSeed::Random {
+            config.rng_seed = RngSeed::Fixed(0x7ac7_0020);
+        }
+        config
+    }
+
+    /// The case that turned a fresh machine's first `cargo test` red: LZ4, one byte set
+    /// to 1, which made the batch message's header `NONE`; the in-place decoder skipped
+    /// it and returned no rows where the reference refuses the stream.
+    #[test]
+    fn a_batch_message_without_a_header_is_refused_as_the_reference_refuses_it() {
+        let records = rows(4);
+        let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
+        let mut bytes = encode(&run_schema(), &[batch], Compression::Lz4).unwrap();
+        let at = (15717998989617477514u64 % bytes.len() as u64) as usize;
+        bytes[at] = 1;
+        let reference = reference_decode(&bytes, &run_schema());
+        assert!(reference.is_err(), "{reference:?}");
+        let ours = decode("runs", &bytes, &run_schema());
+        assert!(ours.is_err(), "{ours:?}");
+    }
+
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig { cases: 500, ..Default::default() })]
+        #![proptest_config(fixed_seed_config())]
 
         /// Mutated streams (bytes replaced, the stream cut short), compressed or not, are
         /// an error or batches of the table's schema, never a panic.

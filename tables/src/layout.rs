@@ -190,6 +190,29 @@ fn files_in(folder: &Path) -> Result<Vec<PathBuf>, FileError> {
     Ok(out)
 }
 
+/// Creates `folder` and its missing parents, and syncs the parent of each folder it
+/// created, so that a new folder (and so the files renamed into it) survives a crash.
+pub fn create_dir_synced(folder: &Path) -> Result<(), FileError> {
+    if folder.as_os_str().is_empty() || folder.is_dir() {
+        return Ok(());
+    }
+    if let Some(parent) = folder.parent() {
+        create_dir_synced(parent)?;
+    }
+    match std::fs::create_dir(folder) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => return Ok(()),
+        Err(e) => return Err(FileError::at(folder)(e)),
+    }
+    let parent = match folder.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    File::open(parent)
+        .and_then(|f| f.sync_all())
+        .map_err(FileError::at(parent))
+}
+
 /// Writes a file atomically: `write` fills a temporary file in the same folder and
 /// returns it; it is then fsynced and renamed over `path`, and the folder fsynced. On
 /// any error the temporary file is removed (a full disk must not keep it, nor its
@@ -199,7 +222,7 @@ pub fn write_atomic_with<E: From<FileError>>(
     write: impl FnOnce(File) -> Result<File, E>,
 ) -> Result<(), E> {
     let folder = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(folder).map_err(FileError::at(folder))?;
+    create_dir_synced(folder)?;
     let temporary = folder.join(format!(".{}.tmp", file_name(path)));
     let written = (|| {
         let file = File::create(&temporary).map_err(FileError::at(&temporary))?;

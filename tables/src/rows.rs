@@ -12,12 +12,21 @@ pub fn job_ids<'b>(
     table: &'static str,
     batch: &'b RecordBatch,
 ) -> Result<&'b StringArray, TableError> {
+    string_column(table, batch, "job_id")
+}
+
+/// The string column `name` of a batch.
+pub fn string_column<'b>(
+    table: &'static str,
+    batch: &'b RecordBatch,
+    name: &str,
+) -> Result<&'b StringArray, TableError> {
     batch
-        .column_by_name("job_id")
+        .column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<StringArray>())
         .ok_or_else(|| TableError::Shape {
             table,
-            reason: "no job_id column of strings".into(),
+            reason: format!("no {name} column of strings"),
         })
 }
 

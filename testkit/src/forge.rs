@@ -105,6 +105,7 @@ pub fn forge_hand_ins(
             sweep_hash: text.sweep_hash.clone(),
             start: sweep.jobs() - 2,
             end: sweep.jobs(),
+            ..Lease::default()
         };
         let outputs = run(&never);
         hand_in(never, outputs).await;

@@ -93,7 +93,19 @@ mod tests {
         assert_eq!(ys, vec![0, 0, 0, 1, 1, 1, 1, 2, 2]);
     }
 
+    /// Proptest's default cases from a fixed seed (`PROPTEST_RNG_SEED` chooses another), so
+    /// a failure is replayed by running the test again.
+    fn fixed_seed() -> ProptestConfig {
+        let mut config = ProptestConfig::default();
+        if config.rng_seed == proptest::test_runner::RngSeed::Random {
+            config.rng_seed = proptest::test_runner::RngSeed::Fixed(0x7ac7_0020);
+        }
+        config
+    }
+
     proptest! {
+        #![proptest_config(fixed_seed())]
+
         #[test]
         fn line_is_a_monotone_face_path_of_length_d(
             dim in 1usize..=6,

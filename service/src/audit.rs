@@ -1,0 +1,207 @@
+//! Scene audits: the coordinator builds again a secret sample of the scenes it is handed
+//! (generation is deterministic) and compares the fingerprint and every scene statistic
+//! with the worker's row. A worker that makes up scenes (an obstacle-free scene where the
+//! real one has obstacles, say) is caught on the sampled ones, with nothing more than the
+//! sweep to go on: it cannot tell which of its jobs are sampled.
+//!
+//! Which jobs is a keyed draw under the coordinator's secret ([`Secret::audits`]), each
+//! job with probability `share`, as long as the audits stay within their CPU budget (a
+//! share of one core, measured since the coordinator started, plus a small allowance);
+//! over budget, sampled scenes are skipped and counted. A worker that fabricates `k`
+//! scenes within budget escapes with probability `(1 − share)^k`.
+//!
+//! Map scenes are not audited (their file is on the worker's machine).
+
+use crate::secret::Secret;
+use crate::validate::Checked;
+use arrow_array::UInt64Array;
+use arrow_array::{Array, BooleanArray, ListArray, RecordBatch, StringArray, UInt32Array};
+use std::time::{Duration, Instant};
+use tactbench_schemas::scene::Generator;
+use tactbench_schemas::sweep::Sweep;
+use tactbench_worker::robot::Limits;
+use tactbench_worker::run::{run_spec, JobKey};
+
+/// Audit time allowed beyond the budget's share, so the first audits run at once.
+const ALLOWANCE: Duration = Duration::from_millis(50);
+
+/// How the coordinator samples and what it has spent.
+pub struct Auditor {
+    share: f64,
+    budget: f64,
+    started: Instant,
+    spent: Duration,
+    /// Scenes built again and compared.
+    pub audited: u64,
+    /// Sampled scenes skipped because the budget was spent.
+    pub skipped: u64,
+}
+
+/// A scene row that is not the scene its job builds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Fabricated {
+    pub job_id: String,
+    /// The first column that differs.
+    pub field: &'static str,
+}
+
+impl std::fmt::Display for Fabricated {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "scene audit: job {}'s {} is not that of the scene the job builds",
+            self.job_id, self.field
+        )
+    }
+}
+
+impl Auditor {
+    /// Audits a `share` of scenes within `budget` of one core (both from 0 to 1).
+    pub fn new(share: f64, budget: f64) -> Self {
+        Auditor {
+            share: share.clamp(0.0, 1.0),
+            budget: budget.clamp(0.0, 1.0),
+            started: Instant::now(),
+            spent: Duration::ZERO,
+            audited: 0,
+            skipped: 0,
+        }
+    }
+
+    /// CPU time spent on audits so far.
+    pub fn spent(&self) -> Duration {
+        self.spent
+    }
+
+    fn within_budget(&self) -> bool {
+        self.spent < self.started.elapsed().mul_f64(self.budget) + ALLOWANCE
+    }
+
+    /// Audits the sampled scenes rows of a checked hand-in of sweep `sweep` (text hash
+    /// `hash`); the first fabricated one is returned.
+    pub(crate) fn audit(
+        &mut self,
+        sweep: &Sweep,
+        hash: &str,
+        secret: &Secret,
+        checked: &Checked,
+    ) -> Result<(), Fabricated> {
+        if self.share <= 0.0 {
+            return Ok(());
+        }
+        for (_, batch) in &checked.scenes {
+            self.audit_batch(sweep, hash, secret, batch)?;
+        }
+        Ok(())
+    }
+
+    fn audit_batch(
+        &mut self,
+        sweep: &Sweep,
+        hash: &str,
+        secret: &Secret,
+        batch: &RecordBatch,
+    ) -> Result<(), Fabricated> {
+        let Some(ids) = string_column(batch, "job_id") else {
+            return Ok(());
+        };
+        for row in 0..batch.num_rows() {
+            let id = ids.value(row);
+            let Some(index) = sweep.job_index(id) else {
+                continue;
+            };
+            if !secret.audits(&sweep.name, hash, index, self.share) {
+                continue;
+            }
+            if !self.within_budget() {
+                self.skipped += 1;
+                continue;
+            }
+            let started = Instant::now();
+            let verdict = audit_row(sweep, index, batch, row);
+            self.spent += started.elapsed();
+            self.audited += u64::from(verdict.is_some());
+            if let Some(Some(field)) = verdict {
+                return Err(Fabricated {
+                    job_id: id.to_string(),
+                    field,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+fn string_column<'b>(batch: &'b RecordBatch, name: &str) -> Option<&'b StringArray> {
+    batch.column_by_name(name)?.as_any().downcast_ref()
+}
+
+fn u64_at(batch: &RecordBatch, name: &str, row: usize) -> Option<Option<u64>> {
+    let column: &UInt64Array = batch.column_by_name(name)?.as_any().downcast_ref()?;
+    Some((!column.is_null(row)).then(|| column.value(row)))
+}
+
+fn point_at(batch: &RecordBatch, name: &str, row: usize) -> Option<Vec<u32>> {
+    let column: &ListArray = batch.column_by_name(name)?.as_any().downcast_ref()?;
+    let values = column.value(row);
+    Some(
+        values
+            .as_any()
+            .downcast_ref::<UInt32Array>()?
+            .values()
+            .to_vec(),
+    )
+}
+
+/// Builds job `index`'s scene again and compares it with scenes row `row`: `None` when
+/// it was not audited (a map, or a scene that cannot be built here), `Some(None)` when it
+/// matches, `Some(Some(field))` naming the first column that does not.
+fn audit_row(
+    sweep: &Sweep,
+    index: u64,
+    batch: &RecordBatch,
+    row: usize,
+) -> Option<Option<&'static str>> {
+    let job = sweep.job(index)?;
+    if matches!(job.scene.generator, Generator::Map { .. }) {
+        return None;
+    }
+    let key = JobKey {
+        sweep: sweep.name.clone(),
+        job_id: job.job_id.clone(),
+        point: job.point,
+        trial: job.trial,
+    };
+    let built = run_spec(&job.scene, &[], Limits::default(), false, &key)
+        .ok()?
+        .scene;
+    let reachable: &BooleanArray = batch.column_by_name("reachable")?.as_any().downcast_ref()?;
+    let fingerprint = string_column(batch, "fingerprint")?.value(row);
+    let numbers = [
+        ("blocked_cubes", Some(built.blocked_cubes)),
+        ("shortest", built.shortest),
+        ("manhattan", Some(built.manhattan)),
+        ("surface", Some(built.surface)),
+        ("surface_face", Some(built.surface_face)),
+        ("surface_start", Some(built.surface_start)),
+    ];
+    let differs = if fingerprint != built.scene.fingerprint {
+        Some("fingerprint")
+    } else if point_at(batch, "start", row)? != built.start {
+        Some("start")
+    } else if point_at(batch, "goal", row)? != built.goal {
+        Some("goal")
+    } else if reachable.value(row) != built.reachable {
+        Some("reachable")
+    } else {
+        let mut first = None;
+        for (name, want) in numbers {
+            if u64_at(batch, name, row)? != want {
+                first = Some(name);
+                break;
+            }
+        }
+        first
+    };
+    Some(differs)
+}
