@@ -151,8 +151,32 @@ fn a_coordinator_killed_halfway_resumes_and_loses_nothing_acknowledged() {
         committed.len()
     );
     let _service = deployment.service();
+    // No grace window after the restart: a range no coordinator leased is refused (the
+    // workers' in-flight leases carry MACs and are taken; none of theirs is refused).
+    let credentials = deployment.credentials("forger");
+    let total = (JOBS as u64) - 1;
+    let refusal = hand_in_unleased(
+        &deployment,
+        "e2e-long",
+        "forger",
+        &credentials,
+        total - 1,
+        total,
+    )
+    .expect("an unleased range after a restart is refused");
+    assert!(
+        refusal.0 == tactbench_schemas::messages::ErrorCode::Invalid
+            && refusal.1.contains("not leased to worker \"forger\""),
+        "{refusal:?}"
+    );
     wait_until_completed(&deployment, "e2e-long", Duration::from_secs(180));
     assert_exact(&deployment.results, "e2e-long");
+    let status = deployment.status(Some("e2e-long")).unwrap();
+    let rejected = status[0]["rejected_hand_ins"].as_object().unwrap();
+    assert!(
+        rejected.keys().all(|w| w == "forger"),
+        "an honest worker's in-flight lease was refused after the restart: {rejected:?}"
+    );
     let after: BTreeSet<String> = comparable(read_table(&deployment.results, "runs", "e2e-long"))
         .into_iter()
         .collect();
@@ -740,29 +764,6 @@ fn the_slow_jobs_of_a_killed_worker_are_leased_again_within_three_seconds() {
             && e["requeued_jobs"].as_u64() > Some(0)),
         "no info line for the lost worker"
     );
-}
-
-/// `GET /metrics` from `address`: the body, as name → value (labels kept in the name).
-fn scrape(address: &str) -> BTreeMap<String, f64> {
-    use std::io::{Read, Write};
-    let mut stream = std::net::TcpStream::connect(address).unwrap();
-    stream
-        .write_all(b"GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n")
-        .unwrap();
-    let mut text = String::new();
-    stream.read_to_string(&mut text).unwrap();
-    let (head, body) = text.split_once("\r\n\r\n").unwrap();
-    assert!(
-        head.starts_with("HTTP/1.1 200") && head.contains("text/plain; version=0.0.4"),
-        "{head}"
-    );
-    body.lines()
-        .filter(|l| !l.starts_with('#') && !l.is_empty())
-        .map(|l| {
-            let (name, value) = l.rsplit_once(' ').unwrap();
-            (name.to_string(), value.parse().unwrap())
-        })
-        .collect()
 }
 
 #[test]

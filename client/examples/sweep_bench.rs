@@ -2,6 +2,8 @@
 //! by side, interleaved, `--rounds N` rounds each (default 3), on this machine:
 //! - `distributed`: `tactbench-service` + 2 `tactbench-worker` processes (1 thread each)
 //!   over TCP loopback, timed from `tactbench submit --wait` to its exit;
+//! - `unaudited`: `distributed` with the scene audits off (`--audit-share 0`), so the
+//!   audits' share of the distributed wall time is the ratio of the two;
 //! - `embedded`: `tactbench run` (coordinator and worker in one process, loopback Zenoh,
 //!   Parquet written), 2 threads;
 //! - `direct`: the same jobs run in this process with rayon on 2 threads, no bus, no files;
@@ -64,7 +66,7 @@ impl Drop for Killed {
     }
 }
 
-fn distributed(bin: &Path, sweep: &Path, scratch: &Path) -> Duration {
+fn distributed(bin: &Path, sweep: &Path, scratch: &Path, service_flags: &[&str]) -> Duration {
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let prefix = format!("bench-{}-{port}", std::process::id());
@@ -72,7 +74,8 @@ fn distributed(bin: &Path, sweep: &Path, scratch: &Path) -> Duration {
     let _service = Killed(
         Command::new(bin.join("tactbench-service"))
             .args(["--listen", &endpoint, "--prefix", &prefix, "--results"])
-            .arg(scratch.join("distributed"))
+            .arg(scratch.join(format!("distributed{}", service_flags.len())))
+            .args(service_flags)
             .stderr(quiet())
             .spawn()
             .unwrap(),
@@ -325,16 +328,21 @@ fn main() {
         .build()
         .unwrap();
     let (mut d, mut e, mut x, mut s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut cpu: [Vec<f64>; 4] = Default::default();
+    let mut u = Vec::new();
+    let mut cpu: [Vec<f64>; 5] = Default::default();
     let (mut rows, mut stored) = (0, (0.0, 0));
     for round in 0..options.rounds {
         let scratch =
             std::env::temp_dir().join(format!("tactbench-bench-{}-{round}", std::process::id()));
         let _ = std::fs::remove_dir_all(&scratch);
         std::fs::create_dir_all(&scratch).unwrap();
-        let (t, c) = timed(true, || distributed(&bin, sweep_path, &scratch));
+        let (t, c) = timed(true, || distributed(&bin, sweep_path, &scratch, &[]));
         d.push(t.as_secs_f64());
         cpu[0].push(c);
+        let unaudited = ["--audit-share", "0"];
+        let (t, c) = timed(true, || distributed(&bin, sweep_path, &scratch, &unaudited));
+        u.push(t.as_secs_f64());
+        cpu[4].push(c);
         let (t, c) = timed(true, || embedded(&bin, sweep_path, &scratch));
         e.push(t.as_secs_f64());
         cpu[1].push(c);
@@ -348,11 +356,11 @@ fn main() {
         stored = storage(&scratch.join("embedded"), rows);
         let _ = std::fs::remove_dir_all(&scratch);
         eprintln!(
-            "round {round}: distributed {:.2} s, embedded {:.2} s, direct {:.2} s, stored {:.2} s",
-            d[round], e[round], x[round], s[round]
+            "round {round}: distributed {:.2} s, unaudited {:.2} s, embedded {:.2} s, direct {:.2} s, stored {:.2} s",
+            d[round], u[round], e[round], x[round], s[round]
         );
     }
-    let (d, e, x, s) = (median(d), median(e), median(x), median(s));
+    let (d, e, x, s, u) = (median(d), median(e), median(x), median(s), median(u));
     let cpu = cpu.map(median);
     if options.json {
         println!(
@@ -364,8 +372,10 @@ fn main() {
                 "stored_s": s,
                 "embedded_s": e,
                 "distributed_s": d,
+                "unaudited_s": u,
                 "cpu_s": {
                     "distributed": cpu[0],
+                    "unaudited": cpu[4],
                     "embedded": cpu[1],
                     "stored": cpu[2],
                     "direct": cpu[3],
@@ -386,6 +396,7 @@ fn main() {
     );
     for (name, t, c) in [
         ("distributed", d, cpu[0]),
+        ("unaudited", u, cpu[4]),
         ("embedded", e, cpu[1]),
         ("stored", s, cpu[2]),
         ("direct", x, cpu[3]),
@@ -401,6 +412,11 @@ fn main() {
     println!(
         "CPU s: user + system of the processes of a mode (distributed: the service and both \
          workers from their start, and the client)"
+    );
+    println!(
+        "audits: distributed ÷ unaudited = {:.3} wall, {:.3} CPU",
+        d / u,
+        cpu[0] / cpu[4]
     );
     println!(
         "stored: {:.1} bytes per runs row, at most {} files per dim= folder of runs",

@@ -706,12 +706,18 @@ impl Coordinator {
         let checked =
             check(&active.sweep, &active.hash, &hand_in).map_err(|e| Refusal::Invalid(e.0))?;
         check_fixed(&active.sweep, &checked).map_err(|e| Refusal::Invalid(e.0))?;
-        let (audited, skipped) = (self.auditor.audited, self.auditor.skipped);
+        let (audited, skipped, spent) = (
+            self.auditor.audited,
+            self.auditor.skipped,
+            self.auditor.spent(),
+        );
         let audit = self
             .auditor
             .audit(&active.sweep, &active.hash, &self.secret, &checked);
         Metrics::add(&self.metrics.scenes_audited, self.auditor.audited - audited);
         Metrics::add(&self.metrics.audits_skipped, self.auditor.skipped - skipped);
+        let audit_ns = (self.auditor.spent() - spent).as_nanos() as u64;
+        Metrics::add(&self.metrics.audit_ns, audit_ns);
         if let Err(fabricated) = audit {
             let reason = fabricated.to_string();
             quarantine(active, &header.worker, &reason);
@@ -868,7 +874,9 @@ impl Coordinator {
     /// flush is already being written. Until [`Coordinator::finish_flush`], the jobs in it
     /// count as buffered (not handed out, not stored twice, not yet acknowledged).
     pub fn start_flush(&mut self) -> Option<FlushJob> {
-        if self.flushing || !self.has_buffered() {
+        // While paused nothing is written: the next attempt is the test write of
+        // `retry_paused`, not a flush that would fail again and restart the wait.
+        if self.flushing || self.paused.is_some() || !self.has_buffered() {
             return None;
         }
         let mut sweeps = Vec::new();

@@ -15,7 +15,8 @@
 //! - [`users`]: the `--users` file (names, roles, passwords);
 //! - `validate`: what a hand-in must be before anything of it is kept.
 //!
-//! The service never sees a planner: jobs go out as ranges of a sweep that workers expand
+//! The service never runs a planner (it reads their descriptions, and rebuilds sampled
+//! scenes for audits): jobs go out as ranges of a sweep that workers expand
 //! themselves, and come back as Arrow record batches.
 
 pub mod audit;

@@ -31,6 +31,8 @@ pub struct Metrics {
     pub audits_skipped: AtomicU64,
     pub fabrications_caught: AtomicU64,
     pub quarantined_workers: AtomicU64,
+    /// Nanoseconds of CPU the scene audits took.
+    pub audit_ns: AtomicU64,
     pub active_workers: AtomicU64,
     pub paused: AtomicU64,
     flushes: Mutex<Histogram>,
@@ -144,6 +146,12 @@ impl Metrics {
                 "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {value}\n"
             );
         }
+        let name = "tactbench_audit_seconds_total";
+        let seconds = self.audit_ns.load(Ordering::Relaxed) as f64 / 1e9;
+        let _ = write!(
+            out,
+            "# HELP {name} Time the scene audits took (on the coordinator's loop).\n# TYPE {name} counter\n{name} {seconds}\n"
+        );
         let h = self.flushes.lock().expect("not poisoned");
         let name = "tactbench_flush_seconds";
         let _ = write!(

@@ -99,7 +99,7 @@ pub fn decode_shared(
     expected: &Schema,
 ) -> Result<Vec<RecordBatch>, TableError> {
     let shape = |reason: String| TableError::Shape { table, reason };
-    refuse_headerless_messages(&bytes).map_err(shape)?;
+    refuse_headerless_messages(table, &bytes)?;
     let mut buffer = Buffer::from(bytes);
     let mut decoder = StreamDecoder::new();
     let mut batches = Vec::new();
@@ -128,7 +128,7 @@ pub fn decode_shared(
 /// which arrow's `StreamDecoder` skips in silence (so a batch whose header was damaged
 /// would read as no rows) and its `StreamReader`, the reference, refuses. Framing that
 /// cannot be walked to the end is left to the decoder, which refuses it.
-fn refuse_headerless_messages(bytes: &[u8]) -> Result<(), String> {
+fn refuse_headerless_messages(table: &'static str, bytes: &[u8]) -> Result<(), TableError> {
     const CONTINUATION: [u8; 4] = [0xff; 4];
     let word = |at: usize| -> Option<u32> {
         let four = bytes.get(at..at.checked_add(4)?)?;
@@ -155,10 +155,10 @@ fn refuse_headerless_messages(bytes: &[u8]) -> Result<(), String> {
             break;
         };
         if message.header_type() == arrow_ipc::MessageHeader::NONE {
-            return Err(format!(
-                "a message at byte {} has no header (type NONE)",
-                at - 4
-            ));
+            return Err(TableError::Shape {
+                table,
+                reason: format!("a message at byte {} has no header (type NONE)", at - 4),
+            });
         }
         let Some(next) = usize::try_from(message.bodyLength())
             .ok()

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use tactbench_schemas::messages::ErrorCode;
 
 /// The `WorkRequest` of a one-thread test worker on host `h`.
-fn work_request(worker: &str) -> Vec<u8> {
+pub(crate) fn work_request(worker: &str) -> Vec<u8> {
     use tactbench_schemas::messages::{encode, WorkRequest, PROTOCOL_VERSION};
     encode(&WorkRequest {
         v: PROTOCOL_VERSION,
@@ -20,9 +20,21 @@ fn work_request(worker: &str) -> Vec<u8> {
 }
 
 /// The text of sweep `e2e` as the coordinator serves it, and the sweep parsed.
-async fn e2e_sweep(
+pub(crate) async fn e2e_sweep(
     peer: &tactbench_bus::Peer,
     keys: &tactbench_bus::Keys,
+) -> (
+    tactbench_schemas::messages::SweepText,
+    tactbench_schemas::sweep::Sweep,
+) {
+    sweep_named(peer, keys, "e2e").await
+}
+
+/// The text of sweep `name` as the coordinator serves it, and the sweep parsed.
+pub(crate) async fn sweep_named(
+    peer: &tactbench_bus::Peer,
+    keys: &tactbench_bus::Keys,
+    name: &str,
 ) -> (
     tactbench_schemas::messages::SweepText,
     tactbench_schemas::sweep::Sweep,
@@ -32,7 +44,7 @@ async fn e2e_sweep(
     };
     let ask = encode(&SweepTextRequest {
         v: PROTOCOL_VERSION,
-        sweep: "e2e".into(),
+        sweep: name.into(),
     });
     let reply = peer
         .request(&keys.sweeps_text(), ask, Duration::from_secs(10))

@@ -5,14 +5,18 @@
 //!   folders, bounded waits;
 //! - [`deployment`]: a service, workers and `tactbench` commands under one prefix;
 //! - [`tables`]: the Parquet tables read back, and the exactness check;
-//! - [`forge`]: workers that forge or corrupt results, for the trust tests.
+//! - [`forge`]: workers that forge or corrupt results, for the trust tests;
+//! - [`dishonest`]: a worker that drops leases as failed and makes up consistent scenes
+//!   where the old, public verification would not have looked.
 
 pub mod deployment;
+pub mod dishonest;
 pub mod forge;
 pub mod process;
 pub mod tables;
 
 pub use deployment::*;
+pub use dishonest::*;
 pub use forge::*;
 pub use process::*;
 pub use tables::*;

@@ -1,0 +1,218 @@
+//! A dishonest worker that knows the protocol and the old, public choice of verified
+//! jobs: it hands in some whole leases as failed (to drop jobs from the study), makes up
+//! consistent obstacle-free scenes for the rest, and is honest exactly on the jobs that
+//! `Sweep::verifies` (the predictable verification, before the coordinator's secret)
+//! picked. It speaks through the real bus crate and runs jobs with the real worker.
+
+use crate::deployment::Deployment;
+use crate::process::runtime;
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+use tactbench_schemas::messages::ErrorCode;
+use tactbench_schemas::sweep::Sweep;
+use tactbench_schemas::Status;
+use tactbench_worker::job::JobOutput;
+
+/// What the dishonest worker did and was told.
+#[derive(Debug, Default)]
+pub struct Dishonesty {
+    /// Leases handed in with every job `failed`.
+    pub failed_leases: u64,
+    /// Jobs whose scene and runs it made up, in hand-ins it sent.
+    pub fabricated: BTreeSet<String>,
+    /// Of those, the ones in hand-ins the coordinator acknowledged (stored, for a while).
+    pub fabricated_acknowledged: BTreeSet<String>,
+    /// Jobs it ran honestly (the old verified share).
+    pub honest: BTreeSet<String>,
+    /// Every refusal: code and message.
+    pub refusals: Vec<(ErrorCode, String)>,
+    /// Whether a refusal said it was caught (a scene audit, or quarantined).
+    pub caught: bool,
+}
+
+fn splitmix_finalise(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The verified share as it was chosen before the coordinator's secret: a public
+/// function of the sweep's seed and the job's block, the same on every machine.
+pub fn old_verifies(sweep: &Sweep, index: u64) -> bool {
+    if sweep.verify <= 0.0 {
+        return false;
+    }
+    let block = index / sweep.verify_block();
+    let draw = splitmix_finalise(sweep.seed ^ splitmix_finalise(block));
+    (draw as f64) < sweep.verify * 18_446_744_073_709_551_616.0
+}
+
+/// Makes a job's output claim an obstacle-free scene: nothing blocked, no boundary cube,
+/// every applicable planner reaching the goal in `manhattan` moves, a made-up fingerprint.
+/// Every consistency check of a hand-in still holds.
+pub fn fabricate(output: &mut JobOutput) {
+    let Some(scene) = output.scene.as_mut() else {
+        return;
+    };
+    scene.scene.fingerprint = "00000000deadbeef".into();
+    (scene.blocked_cubes, scene.reachable) = (0, true);
+    scene.shortest = Some(scene.manhattan);
+    (scene.surface, scene.surface_face, scene.surface_start) = (0, 0, 0);
+    let (columns, manhattan) = (scene.scene.clone(), scene.manhattan);
+    for run in &mut output.runs {
+        run.scene = columns.clone();
+        (
+            run.shortest,
+            run.surface,
+            run.surface_face,
+            run.surface_start,
+        ) = (Some(manhattan), 0, 0, 0);
+        run.bound = manhattan;
+        if run.status != Status::NotApplicable {
+            (run.status, run.correct, run.error, run.moves) =
+                (Status::Reached, Some(true), None, manhattan);
+            if run.line_moves.is_some() {
+                (run.line_moves, run.search_moves, run.backtrack_moves) =
+                    (Some(manhattan), Some(0), Some(0));
+                run.probe_moves = Some(0);
+            }
+            run.within_bound = run.within_bound.map(|_| true);
+        }
+        run.excess = run.moves as i64 - run.bound as i64;
+    }
+}
+
+/// Runs the dishonest worker on sweep `e2e` (logged in with `credentials`) until a
+/// refusal says it was caught and it then gets no lease for a second, or until `limit`.
+/// Every third lease is handed in as failed; the others fabricated except on the old
+/// verified share.
+pub fn dishonest_worker(
+    deployment: &Deployment,
+    worker: &str,
+    credentials: &tactbench_bus::session::Credentials,
+    limit: Duration,
+) -> Dishonesty {
+    use tactbench_bus::call::CallError;
+    use tactbench_bus::{session, Keys};
+    use tactbench_schemas::messages::{decode, ResultAck, WorkReply};
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
+    let started = Instant::now();
+    runtime().block_on(async {
+        let config = session::client(&[deployment.endpoint()], true, 2000, credentials).unwrap();
+        let peer = session::open(config).await.unwrap();
+        let keys = Keys::new(&deployment.prefix);
+        let _token = peer.announce(&keys.worker_token(worker)).await.unwrap();
+        let timeout = Duration::from_secs(30);
+        let (_, sweep) = crate::forge::e2e_sweep(&peer, &keys).await;
+        let planners = sweep_planners(&sweep);
+        let ask = crate::forge::work_request(worker);
+        let mut told = Dishonesty::default();
+        let (mut leases, mut idle_since) = (0u64, None::<Instant>);
+        while started.elapsed() < limit {
+            let reply = peer
+                .request(&keys.jobs_next(worker), ask.clone(), timeout)
+                .await;
+            let Some(lease) = decode::<WorkReply>(&reply.unwrap()).unwrap().leases.pop() else {
+                let idle = *idle_since.get_or_insert_with(Instant::now);
+                if told.caught && idle.elapsed() > Duration::from_secs(1) {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                continue;
+            };
+            idle_since = None;
+            leases += 1;
+            let drop_all = leases % 3 == 0;
+            let mut made_up = BTreeSet::new();
+            let outputs: Vec<JobOutput> = (lease.start..lease.end)
+                .map(|j| {
+                    let mut output = execute(&sweep, j, &planners, worker, "h");
+                    let id = sweep.job(j).map(|s| s.job_id).unwrap_or_default();
+                    if drop_all {
+                        output = JobOutput {
+                            scene: None,
+                            runs: Vec::new(),
+                            error: Some("the scene could not be built".into()),
+                        };
+                    } else if old_verifies(&sweep, j) {
+                        told.honest.insert(id);
+                    } else {
+                        fabricate(&mut output);
+                        made_up.insert(id);
+                    }
+                    output
+                })
+                .collect();
+            told.failed_leases += u64::from(drop_all);
+            told.fabricated.extend(made_up.iter().cloned());
+            let packed = pack(lease.start, &outputs, 1, Compression::None).unwrap();
+            let message = packed.into_hand_in(worker, "h", lease).encode();
+            match peer
+                .request(&keys.results_submit(worker), message, timeout)
+                .await
+            {
+                Ok(bytes) => {
+                    decode::<ResultAck>(&bytes).unwrap();
+                    told.fabricated_acknowledged.extend(made_up);
+                }
+                Err(CallError::Remote(e)) => {
+                    told.caught |=
+                        e.message.contains("scene audit") || e.message.contains("quarantined");
+                    told.refusals.push((e.code, e.message));
+                }
+                Err(other) => panic!("the dishonest worker's hand-in: {other}"),
+            }
+        }
+        peer.close(Duration::from_secs(2)).await;
+        told
+    })
+}
+
+/// Hands in honest rows of jobs `start..end` of sweep `name` as `worker`, under a lease
+/// the coordinator never granted (no MAC); returns the refusal, or `None` if it was taken.
+pub fn hand_in_unleased(
+    deployment: &Deployment,
+    name: &str,
+    worker: &str,
+    credentials: &tactbench_bus::session::Credentials,
+    start: u64,
+    end: u64,
+) -> Option<(ErrorCode, String)> {
+    use tactbench_bus::call::CallError;
+    use tactbench_bus::{session, Keys};
+    use tactbench_schemas::messages::Lease;
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
+    runtime().block_on(async {
+        let config = session::client(&[deployment.endpoint()], false, 2000, credentials).unwrap();
+        let peer = session::open(config).await.unwrap();
+        let keys = Keys::new(&deployment.prefix);
+        let (text, sweep) = crate::forge::sweep_named(&peer, &keys, name).await;
+        let planners = sweep_planners(&sweep);
+        let outputs: Vec<JobOutput> = (start..end)
+            .map(|j| execute(&sweep, j, &planners, worker, "h"))
+            .collect();
+        let lease = Lease {
+            sweep: text.sweep.clone(),
+            sweep_hash: text.sweep_hash.clone(),
+            start,
+            end,
+            ..Lease::default()
+        };
+        let packed = pack(start, &outputs, 1, Compression::None).unwrap();
+        let message = packed.into_hand_in(worker, "h", lease).encode();
+        let outcome = peer
+            .request(
+                &keys.results_submit(worker),
+                message,
+                Duration::from_secs(10),
+            )
+            .await;
+        peer.close(Duration::from_secs(2)).await;
+        match outcome {
+            Ok(_) => None,
+            Err(CallError::Remote(e)) => Some((e.code, e.message)),
+            Err(other) => panic!("the unleased hand-in: {other}"),
+        }
+    })
+}
