@@ -706,6 +706,7 @@ impl Coordinator {
         let checked =
             check(&active.sweep, &active.hash, &hand_in).map_err(|e| Refusal::Invalid(e.0))?;
         check_fixed(&active.sweep, &checked).map_err(|e| Refusal::Invalid(e.0))?;
+        refuse_impossible_failures(active, header)?;
         let (audited, skipped, spent) = (
             self.auditor.audited,
             self.auditor.skipped,
@@ -759,7 +760,6 @@ impl Coordinator {
             active.remember_ended(start, granted.end, &granted.worker);
         }
         if fresh > 0 {
-            refuse_impossible_failures(active, header)?;
             record_job_time(active, header.busy_ns, lease.jobs());
             // A failed job is a claim too: where several workers serve, another one must
             // fail it as well before it is stored as failed.
@@ -1221,7 +1221,9 @@ fn quarantine(active: &mut Active, worker: &str, reason: &str) {
         .insert(worker.to_string(), reason.to_string());
     active.purge.insert(worker.to_string());
     active.manifest_dirty = true;
-    active.verifier.drop_worker(worker);
+    for job in active.verifier.drop_worker(worker).into_iter().rev() {
+        active.requeue.push_front((job, job + 1));
+    }
     let held: Vec<u64> = active
         .leases
         .iter()
@@ -1726,6 +1728,11 @@ generator = ["empty", "uniform"]
         let lease = lease_of(&mut f.c, 0, 3);
         let err = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap_err();
         assert!(err.to_string().contains("is always built"), "{err}");
+        let again = f.c.lease("x", "h", 64);
+        assert_eq!(
+            again[0].start, 0,
+            "the refused lease's jobs go back to the queue"
+        );
     }
 
     /// The unit sweep with random endpoints some distance apart: a job's scene can fail.
@@ -2157,6 +2164,66 @@ generator = ["empty", "uniform"]
         assert_eq!(
             on_disk.committed_flush, 0,
             "no files for a manifest-only commit"
+        );
+    }
+
+    #[test]
+    fn a_worker_caught_by_an_audit_loses_its_stored_rows_and_its_jobs_run_again() {
+        let mut f = fixture("audit", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        // Its first lease goes unaudited and is stored.
+        f.c.auditor = Auditor::new(0.0, 1.0);
+        let first = lease_in(&mut f.c, "unit", 0, 3);
+        f.c.accept(hand_in(&f.c, &first, &[])).unwrap();
+        f.c.flush().unwrap();
+        assert_eq!(f.c.sweeps["unit"].manifest.done_jobs, 3);
+        // Its second makes a scene up, and every scene is audited now.
+        f.c.auditor = Auditor::new(1.0, 1.0);
+        let second = lease_in(&mut f.c, "unit", 3, 6);
+        let mut made_up = outputs(&f.c.sweeps["unit"].sweep, &second, &[]);
+        let fake = "00000000deadbeef".to_string();
+        made_up[1].scene.as_mut().unwrap().scene.fingerprint = fake.clone();
+        for run in &mut made_up[1].runs {
+            run.scene.fingerprint = fake.clone();
+        }
+        let err = f.c.accept(hand_in_of(&second, &made_up)).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("scene audit: job p1-t1's fingerprint"),
+            "{err}"
+        );
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert!(
+            status.quarantined["w"].contains("scene audit"),
+            "{status:?}"
+        );
+        assert!(
+            f.c.lease("w", "h", 64).is_empty(),
+            "no lease for a quarantined worker"
+        );
+        let again = f.c.accept(hand_in(&f.c, &first, &[])).unwrap_err();
+        assert!(again.to_string().contains("quarantined"), "{again}");
+        // The next flush removes its committed rows; every job goes to an honest worker.
+        f.c.flush().unwrap();
+        assert_eq!(f.c.sweeps["unit"].manifest.done_jobs, 0);
+        assert!(stored_jobs(&f.c, &f.dir, "unit").is_empty());
+        while let Some(lease) = f.c.lease("w2", "h", 64).pop() {
+            f.c.accept(hand_in_as(&f.c, &lease, "w2", false)).unwrap();
+        }
+        f.c.flush().unwrap();
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert_eq!((status.state, status.done_jobs), (SweepState::Completed, 6));
+        let jobs: Vec<u64> = (0..6).flat_map(|j| [j, j]).collect();
+        assert_eq!(stored_jobs(&f.c, &f.dir, "unit"), jobs);
+        let reopened = Coordinator::open(f.c.settings.clone()).unwrap();
+        let status = &reopened.status(Some("unit")).unwrap()[0];
+        assert_eq!((status.done_jobs, status.quarantined.len()), (6, 1));
+        assert_eq!(
+            reopened
+                .metrics
+                .fabrications_caught
+                .load(std::sync::atomic::Ordering::Relaxed),
+            0
         );
     }
 }

@@ -146,9 +146,9 @@ impl Verifier {
 }
 
 impl Verifier {
-    /// Forgets every result of `worker` (caught fabricating); a job left with none is no
-    /// longer held, and is run again as usual.
-    pub fn drop_worker(&mut self, worker: &str) {
+    /// Forgets every result of `worker` (caught fabricating); returns the jobs left with
+    /// none, which are no longer held and must be run again.
+    pub fn drop_worker(&mut self, worker: &str) -> Vec<u64> {
         for results in self.held.values_mut() {
             results.retain(|r| r.worker != worker);
         }
@@ -156,10 +156,11 @@ impl Verifier {
             .filter(|(_, r)| r.is_empty())
             .map(|(&job, _)| job)
             .collect();
-        for job in empty {
+        for &job in &empty {
             self.held.remove(&job);
             self.since.remove(&job);
         }
+        empty
     }
 
     /// Takes out the jobs held for `wait` or longer that `leased` does not say are out
@@ -303,5 +304,29 @@ mod tests {
         }
         assert_eq!(mismatches[0].kept.as_deref(), Some("a"));
         assert!(!verifier.is_held(0));
+    }
+
+    #[test]
+    fn dropping_a_worker_frees_the_jobs_only_it_had_run_and_overdue_jobs_are_taken_out() {
+        let (mut verifier, mut mismatches) = (Verifier::default(), Vec::new());
+        verifier.offer(0, "p0-t0", result("cheat", 5, 1), &mut mismatches);
+        verifier.offer(1, "p0-t1", result("cheat", 5, 1), &mut mismatches);
+        verifier.offer(1, "p0-t1", result("b", 6, 1), &mut mismatches);
+        assert_eq!(
+            verifier.drop_worker("cheat"),
+            [0],
+            "job 1 still has b's result"
+        );
+        assert!(!verifier.is_held(0) && verifier.is_held(1));
+        assert!(verifier
+            .overdue(Duration::from_secs(60), |_| false)
+            .is_empty());
+        let due = verifier.overdue(Duration::ZERO, |_| false);
+        assert_eq!(due.len(), 1);
+        assert_eq!(
+            (due[0].0, summary(&due[0].1[0])),
+            (1, "b: 1 runs".to_string())
+        );
+        assert_eq!(verifier.held_jobs(), 0);
     }
 }

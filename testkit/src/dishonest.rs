@@ -85,8 +85,8 @@ pub fn fabricate(output: &mut JobOutput) {
 
 /// Runs the dishonest worker on sweep `e2e` (logged in with `credentials`) until a
 /// refusal says it was caught and it then gets no lease for a second, or until `limit`.
-/// Every third lease is handed in as failed; the others fabricated except on the old
-/// verified share.
+/// Its first lease and every third after it are handed in as failed; the others are
+/// fabricated except on the old verified share.
 pub fn dishonest_worker(
     deployment: &Deployment,
     worker: &str,
@@ -123,7 +123,7 @@ pub fn dishonest_worker(
             };
             idle_since = None;
             leases += 1;
-            let drop_all = leases % 3 == 0;
+            let drop_all = leases % 3 == 1;
             let mut made_up = BTreeSet::new();
             let outputs: Vec<JobOutput> = (lease.start..lease.end)
                 .map(|j| {
