@@ -2226,4 +2226,119 @@ generator = ["empty", "uniform"]
             0
         );
     }
+    #[test]
+    fn what_the_job_fixes_cannot_be_made_up_however_consistent_the_rows() {
+        let mut f = fixture("fixed", Duration::from_secs(60));
+        f.c.submit(&SWEEP.replace("[[grid]]", "[limits]\nmoves = 40\n[[grid]]"))
+            .unwrap();
+        let sweep = f.c.sweeps["unit"].sweep.clone();
+        type Edit = Box<dyn Fn(&mut Vec<JobOutput>)>;
+        let edits: Vec<(&str, Edit)> = vec![
+            (
+                "start and goal are not the ones corners placement fixes",
+                Box::new(|o| {
+                    let scene = o[0].scene.as_mut().unwrap();
+                    scene.goal = vec![1, 1];
+                    scene.manhattan = 0;
+                    scene.shortest = Some(0);
+                    for run in &mut o[0].runs {
+                        (run.manhattan, run.shortest) = (0, Some(0));
+                        run.bound = 2 * run.surface;
+                        run.excess = run.moves as i64 - run.bound as i64;
+                        run.within_bound = run.within_bound.map(|_| run.moves <= run.bound);
+                    }
+                }),
+            ),
+            (
+                "a scene without obstacles has no blocked cube",
+                Box::new(|o| o[0].scene.as_mut().unwrap().blocked_cubes = 1),
+            ),
+            (
+                "bfs reached in",
+                Box::new(|o| {
+                    let run = &mut o[0].runs[0];
+                    run.moves += 2;
+                    run.excess += 2;
+                }),
+            ),
+            (
+                "under a move limit of 40",
+                Box::new(|o| {
+                    let run = &mut o[0].runs[1];
+                    (run.status, run.correct, run.within_bound) = (Status::StepLimit, None, None);
+                }),
+            ),
+            (
+                "but the planner does apply there",
+                Box::new(|o| {
+                    let run = &mut o[0].runs[1];
+                    (run.status, run.correct, run.within_bound) =
+                        (Status::NotApplicable, None, None);
+                }),
+            ),
+            (
+                "tactbench_version",
+                Box::new(|o| o[0].runs[1].tactbench_version = "9.9.9\u{1b}[2J".into()),
+            ),
+        ];
+        for (what, edit) in edits {
+            let lease = lease_of(&mut f.c, 0, 1);
+            let mut made_up = outputs(&sweep, &lease, &[]);
+            edit(&mut made_up);
+            let err = f.c.accept(hand_in_of(&lease, &made_up)).unwrap_err();
+            assert!(err.to_string().contains(what), "{what}: {err}");
+        }
+        let lease = lease_of(&mut f.c, 0, 1);
+        f.c.accept(hand_in(&f.c, &lease, &[])).unwrap();
+    }
+
+    #[test]
+    fn a_verified_job_nobody_confirms_in_time_is_disputed_and_the_sweep_ends() {
+        let mut f = fixture("dispute", Duration::from_secs(60));
+        f.c.settings.verify_wait = Duration::ZERO;
+        f.c.submit(&SWEEP.replace("trials = 3", "trials = 3\nverify = 0.5"))
+            .unwrap();
+        let active = &f.c.sweeps["unit"];
+        let verified = (0..6)
+            .filter(|&j| active.is_verified(j, &f.c.secret))
+            .count() as u64;
+        assert!(verified > 0);
+        let only = f.c.lease("w1", "h", 6).remove(0);
+        f.c.accept(hand_in_as(&f.c, &only, "w1", false)).unwrap();
+        f.c.expire_leases();
+        f.c.flush().unwrap();
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert_eq!(status.state, SweepState::Completed, "{status:?}");
+        assert_eq!((status.done_jobs, status.disputed_jobs), (6, verified));
+        let manifest = store::load_manifest(&f.dir, "unit").unwrap();
+        assert_eq!(manifest.disputed_jobs.len() as u64, verified);
+        assert!(manifest
+            .disputed_jobs
+            .values()
+            .all(|said| said[0].starts_with("w1: ")));
+        assert_eq!(
+            manifest.runs_rows,
+            2 * (6 - verified),
+            "no rows of a disputed job"
+        );
+        let reopened = Coordinator::open(f.c.settings.clone()).unwrap();
+        assert_eq!(reopened.status(Some("unit")).unwrap()[0].done_jobs, 6);
+    }
+
+    #[test]
+    fn hand_ins_of_a_cancelled_sweep_are_answered_cancelled_and_not_held_against_the_worker() {
+        let mut f = fixture("cancelled", Duration::from_secs(60));
+        f.c.submit(SWEEP).unwrap();
+        let lease = f.c.lease("w", "h", 2).remove(0);
+        f.c.cancel("unit").unwrap();
+        let err = f.c.accept(hand_in(&f.c, &lease, &[])).unwrap_err();
+        assert!(matches!(err, Refusal::Cancelled(_)), "{err:?}");
+        assert_eq!(
+            err.code(),
+            tactbench_schemas::messages::ErrorCode::Cancelled
+        );
+        let status = &f.c.status(Some("unit")).unwrap()[0];
+        assert!(status.rejected_hand_ins.is_empty(), "{status:?}");
+        assert_eq!(f.c.workers(&["w".to_string()])[0].rejected_hand_ins, 0);
+    }
 }
