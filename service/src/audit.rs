@@ -4,7 +4,7 @@
 //! real one has obstacles, say) is caught on the sampled ones, with nothing more than the
 //! sweep to go on: it cannot tell which of its jobs are sampled.
 //!
-//! Which jobs is a keyed draw under the coordinator's secret ([`Secret::audits`]), each
+//! Which jobs is a keyed draw under the coordinator's secret ([`Secret::audit_draws`]), each
 //! job with probability `share`, as long as the audits stay within their CPU budget (a
 //! share of one core, measured since the coordinator started, plus a small allowance);
 //! over budget, sampled scenes are skipped and counted. A worker that fabricates `k`
@@ -12,10 +12,11 @@
 //!
 //! Map scenes are not audited (their file is on the worker's machine).
 
-use crate::secret::Secret;
+use crate::secret::{AuditDraws, Secret};
 use crate::validate::Checked;
 use arrow_array::UInt64Array;
 use arrow_array::{Array, BooleanArray, ListArray, RecordBatch, StringArray, UInt32Array};
+use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 use tactbench_schemas::scene::Generator;
 use tactbench_schemas::sweep::Sweep;
@@ -35,6 +36,8 @@ pub struct Auditor {
     pub audited: u64,
     /// Sampled scenes skipped because the budget was spent.
     pub skipped: u64,
+    /// The draws of each sweep seen, by sweep name and text hash.
+    draws: BTreeMap<(String, String), AuditDraws>,
 }
 
 /// A scene row that is not the scene its job builds.
@@ -65,6 +68,7 @@ impl Auditor {
             spent: Duration::ZERO,
             audited: 0,
             skipped: 0,
+            draws: BTreeMap::new(),
         }
     }
 
@@ -89,17 +93,23 @@ impl Auditor {
         if self.share <= 0.0 {
             return Ok(());
         }
-        for (_, batch) in &checked.scenes {
-            self.audit_batch(sweep, hash, secret, batch)?;
-        }
-        Ok(())
+        let key = (sweep.name.clone(), hash.to_string());
+        let mut draws = match self.draws.remove(&key) {
+            Some(draws) => draws,
+            None => secret.audit_draws(&sweep.name, hash),
+        };
+        let outcome = checked
+            .scenes
+            .iter()
+            .try_for_each(|(_, batch)| self.audit_batch(sweep, &mut draws, batch));
+        self.draws.insert(key, draws);
+        outcome
     }
 
     fn audit_batch(
         &mut self,
         sweep: &Sweep,
-        hash: &str,
-        secret: &Secret,
+        draws: &mut AuditDraws,
         batch: &RecordBatch,
     ) -> Result<(), Fabricated> {
         let Some(ids) = string_column(batch, "job_id") else {
@@ -110,7 +120,7 @@ impl Auditor {
             let Some(index) = sweep.job_index(id) else {
                 continue;
             };
-            if !secret.audits(&sweep.name, hash, index, self.share) {
+            if !draws.audits(index, self.share) {
                 continue;
             }
             if !self.within_budget() {

@@ -10,6 +10,8 @@
 
 use crate::error::StoreError;
 use hmac::{Hmac, Mac};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
 use sha3::Sha3_256;
 use std::io::Read;
 use std::path::Path;
@@ -105,10 +107,15 @@ impl Secret {
         self.picks("verify", sweep, hash, block, share)
     }
 
-    /// Whether the scene of job `job` of the sweep is audited at `share` (a draw of its
-    /// own, independent of the verified share).
-    pub fn audits(&self, sweep: &str, hash: &str, job: u64, share: f64) -> bool {
-        self.picks("audit", sweep, hash, job, share)
+    /// The audit draws of one sweep (named `sweep`, text hash `hash`): see [`AuditDraws`].
+    pub fn audit_draws(&self, sweep: &str, hash: &str) -> AuditDraws {
+        let mut mac = self.keyed("audit");
+        field(&mut mac, sweep.as_bytes());
+        field(&mut mac, hash.as_bytes());
+        let key: [u8; 32] = mac.finalize().into_bytes().into();
+        AuditDraws {
+            stream: ChaCha8Rng::from_seed(key),
+        }
     }
 
     /// A keyed draw for (`purpose`, sweep, hash, number) below `share` · 2^64.
@@ -123,6 +130,24 @@ impl Secret {
         let digest = mac.finalize().into_bytes();
         let draw = u64::from_le_bytes(digest[..8].try_into().expect("32 bytes"));
         (draw as f64) < share * 18_446_744_073_709_551_616.0
+    }
+}
+
+/// Which scenes of one sweep are audited: a ChaCha8 stream keyed by the secret's HMAC of
+/// the sweep, read at word `2·job` (so a job's draw costs one ChaCha block, not an HMAC,
+/// and is the same whenever it is asked for).
+pub struct AuditDraws {
+    stream: ChaCha8Rng,
+}
+
+impl AuditDraws {
+    /// Whether job `job`'s scene is audited at `share`.
+    pub fn audits(&mut self, job: u64, share: f64) -> bool {
+        if share <= 0.0 {
+            return false;
+        }
+        self.stream.set_word_pos(u128::from(job) * 2);
+        (self.stream.next_u64() as f64) < share * 18_446_744_073_709_551_616.0
     }
 }
 
@@ -216,6 +241,30 @@ mod tests {
             .filter(|&b| first.verifies("s", "h", b, 0.05))
             .count();
         assert!((800..1200).contains(&share), "{share} of 20000 blocks");
+        let mut draws = first.audit_draws("s", "h");
+        let audited: Vec<u64> = (0..20_000).filter(|&j| draws.audits(j, 0.05)).collect();
+        assert!(
+            (800..1200).contains(&audited.len()),
+            "{} of 20000 scenes",
+            audited.len()
+        );
+        let again: Vec<u64> = (0..20_000)
+            .rev()
+            .filter(|&j| draws.audits(j, 0.05))
+            .collect();
+        assert_eq!(
+            again.into_iter().rev().collect::<Vec<_>>(),
+            audited,
+            "in any order"
+        );
+        let mut other = reopened.audit_draws("t", "h");
+        assert_ne!(
+            (0..20_000)
+                .filter(|&j| other.audits(j, 0.05))
+                .collect::<Vec<_>>(),
+            audited,
+            "another sweep, other scenes"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -15,7 +15,7 @@ const BINARIES: &[(&str, &str, &[&str])] = &[
     (
         "tactbench-service",
         "tactbench-service",
-        &["schemas", "tables", "bus", "service"],
+        &["schemas", "tables", "bus", "worker", "service"],
     ),
     (
         "tactbench-worker",

@@ -54,13 +54,33 @@ fn well_formed_version(text: &str) -> bool {
             .all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'-')
 }
 
-/// The scene a row's job id names (the consistency checks made sure there is one).
-fn scene_of(sweep: &Sweep, id: &str) -> Result<SceneSpec, Invalid> {
-    sweep
-        .job_index(id)
-        .and_then(|index| sweep.job(index))
-        .map(|job| job.scene)
-        .ok_or_else(|| Invalid(format!("job {id:?} is not a job of the sweep")))
+/// The scene of the last grid point asked for: the rows of a lease come point by point,
+/// and what is checked here (generator, placement, sides) is the point's, not the trial's.
+#[derive(Default)]
+struct PointScene {
+    point: Option<u64>,
+    scene: Option<SceneSpec>,
+    /// The start and goal the point's placement fixes, if it fixes them.
+    endpoints: Option<(Vec<u32>, Vec<u32>)>,
+}
+
+impl PointScene {
+    /// The scene of the job a row's id names (the consistency checks made sure there is
+    /// one).
+    fn of(&mut self, sweep: &Sweep, id: &str) -> Result<&SceneSpec, Invalid> {
+        let index = sweep
+            .job_index(id)
+            .ok_or_else(|| Invalid(format!("job {id:?} is not a job of the sweep")))?;
+        let point = index / u64::from(sweep.trials);
+        if self.point != Some(point) || self.scene.is_none() {
+            self.scene = sweep.job(index).map(|job| job.scene);
+            self.endpoints = self.scene.as_ref().and_then(fixed_endpoints);
+            self.point = Some(point);
+        }
+        self.scene
+            .as_ref()
+            .ok_or_else(|| Invalid(format!("job {id:?} is not a job of the sweep")))
+    }
 }
 
 /// The start and goal a generated scene's placement fixes, if it fixes them.
@@ -84,13 +104,14 @@ fn draws_nothing(generator: &Generator) -> bool {
     }
 }
 
-fn point(list: &ListArray, row: usize) -> Vec<u32> {
-    let values = list.value(row);
-    values
+/// Whether list row `row` holds exactly `want`.
+fn same_point(list: &ListArray, row: usize, want: &[u32]) -> bool {
+    let offsets = list.value_offsets();
+    let (from, to) = (offsets[row] as usize, offsets[row + 1] as usize);
+    list.values()
         .as_any()
         .downcast_ref::<UInt32Array>()
-        .map(|v| v.values().to_vec())
-        .unwrap_or_default()
+        .is_some_and(|v| v.values().get(from..to) == Some(want))
 }
 
 fn check_scenes(sweep: &Sweep, batch: &RecordBatch) -> Result<(), Invalid> {
@@ -102,22 +123,24 @@ fn check_scenes(sweep: &Sweep, batch: &RecordBatch) -> Result<(), Invalid> {
     let blocked: &UInt64Array = column(table, batch, "blocked_cubes")?;
     let shortest: &UInt64Array = column(table, batch, "shortest")?;
     let manhattan: &UInt64Array = column(table, batch, "manhattan")?;
+    let mut scenes = PointScene::default();
     for row in 0..batch.num_rows() {
         let id = ids.value(row);
         let problem = |what: &str| Invalid(format!("scenes row {row} (job {id}): {what}"));
         if !well_formed_fingerprint(fingerprints.value(row)) {
             return Err(problem("fingerprint is not 16 lowercase hex digits"));
         }
-        let scene = scene_of(sweep, id)?;
-        if let Some((want_start, want_goal)) = fixed_endpoints(&scene) {
-            if point(start, row) != want_start || point(goal, row) != want_goal {
+        let scene = scenes.of(sweep, id)?;
+        let (placement, nothing) = (scene.placement.name(), draws_nothing(&scene.generator));
+        if let Some((want_start, want_goal)) = &scenes.endpoints {
+            if !same_point(start, row, want_start) || !same_point(goal, row, want_goal) {
                 return Err(problem(&format!(
                     "start and goal are not the ones {} placement fixes ({want_start:?} and {want_goal:?})",
-                    scene.placement.name()
+                    placement
                 )));
             }
         }
-        if draws_nothing(&scene.generator) {
+        if nothing {
             let shortest = (!shortest.is_null(row)).then(|| shortest.value(row));
             if blocked.value(row) != 0 || shortest != Some(manhattan.value(row)) {
                 return Err(problem(
@@ -136,11 +159,12 @@ struct Planners(BTreeMap<String, Option<Box<dyn Planner>>>);
 impl Planners {
     /// Whether the planner of `spec` applies in `dim` (`None`: no such planner here).
     fn applies(&mut self, spec: &str, dim: u32) -> Option<bool> {
-        let planner = self
-            .0
-            .entry(spec.to_string())
-            .or_insert_with(|| planner_from_spec(spec).ok());
-        planner.as_ref().map(|p| p.applicable(dim as usize).is_ok())
+        if !self.0.contains_key(spec) {
+            self.0
+                .insert(spec.to_string(), planner_from_spec(spec).ok());
+        }
+        let planner = self.0.get(spec)?.as_ref()?;
+        Some(planner.applicable(dim as usize).is_ok())
     }
 }
 
@@ -160,6 +184,8 @@ fn check_runs(
     let fingerprints: &StringArray = column(table, batch, "fingerprint")?;
     let versions: &StringArray = column(table, batch, "tactbench_version")?;
     let limit = sweep.limits.moves;
+    // Rows repeat the same version: a version found well-formed is not parsed again.
+    let mut known_version: Option<&str> = None;
     for row in 0..batch.num_rows() {
         let (id, spec, status) = (ids.value(row), specs.value(row), statuses.value(row));
         let problem =
@@ -196,11 +222,14 @@ fn check_runs(
         if !well_formed_fingerprint(fingerprints.value(row)) {
             return Err(problem("fingerprint is not 16 lowercase hex digits".into()));
         }
-        if !well_formed_version(versions.value(row)) {
-            return Err(problem(format!(
-                "tactbench_version {:?} is not a version",
-                versions.value(row)
-            )));
+        let version = versions.value(row);
+        if known_version != Some(version) {
+            if !well_formed_version(version) {
+                return Err(problem(format!(
+                    "tactbench_version {version:?} is not a version"
+                )));
+            }
+            known_version = Some(version);
         }
     }
     Ok(())
