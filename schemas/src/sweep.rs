@@ -178,8 +178,12 @@ impl Grid {
         ]
     }
 
+    /// The number of points, saturating at `u64::MAX` (ten keys of 128 values each
+    /// overflow a u64; the job limit refuses such a grid).
     fn points(&self) -> u64 {
-        self.radix().iter().map(|&n| n as u64).product()
+        self.radix()
+            .iter()
+            .fold(1u64, |product, &n| product.saturating_mul(n as u64))
     }
 }
 
@@ -357,7 +361,9 @@ impl Sweep {
         for (i, raw_grid) in raw.grid.get_ref().iter().enumerate() {
             grids.push(parse_grid(raw_grid.get_ref(), raw_grid.span(), i, &at)?);
         }
-        let points: u64 = grids.iter().map(Grid::points).sum();
+        let points = grids
+            .iter()
+            .fold(0u64, |sum, grid| sum.saturating_add(grid.points()));
         let jobs = points.saturating_mul(u64::from(*raw.trials.get_ref()));
         if jobs > MAX_JOBS || points > u64::from(u32::MAX) {
             return Err(at(

@@ -207,3 +207,31 @@ fn oversized_payloads_are_refused_by_their_size() {
     let err = HandIn::decode(&hand_in).unwrap_err();
     assert!(err.to_string().contains("larger than the limit"), "{err}");
 }
+
+/// Ten keys of 128 values each: 2^70 points overflow a u64. The parser must refuse the
+/// sweep by its job limit, not overflow (a 7 KB sweep once crashed the coordinator).
+#[test]
+fn a_grid_whose_product_overflows_is_refused_by_the_job_limit() {
+    let list = |value: &str| vec![value; 128].join(", ");
+    let sides: Vec<String> = (4..132).map(|s| s.to_string()).collect();
+    let densities: Vec<String> = (0..128).map(|i| format!("0.{i:03}")).collect();
+    let text = format!(
+        "name = \"huge\"\nseed = 1\ntrials = 1\nplanners = [\"bfs\"]\n[[grid]]\n\
+         dim = [{}]\nside = [{}]\ngenerator = [{}]\ndensity = [{}]\nmax_side = [{}]\n\
+         max_radius = [{}]\nradius = [{}]\nboundary = [{}]\nplacement = [{}]\nmin_distance = [{}]\n",
+        list("2"),
+        sides.join(", "),
+        list("\"uniform\""),
+        densities.join(", "),
+        list("3"),
+        list("2"),
+        list("2"),
+        list("\"open\""),
+        list("\"random\""),
+        list("1"),
+    );
+    assert!(text.len() < 8_000, "{} bytes", text.len());
+    let error = Sweep::parse(&text, &|_| Ok(())).unwrap_err();
+    assert_eq!(error.field, "grid", "{error}");
+    assert!(error.to_string().contains("more than the limit"), "{error}");
+}
