@@ -148,6 +148,14 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
             "a reader reads"
         );
     }
+    let reader_login = Credentials {
+        user: Some(("rita".into(), "rita-secret".into())),
+        ..Default::default()
+    };
+    assert!(
+        !progress_reaches_a_client(&deployment, &reader_login),
+        "a reader's publication on the progress key reached a client"
+    );
     let client_as_worker = deployment.worker_with("alice", &login(&dir, "alice"), Stdio::piped());
     let (ok, text) = exit_of(client_as_worker, Duration::from_secs(30));
     assert!(
@@ -184,6 +192,48 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
         runs.iter().all(|r| r["worker"] == "w1"),
         "a forged row was stored"
     );
+}
+
+/// Whether a made-up "completed" progress, published by `publisher`, reaches a client
+/// (alice) subscribed to the sweep's progress: it must not, or `submit --wait` would
+/// believe it. The coordinator's own progress still arrives meanwhile.
+fn progress_reaches_a_client(deployment: &Deployment, publisher: &Credentials) -> bool {
+    use tactbench_bus::{session, Keys};
+    let alice = Credentials {
+        user: Some(("alice".into(), "alice-secret".into())),
+        ..Default::default()
+    };
+    runtime().block_on(async {
+        let keys = Keys::new(&deployment.prefix);
+        let open = |login: &Credentials| {
+            let config = session::client(&[deployment.endpoint()], false, 2000, login).unwrap();
+            session::open(config)
+        };
+        let (listener, liar) = (open(&alice).await.unwrap(), open(publisher).await.unwrap());
+        let progress = listener
+            .subscribe_latest(&keys.progress("e2e"), 64)
+            .await
+            .unwrap();
+        let fake = br#"{"v":4,"sweep":"e2e","state":"completed","total_jobs":520,"done_jobs":520,"leased_jobs":0,"failed_runs":0,"runs_per_second":0.0,"elapsed_seconds":0.0,"workers":["made-up"]}"#;
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let published = liar.publish(&keys.progress("e2e"), fake.to_vec()).await;
+        let mut heard_fake = false;
+        let mut heard_real = false;
+        let until = Instant::now() + Duration::from_secs(3);
+        while Instant::now() < until && !(heard_fake && heard_real) {
+            let left = until.saturating_duration_since(Instant::now());
+            match tokio::time::timeout(left, progress.next()).await {
+                Ok(Some(bytes)) if bytes == fake.to_vec() => heard_fake = true,
+                Ok(Some(_)) => heard_real = true,
+                _ => break,
+            }
+        }
+        assert!(heard_real, "the client hears the coordinator's progress");
+        let _ = published;
+        listener.close(Duration::from_secs(2)).await;
+        liar.close(Duration::from_secs(2)).await;
+        heard_fake
+    })
 }
 
 /// Whether worker `as_user`'s keys give nothing to another worker's session: no reply

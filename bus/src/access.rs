@@ -10,6 +10,9 @@
 //! - `client`: submit, cancel, status, workers, sweep texts, progress;
 //! - `reader`: status, workers, sweep texts, progress.
 //!
+//! Subscribers only receive: no user may publish on the progress or work-again keys
+//! (only the coordinator, inside the router, does).
+//!
 //! A query the router denies is answered at once with no reply (Zenoh sends the final
 //! response), never left to time out; callers tell a denial from a missing coordinator
 //! by asking for the status, which every role may (see `call::denied_or_absent`).
@@ -67,15 +70,26 @@ fn queries(id: &str, keys: Vec<String>) -> Value {
 }
 
 /// Subscribing to the publications on `key` and receiving them: progress for clients
-/// and readers, the "there is work again" hint for workers.
-fn subscription(id: &str, key: String) -> Value {
-    json!({
-        "id": id,
-        "permission": "allow",
-        "flows": ["ingress", "egress"],
-        "messages": ["declare_subscriber", "put"],
-        "key_exprs": [key],
-    })
+/// and readers, the "there is work again" hint for workers. Publications are allowed
+/// only towards the subject (`egress`): only the coordinator, inside the router,
+/// publishes there, so a reader cannot tell a `submit --wait` that a sweep completed.
+fn subscription(id: &str, key: String) -> Vec<Value> {
+    vec![
+        json!({
+            "id": format!("{id}-declare"),
+            "permission": "allow",
+            "flows": ["ingress", "egress"],
+            "messages": ["declare_subscriber"],
+            "key_exprs": [key.clone()],
+        }),
+        json!({
+            "id": format!("{id}-deliver"),
+            "permission": "allow",
+            "flows": ["egress"],
+            "messages": ["put"],
+            "key_exprs": [key],
+        }),
+    ]
 }
 
 /// The keys every role may query: status, workers, sweep texts.
@@ -102,16 +116,16 @@ pub fn policy(keys: &Keys, users: &[User]) -> Value {
     let mut rules = vec![
         queries("read", readable(keys)),
         queries("client", client_keys),
-        subscription("progress", keys.progress("**")),
-        subscription("wake", keys.jobs_available()),
     ];
+    rules.extend(subscription("progress", keys.progress("**")));
+    rules.extend(subscription("wake", keys.jobs_available()));
     let mut subjects = vec![
         json!({"id": "clients", "usernames": names(Role::Client)}),
         json!({"id": "readers", "usernames": names(Role::Reader)}),
     ];
     let mut policies = vec![
-        json!({"rules": ["client", "progress"], "subjects": ["clients"]}),
-        json!({"rules": ["read", "progress"], "subjects": ["readers"]}),
+        json!({"rules": ["client", "progress-declare", "progress-deliver"], "subjects": ["clients"]}),
+        json!({"rules": ["read", "progress-declare", "progress-deliver"], "subjects": ["readers"]}),
     ];
     for (i, name) in names(Role::Worker).into_iter().enumerate() {
         let (rule, subject) = (format!("worker-{i}"), format!("worker-{i}"));
@@ -131,7 +145,7 @@ pub fn policy(keys: &Keys, users: &[User]) -> Value {
         }));
         subjects.push(json!({"id": subject, "usernames": [name]}));
         policies
-            .push(json!({"rules": [rule.clone(), format!("{rule}-token"), "wake".to_string()], "subjects": [subject]}));
+            .push(json!({"rules": [rule.clone(), format!("{rule}-token"), "wake-declare".to_string(), "wake-deliver".to_string()], "subjects": [subject]}));
     }
     // Zenoh refuses a subject without any matching attribute: drop empty roles.
     let empty: Vec<String> = subjects

@@ -65,6 +65,15 @@ impl Peer {
         Ok(Latest(subscriber))
     }
 
+    /// Publishes `payload` on `key` (what the router's access control lets this session
+    /// publish: nothing, for any user but the coordinator's own session).
+    pub async fn publish(&self, key: &str, payload: Vec<u8>) -> Result<(), BusError> {
+        self.session
+            .put(key.to_string(), payload)
+            .await
+            .map_err(BusError::zenoh(format!("cannot publish on {key}")))
+    }
+
     /// Declares a liveliness token on `key` while the returned value is held.
     pub async fn announce(&self, key: &str) -> Result<Presence, BusError> {
         let token = self
