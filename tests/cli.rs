@@ -512,3 +512,23 @@ fn a_command_that_finds_no_coordinator_exits_with_the_unreachable_status() {
     let help = stdout(&tactbench(&["--help"]));
     assert!(help.contains("Exit status:") && help.contains("4  no coordinator answers"));
 }
+
+/// `RUST_LOG=debug` shows Zenoh's debug lines but never the password of the login (Zenoh
+/// prints its session configuration, password included, at debug).
+#[test]
+fn debug_logs_never_show_the_password() {
+    let nowhere = format!("tcp/127.0.0.1:{}", tactbench_testkit::free_port());
+    let output = std::process::Command::new(tactbench_testkit::binary("tactbench"))
+        .args(["status", "--user", "alice", "--connect", &nowhere])
+        .env("TACTBENCH_PASSWORD", "S3cretPW-xyz")
+        .env("RUST_LOG", "debug")
+        .output()
+        .unwrap();
+    let err = stderr(&output);
+    assert_eq!(output.status.code(), Some(4), "{err}");
+    assert!(
+        err.contains("DEBUG zenoh"),
+        "debug lines of Zenoh are shown: {err}"
+    );
+    assert!(!err.contains("S3cretPW-xyz"), "the password is in the log");
+}

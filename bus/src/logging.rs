@@ -4,6 +4,9 @@
 //! It lives in this crate because Zenoh logs through `tracing` too: one subscriber
 //! decides what of both is shown (by default Zenoh's warnings and errors only).
 //!
+//! Zenoh's `zenoh::api::session` target never logs below `info`: at `debug` it prints the
+//! session's configuration, passwords included.
+//!
 //! Levels: `info` for what an operator follows (sweeps submitted, completed, cancelled;
 //! workers joined and lost, with the jobs handed to others; refused messages), `debug`
 //! for leases and flushes.
@@ -36,10 +39,15 @@ fn default_filter(level: &str) -> String {
     filter
 }
 
+/// Zenoh's session prints its whole configuration at `debug`, the user's password
+/// included: that target is held at `info` whatever `RUST_LOG` says.
+const NEVER_BELOW_INFO: &str = "zenoh::api::session=info";
+
 /// Installs the subscriber (once per process; later calls do nothing).
 pub fn init(format: LogFormat, level: &str) {
     let filter =
         EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default_filter(level)));
+    let filter = filter.add_directive(NEVER_BELOW_INFO.parse().expect("a valid directive"));
     use std::io::IsTerminal;
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
