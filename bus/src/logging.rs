@@ -40,21 +40,43 @@ fn default_filter(level: &str) -> String {
 }
 
 /// Zenoh's session prints its whole configuration at `debug`, the user's password
-/// included: that target is held at `info` whatever `RUST_LOG` says.
-const NEVER_BELOW_INFO: &str = "zenoh::api::session=info";
+/// included: events of this target below `info` are never written, whatever `RUST_LOG`
+/// says (it may still lower the target further).
+const CONFIG_PRINTING_TARGET: &str = "zenoh::api::session";
+
+/// Whether an event may be written at all (see [`CONFIG_PRINTING_TARGET`]).
+fn never_secret(metadata: &tracing::Metadata<'_>) -> bool {
+    !(metadata.target().starts_with(CONFIG_PRINTING_TARGET)
+        && *metadata.level() > tracing::Level::INFO)
+}
 
 /// Installs the subscriber (once per process; later calls do nothing).
 pub fn init(format: LogFormat, level: &str) {
+    use std::io::IsTerminal;
+    use tracing_subscriber::filter::filter_fn;
+    use tracing_subscriber::prelude::*;
     let filter =
         EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default_filter(level)));
-    let filter = filter.add_directive(NEVER_BELOW_INFO.parse().expect("a valid directive"));
-    use std::io::IsTerminal;
-    let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let layer = tracing_subscriber::fmt::layer()
         .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr);
+    let registry = tracing_subscriber::registry();
     let _ = match format {
-        LogFormat::Text => builder.try_init(),
-        LogFormat::Json => builder.json().flatten_event(true).try_init(),
+        LogFormat::Text => registry
+            .with(
+                layer
+                    .with_filter(filter)
+                    .with_filter(filter_fn(never_secret)),
+            )
+            .try_init(),
+        LogFormat::Json => registry
+            .with(
+                layer
+                    .json()
+                    .flatten_event(true)
+                    .with_filter(filter)
+                    .with_filter(filter_fn(never_secret)),
+            )
+            .try_init(),
     };
 }
