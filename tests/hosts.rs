@@ -224,20 +224,5 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
     });
     drop(coordinator);
 
-    let local = dir.join("local");
-    let run = tactbench(&["run", SWEEP, "--results", local.to_str().unwrap()]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    for table in ["runs", "scenes"] {
-        let across = comparable(read_table(&results, table, "hosts"));
-        let here = comparable(read_table(&local, table, "hosts"));
-        assert_eq!(across.len(), here.len(), "{table}");
-        assert!(
-            across == here,
-            "{table}: the rows across namespaces differ from tactbench run"
-        );
-    }
+    assert_equals_tactbench_run(&results, SWEEP, "hosts", &dir.join("local"));
 }

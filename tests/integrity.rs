@@ -62,22 +62,7 @@ fn a_dishonest_worker_is_caught_and_the_study_equals_tactbench_run_row_for_row()
     assert_eq!(status["disputed_jobs"], 0, "{status}");
     assert_exact(&deployment.results, "e2e");
 
-    let local = dir.join("local");
-    let run = tactbench(&["run", E2E_VERIFY, "--results", local.to_str().unwrap()]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    for table in ["runs", "scenes"] {
-        let distributed = comparable(read_table(&deployment.results, table, "e2e"));
-        let embedded = comparable(read_table(&local, table, "e2e"));
-        assert_eq!(distributed.len(), embedded.len(), "{table}");
-        assert!(
-            distributed == embedded,
-            "{table}: the stored rows are not those of tactbench run"
-        );
-    }
+    assert_equals_tactbench_run(&deployment.results, E2E_VERIFY, "e2e", &dir.join("local"));
     let runs = read_table(&deployment.results, "runs", "e2e");
     assert!(
         runs.iter().all(|r| r["worker"] != "forger"),

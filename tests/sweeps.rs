@@ -40,22 +40,7 @@ fn three_workers_complete_a_sweep_exactly_and_match_tactbench_run() {
     assert_eq!(manifest["done_jobs"], JOBS as u64);
     assert_eq!(manifest["runs_rows"], (JOBS * PLANNERS) as u64);
 
-    let local = dir.join("local");
-    let run = tactbench(&["run", E2E, "--results", local.to_str().unwrap()]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    for table in ["runs", "scenes"] {
-        let distributed = comparable(read_table(&deployment.results, table, "e2e"));
-        let embedded = comparable(read_table(&local, table, "e2e"));
-        assert_eq!(distributed.len(), embedded.len(), "{table}");
-        assert!(
-            distributed == embedded,
-            "{table}: the distributed and embedded rows differ"
-        );
-    }
+    let run = assert_equals_tactbench_run(&deployment.results, E2E, "e2e", &dir.join("local"));
     let summary = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(
         summary.contains("makepath:backtrack=tree") && summary.contains("within bound%"),

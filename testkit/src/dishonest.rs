@@ -94,15 +94,12 @@ pub fn dishonest_worker(
     limit: Duration,
 ) -> Dishonesty {
     use tactbench_bus::call::CallError;
-    use tactbench_bus::{session, Keys};
     use tactbench_schemas::messages::{decode, ResultAck, WorkReply};
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
     let started = Instant::now();
     runtime().block_on(async {
-        let config = session::client(&[deployment.endpoint()], true, 2000, credentials).unwrap();
-        let peer = session::open(config).await.unwrap();
-        let keys = Keys::new(&deployment.prefix);
-        let _token = peer.announce(&keys.worker_token(worker)).await.unwrap();
+        let (peer, keys, _token) =
+            crate::forge::worker_session(deployment, worker, credentials).await;
         let timeout = Duration::from_secs(30);
         let (_, sweep) = crate::forge::e2e_sweep(&peer, &keys).await;
         let planners = sweep_planners(&sweep);

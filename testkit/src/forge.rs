@@ -19,6 +19,25 @@ pub(crate) fn work_request(worker: &str) -> Vec<u8> {
     })
 }
 
+/// A session of test worker `worker` (logged in with `credentials`, waiting for the
+/// router), its keys, and its liveliness token.
+pub(crate) async fn worker_session(
+    deployment: &Deployment,
+    worker: &str,
+    credentials: &tactbench_bus::session::Credentials,
+) -> (
+    tactbench_bus::Peer,
+    tactbench_bus::Keys,
+    tactbench_bus::session::Presence,
+) {
+    use tactbench_bus::{session, Keys};
+    let config = session::client(&[deployment.endpoint()], true, 2000, credentials).unwrap();
+    let peer = session::open(config).await.unwrap();
+    let keys = Keys::new(&deployment.prefix);
+    let token = peer.announce(&keys.worker_token(worker)).await.unwrap();
+    (peer, keys, token)
+}
+
 /// The text of sweep `e2e` as the coordinator serves it, and the sweep parsed.
 pub(crate) async fn e2e_sweep(
     peer: &tactbench_bus::Peer,
@@ -155,15 +174,11 @@ pub fn corrupting_worker(
     every: u64,
     limit: Duration,
 ) -> BTreeSet<String> {
-    use tactbench_bus::{session, Keys};
     use tactbench_schemas::messages::{decode, ResultAck, WorkReply};
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression, JobOutput};
     let started = Instant::now();
     runtime().block_on(async {
-        let config = session::client(&[deployment.endpoint()], true, 2000, credentials).unwrap();
-        let peer = session::open(config).await.unwrap();
-        let keys = Keys::new(&deployment.prefix);
-        let _token = peer.announce(&keys.worker_token(worker)).await.unwrap();
+        let (peer, keys, _token) = worker_session(deployment, worker, credentials).await;
         let timeout = Duration::from_secs(30);
         let (_, sweep) = e2e_sweep(&peer, &keys).await;
         let planners = sweep_planners(&sweep);

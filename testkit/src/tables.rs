@@ -151,3 +151,35 @@ pub fn assert_exact(results: &Path, sweep: &str) {
         }
     }
 }
+
+/// Runs `tactbench run SWEEP_FILE` into `local` and checks that both tables of sweep
+/// `name` under `results` hold exactly its rows (timing, worker and host aside); returns
+/// the run's output.
+pub fn assert_equals_tactbench_run(
+    results: &Path,
+    sweep_file: &str,
+    name: &str,
+    local: &Path,
+) -> std::process::Output {
+    let run = crate::process::tactbench(&[
+        "run",
+        sweep_file,
+        "--results",
+        local.to_str().expect("a UTF-8 path"),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    for table in ["runs", "scenes"] {
+        let stored = comparable(read_table(results, table, name));
+        let local_rows = comparable(read_table(local, table, name));
+        assert_eq!(stored.len(), local_rows.len(), "{table}");
+        assert!(
+            stored == local_rows,
+            "{table}: the stored rows are not those of tactbench run"
+        );
+    }
+    run
+}
