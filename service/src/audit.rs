@@ -7,8 +7,11 @@
 //! Which jobs is a keyed draw under the coordinator's secret ([`Secret::audit_draws`]), each
 //! job with probability `share`, as long as the audits stay within their CPU budget (a
 //! share of one core, measured since the coordinator started, plus a small allowance);
-//! over budget, sampled scenes are skipped and counted. A worker that fabricates `k`
-//! scenes within budget escapes with probability `(1 − share)^k`.
+//! over budget, sampled scenes are skipped and counted. Audits run on the coordinator's
+//! loop, so one audit may hold it at most [`MAX_PAUSE`]: a scene whose rebuild is
+//! expected to take longer (its cells times the slowest rebuild per cell seen) is skipped
+//! and counted too. A worker that fabricates `k` scenes within budget escapes with
+//! probability `(1 − share)^k`.
 //!
 //! Map scenes are not audited (their file is on the worker's machine).
 
@@ -26,6 +29,14 @@ use tactbench_worker::run::{run_spec, JobKey};
 /// Audit time allowed beyond the budget's share, so the first audits run at once.
 const ALLOWANCE: Duration = Duration::from_millis(50);
 
+/// The longest one audit may hold the coordinator's loop (renewals and hand-ins wait
+/// meanwhile): a scene whose rebuild is expected to take longer is not audited.
+const MAX_PAUSE: Duration = Duration::from_millis(20);
+
+/// The rebuild time per cell assumed before any audit was timed (generation, BFS and
+/// surfaces of a 2-D maze are about this on the test machines).
+const FIRST_NS_PER_CELL: f64 = 60.0;
+
 /// How the coordinator samples and what it has spent.
 pub struct Auditor {
     share: f64,
@@ -38,6 +49,8 @@ pub struct Auditor {
     pub skipped: u64,
     /// The draws of each sweep seen, by sweep name and text hash.
     draws: BTreeMap<(String, String), AuditDraws>,
+    /// The slowest rebuild seen, per cell (what a scene's audit is expected to cost).
+    ns_per_cell: f64,
 }
 
 /// A scene row that is not the scene its job builds.
@@ -69,6 +82,7 @@ impl Auditor {
             audited: 0,
             skipped: 0,
             draws: BTreeMap::new(),
+            ns_per_cell: FIRST_NS_PER_CELL,
         }
     }
 
@@ -77,8 +91,12 @@ impl Auditor {
         self.spent
     }
 
-    fn within_budget(&self) -> bool {
-        self.spent < self.started.elapsed().mul_f64(self.budget) + ALLOWANCE
+    /// Whether a rebuild of a scene of `cells` cells fits: expected to take at most
+    /// [`MAX_PAUSE`] and what is left of the budget.
+    fn affordable(&self, cells: u64) -> bool {
+        let expected = Duration::from_nanos((cells as f64 * self.ns_per_cell) as u64);
+        let allowed = self.started.elapsed().mul_f64(self.budget) + ALLOWANCE;
+        expected <= MAX_PAUSE && self.spent + expected <= allowed
     }
 
     /// Audits the sampled scenes rows of a checked hand-in of sweep `sweep` (text hash
@@ -115,6 +133,12 @@ impl Auditor {
         let Some(ids) = string_column(batch, "job_id") else {
             return Ok(());
         };
+        let Some(cells) = batch
+            .column_by_name("cells")
+            .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
+        else {
+            return Ok(());
+        };
         for row in 0..batch.num_rows() {
             let id = ids.value(row);
             let Some(index) = sweep.job_index(id) else {
@@ -123,13 +147,16 @@ impl Auditor {
             if !draws.audits(index, self.share) {
                 continue;
             }
-            if !self.within_budget() {
+            let size = cells.value(row).max(1);
+            if !self.affordable(size) {
                 self.skipped += 1;
                 continue;
             }
             let started = Instant::now();
             let verdict = audit_row(sweep, index, batch, row);
-            self.spent += started.elapsed();
+            let took = started.elapsed();
+            self.spent += took;
+            self.ns_per_cell = self.ns_per_cell.max(took.as_nanos() as f64 / size as f64);
             self.audited += u64::from(verdict.is_some());
             if let Some(Some(field)) = verdict {
                 return Err(Fabricated {

@@ -763,15 +763,26 @@ impl Coordinator {
             record_job_time(active, header.busy_ns, lease.jobs());
             // A failed job is a claim too: where several workers serve, another one must
             // fail it as well before it is stored as failed.
-            let failed_here = failed_offsets(header);
+            let failed_here = failed_in_lease(header);
             let secret = &self.secret;
             let confirm_failures = self.settings.verify;
+            // One keyed draw per verified block, not per job.
+            let mut block: Option<(u64, bool)> = None;
+            let mut block_verified = |j: u64| {
+                let b = j / active.sweep.verify_block();
+                match block {
+                    Some((known, verdict)) if known == b => verdict,
+                    _ => {
+                        let verdict = active.is_verified(j, secret);
+                        block = Some((b, verdict));
+                        verdict
+                    }
+                }
+            };
             let verified: Vec<bool> = (lease.start..lease.end)
                 .zip(&open)
-                .map(|(j, &o)| {
-                    o && (active.is_verified(j, secret)
-                        || (confirm_failures && failed_here.contains(&j)))
-                })
+                .zip(&failed_here)
+                .map(|((j, &o), &failed)| o && (block_verified(j) || (confirm_failures && failed)))
                 .collect();
             let to_buffer: Vec<bool> = open.iter().zip(&verified).map(|(&o, &v)| o && !v).collect();
             let (rows, held) = if fresh == lease.jobs() && !verified.contains(&true) {
@@ -1236,9 +1247,19 @@ fn quarantine(active: &mut Active, worker: &str, reason: &str) {
     }
 }
 
-/// The jobs a hand-in reports failed as a whole.
-fn failed_offsets(header: &tactbench_schemas::messages::HandInHeader) -> Vec<u64> {
-    header.failed.iter().map(|f| f.job).collect()
+/// Which jobs of its lease a hand-in reports failed as a whole, by offset (the checks
+/// made sure each lies in the lease).
+fn failed_in_lease(header: &tactbench_schemas::messages::HandInHeader) -> Vec<bool> {
+    let lease = &header.lease;
+    let mut failed = vec![false; lease.jobs() as usize];
+    for f in &header.failed {
+        if let Some(slot) =
+            (f.job.checked_sub(lease.start)).and_then(|o| failed.get_mut(o as usize))
+        {
+            *slot = true;
+        }
+    }
+    failed
 }
 
 /// Refuses a hand-in that reports a job failed whose scene cannot fail to build (see
