@@ -100,7 +100,9 @@ fn main() -> ExitCode {
             if completed {
                 Ok(())
             } else {
-                Err(anyhow::anyhow!("the sweep did not complete"))
+                Err(anyhow::anyhow!(
+                    "the sweep did not complete with every job stored (failed or disputed jobs are listed above)"
+                ))
             }
         }),
         Command::Submit(args) => sweeps::submit(&args),

@@ -58,13 +58,6 @@ pub struct Flushed {
     pub(crate) errors: Vec<(String, StoreError)>,
 }
 
-impl Flushed {
-    /// Whether some sweep's write failed.
-    pub fn failed(&self) -> bool {
-        !self.errors.is_empty()
-    }
-}
-
 impl FlushJob {
     /// Writes and commits each sweep's part on its own; see the module docs.
     pub fn run(self) -> Flushed {
