@@ -5,10 +5,10 @@
 //! - `worker` NAME: pull jobs on `P/jobs/next/NAME` (and renew them on
 //!   `P/jobs/renew/NAME`), hand in on `P/results/submit/NAME`,
 //!   hold the token `P/alive/workers/NAME`, hear `P/jobs/available`, and read sweep
-//!   texts and status. The name in the keys is the user name, so a worker cannot pull
+//!   texts, their maps (`P/maps`) and status. The name in the keys is the user name, so a worker cannot pull
 //!   or hand in as another;
-//! - `client`: submit, cancel, status, workers, sweep texts, progress;
-//! - `reader`: status, workers, sweep texts, progress.
+//! - `client`: submit, cancel, status, workers, sweep texts and maps, progress;
+//! - `reader`: status, workers, sweep texts and maps, progress.
 //!
 //! Subscribers only receive: no user may publish on the progress or work-again keys
 //! (only the coordinator, inside the router, does).
@@ -92,12 +92,13 @@ fn subscription(id: &str, key: String) -> Vec<Value> {
     ]
 }
 
-/// The keys every role may query: status, workers, sweep texts.
+/// The keys every role may query: status, workers, sweep texts and their maps.
 fn readable(keys: &Keys) -> Vec<String> {
     vec![
         keys.sweeps_status(),
         keys.workers_list(),
         keys.sweeps_text(),
+        keys.maps(),
     ]
 }
 

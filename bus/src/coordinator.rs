@@ -16,9 +16,10 @@ use crate::session::Peer;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    decode, encode, CancelRequest, DecodeError, ErrorCode, ErrorReply, HandIn, RenewReply,
+    decode, decode_within, encode, CancelRequest, DecodeError, ErrorCode, ErrorReply, HandIn, RenewReply,
     RenewRequest, ResultAck, StatusReply, SubmitRequest, SweepState, SweepStatus, SweepText,
     SweepTextRequest, WorkReply, WorkRequest, WorkersReply, PROTOCOL_VERSION,
+    MapRequest, MapText, MAX_SUBMIT_BYTES,
 };
 use tokio::sync::watch;
 use zenoh::query::Query;
@@ -40,6 +41,8 @@ pub trait Coordinate: Send {
     /// Extends the leases a worker says it still holds.
     fn renew(&mut self, ask: RenewRequest) -> RenewReply;
     fn sweep_text(&self, ask: SweepTextRequest) -> Result<SweepText, ErrorReply>;
+    /// The text of a map a sweep names, by SHA-256.
+    fn map_text(&self, ask: MapRequest) -> Result<MapText, ErrorReply>;
     fn hand_in(&mut self, results: HandIn) -> Result<HandInOutcome, ErrorReply>;
     fn submit(&mut self, ask: SubmitRequest) -> Result<SweepStatus, ErrorReply>;
     fn cancel(&mut self, ask: CancelRequest) -> Result<SweepStatus, ErrorReply>;
@@ -157,6 +160,7 @@ pub async fn serve<C: Coordinate>(
     let results = queryable(keys.results_submit_any()).await?;
     let renewals = queryable(keys.jobs_renew_any()).await?;
     let texts = queryable(keys.sweeps_text()).await?;
+    let maps = queryable(keys.maps()).await?;
     let submit = queryable(keys.sweeps_submit()).await?;
     let status = queryable(keys.sweeps_status()).await?;
     let cancel = queryable(keys.sweeps_cancel()).await?;
@@ -214,8 +218,15 @@ pub async fn serve<C: Coordinate>(
                     .map(|text| encode(&text));
                 answer(query, reply).await;
             }
+            Ok(query) = maps.recv_async() => {
+                let reply = decode_query::<MapRequest>(&query)
+                    .and_then(|ask| state.map_text(ask))
+                    .map(|text| encode(&text));
+                answer(query, reply).await;
+            }
             Ok(query) = submit.recv_async() => {
-                let reply = decode_query::<SubmitRequest>(&query)
+                let reply = decode_within::<SubmitRequest>(&payload(&query), MAX_SUBMIT_BYTES)
+                    .map_err(|e| refused(&query, e))
                     .and_then(|ask| state.submit(ask))
                     .map(|s| status_reply(vec![s]));
                 answer(query, reply).await;

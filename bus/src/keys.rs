@@ -68,6 +68,13 @@ impl Keys {
         self.key("sweeps/text")
     }
 
+    /// Queryable (coordinator): the text of a map, by SHA-256 (a [`MapRequest`]).
+    ///
+    /// [`MapRequest`]: tactbench_schemas::messages::MapRequest
+    pub fn maps(&self) -> String {
+        self.key("maps")
+    }
+
     pub fn sweeps_status(&self) -> String {
         self.key("sweeps/status")
     }

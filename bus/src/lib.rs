@@ -19,6 +19,7 @@ pub mod coordinator;
 pub mod error;
 pub mod keys;
 pub mod logging;
+pub mod map_fetch;
 pub mod session;
 pub mod worker;
 

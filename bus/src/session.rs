@@ -3,6 +3,7 @@
 //! session: what the other crates hold, so that none of them names zenoh.
 
 use crate::call::CallError;
+use tactbench_schemas::messages::MAX_HAND_IN_BYTES;
 use crate::error::BusError;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -102,11 +103,30 @@ impl Peer {
     }
 }
 
+/// The largest message Zenoh takes from a link: the largest hand-in the protocol allows
+/// and a little (Zenoh's own default is 1 GiB; larger messages are dropped unread).
+pub const MAX_LINK_MESSAGE_BYTES: usize = MAX_HAND_IN_BYTES + (1 << 20);
+
 fn base(mode: &str) -> Result<Config, BusError> {
     let mut config = Config::default();
     set(&mut config, "mode", &format!("{mode:?}"))?;
     set(&mut config, "scouting/multicast/enabled", "false")?;
     set(&mut config, "scouting/delay", "0")?;
+    set(
+        &mut config,
+        "transport/link/rx/max_message_size",
+        &MAX_LINK_MESSAGE_BYTES.to_string(),
+    )?;
+    Ok(config)
+}
+
+/// A session that neither listens nor connects: `tactbench run` keeps its coordinator,
+/// worker and client on it, in one process, so no other process can reach them.
+pub fn in_process() -> Result<Config, BusError> {
+    let mut config = base("peer")?;
+    set(&mut config, "listen/endpoints", "[]")?;
+    set(&mut config, "connect/endpoints", "[]")?;
+    set(&mut config, "scouting/gossip/enabled", "false")?;
     Ok(config)
 }
 

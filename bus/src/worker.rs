@@ -103,6 +103,8 @@ pub struct WorkerOptions {
     pub threads: u32,
     /// How long to keep trying to hand in results after `stop` before giving up.
     pub drain_timeout: Duration,
+    /// Where fetched maps are cached by hash (`None`: in memory only).
+    pub map_cache: Option<std::path::PathBuf>,
 }
 
 /// What a worker did.
@@ -391,6 +393,15 @@ async fn sweep_of(
         }
         Sweep::parse(&text.toml, &|_| Ok(())).map_err(|e| e.to_string())
     });
+    let checked = match checked {
+        Ok(mut sweep) => {
+            let cache = options.map_cache.as_deref();
+            crate::map_fetch::attach_maps(session, keys, &mut sweep, cache)
+                .await
+                .map(|()| sweep)
+        }
+        Err(e) => Err(e),
+    };
     match checked {
         Ok(sweep) => {
             let sweep = Arc::new(sweep);

@@ -218,6 +218,7 @@ fn main() -> anyhow::Result<()> {
         let submit = encode(&SubmitRequest {
             v: PROTOCOL_VERSION,
             toml: text.clone(),
+            maps: Vec::new(),
         });
         let started = Instant::now();
         loop {

@@ -128,7 +128,11 @@ impl SceneArgs {
             );
         }
         let generator = match &self.map {
-            Some(path) => Generator::Map { path: path.clone() },
+            Some(path) => Generator::Map {
+                path: path.clone(),
+                sha256: None,
+                content: Some(tactbench_worker::maps::read_file(path)?.into()),
+            },
             None => self.generator(&sides)?,
         };
         let boundary = Boundary::parse(&self.boundary).map_err(anyhow::Error::msg)?;
@@ -158,7 +162,7 @@ impl SceneArgs {
             max_side: self.max_side,
             max_radius: self.max_radius,
             radius: self.radius,
-            map: None,
+            ..GeneratorParams::default()
         };
         Generator::from_name(&self.generator, &params, sides).ok_or_else(|| {
             let known: Vec<&str> = GENERATOR_NAMES

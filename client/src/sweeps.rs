@@ -1,11 +1,13 @@
 //! Sweep commands: `submit`, `watch`, `status`, `cancel`, `workers` talk to a coordinator
 //! over Zenoh; `run` embeds a coordinator and a worker in this process, still over a
-//! loopback Zenoh session, so the local path and the distributed path are the same code.
+//! Zenoh session (one that listens nowhere), so the local path and the distributed path
+//! are the same code.
 
 use crate::exit::Failure;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -14,10 +16,12 @@ use tactbench_bus::call::CallError;
 use tactbench_bus::worker::{serve as serve_worker, Stop, WorkerOptions};
 use tactbench_bus::{session, BusError, Keys, Kind, Peer};
 use tactbench_schemas::messages::{
-    decode, encode, CancelRequest, StatusReply, SubmitRequest, SweepState, SweepStatus,
+    decode, encode, CancelRequest, MapText, StatusReply, SubmitRequest, SweepState, SweepStatus,
     Verification, WorkersReply, PROTOCOL_VERSION,
 };
+use tactbench_schemas::map_content::{map_sha256, with_map_table};
 use tactbench_schemas::sweep::Sweep;
+use tactbench_worker::maps::read_file;
 use tactbench_service::coordinator::{Coordinator, Settings};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
 use tactbench_worker::planners::check_spec;
@@ -111,6 +115,47 @@ pub fn load_sweep(path: &PathBuf) -> Result<(String, Sweep)> {
     Ok((text, sweep))
 }
 
+/// A sweep ready to submit: its text with the `[map_sha256]` table added (when it uses
+/// maps), the parsed sweep, and the content of each map.
+pub struct Prepared {
+    pub text: String,
+    pub sweep: Sweep,
+    pub maps: Vec<MapText>,
+}
+
+/// Reads a sweep file and the map files it names (relative to the sweep file's folder),
+/// checks each map, and adds their hashes to the text, so that maps travel with the sweep
+/// by content (workers never open a path named in a sweep).
+pub fn prepare_sweep(path: &PathBuf) -> Result<Prepared> {
+    let (text, sweep) = load_sweep(path)?;
+    let names = sweep.map_names();
+    if names.is_empty() {
+        return Ok(Prepared { text, sweep, maps: Vec::new() });
+    }
+    if !sweep.map_hashes().is_empty() {
+        bail!(
+            "{}: has a [map_sha256] table: leave it out, the client adds it from the map files",
+            path.display()
+        );
+    }
+    let folder = path.parent().unwrap_or(std::path::Path::new("."));
+    let (mut hashes, mut maps) = (BTreeMap::new(), Vec::new());
+    for name in names {
+        let file = folder.join(&name);
+        let content = read_file(&file.to_string_lossy())
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let sha256 = map_sha256(&content);
+        hashes.insert(name, sha256.clone());
+        maps.push(MapText { v: PROTOCOL_VERSION, sha256, text: content });
+    }
+    let text = with_map_table(&text, &hashes);
+    let mut sweep = Sweep::parse(&text, &check_spec).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    for map in &maps {
+        sweep.attach_map(map.text.as_str().into());
+    }
+    Ok(Prepared { text, sweep, maps })
+}
+
 async fn connect(connection: &Connection) -> Result<Peer> {
     let credentials = connection.login.credentials()?;
     let config = session::client(
@@ -168,10 +213,11 @@ async fn status_of(session: &Peer, keys: &Keys, sweep: Option<&str>) -> Result<V
     Ok(reply.sweeps)
 }
 
-async fn submit_text(session: &Peer, keys: &Keys, toml: &str) -> Result<SweepStatus> {
+async fn submit_text(session: &Peer, keys: &Keys, sweep: &Prepared) -> Result<SweepStatus> {
     let request = SubmitRequest {
         v: PROTOCOL_VERSION,
-        toml: toml.to_string(),
+        toml: sweep.text.clone(),
+        maps: sweep.maps.clone(),
     };
     let reply: StatusReply =
         decode(&call(session, keys, &keys.sweeps_submit(), encode(&request)).await?)?;
@@ -184,11 +230,12 @@ async fn submit_text(session: &Peer, keys: &Keys, toml: &str) -> Result<SweepSta
 
 /// `tactbench submit`.
 pub fn submit(args: &SubmitArgs) -> Result<()> {
-    let (text, sweep) = load_sweep(&args.file)?;
+    let prepared = prepare_sweep(&args.file)?;
+    let sweep = &prepared.sweep;
     let keys = Keys::new(&args.connection.prefix);
     runtime()?.block_on(async {
         let session = connect(&args.connection).await?;
-        let status = submit_text(&session, &keys, &text).await?;
+        let status = submit_text(&session, &keys, &prepared).await?;
         eprintln!(
             "submitted {} ({} jobs, {} done)",
             status.sweep, status.total_jobs, status.done_jobs
@@ -531,21 +578,16 @@ async fn wait_for_coordinator(session: &Peer, keys: &Keys) -> Result<()> {
     Ok(())
 }
 
-fn free_loopback_port() -> Result<u16> {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
-    Ok(listener.local_addr()?.port())
-}
-
-/// `tactbench run`: coordinator and worker in this process on one Zenoh session (the
-/// worker's requests reach the coordinator's queryables without leaving the process;
-/// on the tiny sweep that is 0.2 CPU-seconds less than a second session over TCP).
+/// `tactbench run`: coordinator and worker in this process on one Zenoh session that
+/// neither listens nor connects (no other process, of this user or another, can reach
+/// it; the worker's requests reach the coordinator's queryables inside the process).
 pub fn run(args: &RunArgs) -> Result<bool> {
-    let (text, sweep) = load_sweep(&args.file)?;
+    let prepared = prepare_sweep(&args.file)?;
+    let sweep = &prepared.sweep;
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
-    let endpoint = vec![format!("tcp/127.0.0.1:{}", free_loopback_port()?)];
     let keys = Keys::new("tactbench");
     if sweep.verify > 0.0 {
         eprintln!(
@@ -560,7 +602,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             ..Settings::new(args.results.clone())
         };
         let coordinator = Coordinator::open(settings)?;
-        let router = session::open(session::router(&endpoint, &Default::default())?).await?;
+        let router = session::open(session::in_process()?).await?;
         let (stop_server, server_stopped) = tokio::sync::watch::channel(false);
         let server = tokio::spawn(tactbench_service::server::serve(
             router.clone(),
@@ -577,6 +619,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             host: host.clone(),
             threads: threads as u32,
             drain_timeout: Duration::from_secs(30),
+            map_cache: None,
         };
         let packing = Packing {
             worker: name,
@@ -591,7 +634,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
                 async move { serve_worker(&session, &keys, &options, executor, stop).await },
             )
         };
-        let submitted = submit_text(&client, &keys, &text).await?;
+        let submitted = submit_text(&client, &keys, &prepared).await?;
         eprintln!(
             "running {} ({} jobs, {} already done) with {threads} threads; results in {}",
             submitted.sweep,

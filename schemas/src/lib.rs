@@ -9,6 +9,7 @@
 //! - [`record`]: the rows of the runs and scenes tables (DESIGN §9), with the exact
 //!   column names as field names.
 
+pub mod map_content;
 pub mod messages;
 pub mod planner_spec;
 pub mod record;

@@ -108,9 +108,28 @@ fn within(payload: &[u8], limit: usize, what: &str) -> Result<(), DecodeError> {
     Ok(())
 }
 
+/// The largest submit request and map reply: a sweep text with its maps, each at most
+/// [`crate::map_content::MAX_MAP_BYTES`] (JSON escapes at most double a map's size: its
+/// text is printable ASCII and line ends).
+pub const MAX_SUBMIT_BYTES: usize = 64 << 20;
+
 /// Checks the `v` field of a raw message before it is decoded as a whole.
 pub fn check_version(payload: &[u8]) -> Result<(), DecodeError> {
-    within(payload, MAX_MESSAGE_BYTES, "message")?;
+    check_version_within(payload, MAX_MESSAGE_BYTES)
+}
+
+/// Decodes a message of up to `limit` bytes (submit requests and maps, which may be
+/// larger than other messages) after checking its version.
+pub fn decode_within<T: for<'de> Deserialize<'de>>(
+    payload: &[u8],
+    limit: usize,
+) -> Result<T, DecodeError> {
+    check_version_within(payload, limit)?;
+    serde_json::from_slice(payload).map_err(|e| DecodeError::Malformed(e.to_string()))
+}
+
+fn check_version_within(payload: &[u8], limit: usize) -> Result<(), DecodeError> {
+    within(payload, limit, "message")?;
     #[derive(Deserialize)]
     struct Versioned {
         v: u32,
@@ -357,6 +376,26 @@ pub struct ResultAck {
 pub struct SubmitRequest {
     pub v: u32,
     pub toml: String,
+    /// The content of each map the sweep's `[map_sha256]` table names (maps the
+    /// coordinator already keeps may be left out).
+    #[serde(default)]
+    pub maps: Vec<MapText>,
+}
+
+/// Worker → coordinator (`<prefix>/maps`): the map with this SHA-256.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct MapRequest {
+    pub v: u32,
+    pub sha256: String,
+}
+
+/// A map's text and its SHA-256: in a submit request, and the coordinator's reply to a
+/// [`MapRequest`]. Whoever receives one checks the hash.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct MapText {
+    pub v: u32,
+    pub sha256: String,
+    pub text: String,
 }
 
 /// Client → coordinator (`<prefix>/sweeps/cancel`).

@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
+use std::sync::Arc;
 
 /// Smallest and largest supported dimension (1 is allowed for tests and toy runs).
 pub const MIN_DIM: u32 = 1;
@@ -89,8 +90,16 @@ pub enum Generator {
     /// The goal sealed in a closed hollow box of inner radius `radius` (unreachable).
     /// The radius shrinks so the shell fits in the box and leaves the start outside.
     Shell { radius: u32 },
-    /// A MovingAI `.map` (2-D) or `.3dmap` (3-D) file; only blocked cells are read.
-    Map { path: String },
+    /// A MovingAI `.map` (2-D) or `.3dmap` (3-D) map; only blocked cells are read.
+    /// `path` names it (a label); the scene is built from `content` only, whose SHA-256
+    /// is `sha256` when the map came with a sweep (see [`crate::map_content`]).
+    Map {
+        path: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sha256: Option<String>,
+        #[serde(skip)]
+        content: Option<Arc<str>>,
+    },
 }
 
 impl Generator {
@@ -139,7 +148,7 @@ impl Generator {
             Generator::Balls { max_radius: 0, .. } => {
                 Err(SpecError::new("max_radius", 0, "must be at least 1"))
             }
-            Generator::Map { path } if path.is_empty() => {
+            Generator::Map { path, .. } if path.is_empty() => {
                 Err(SpecError::new("map", "", "a map file path is required"))
             }
             _ => Ok(()),
@@ -155,6 +164,10 @@ pub struct GeneratorParams {
     pub max_radius: Option<u32>,
     pub radius: Option<u32>,
     pub map: Option<String>,
+    /// The map's SHA-256, when the sweep gives it.
+    pub map_sha256: Option<String>,
+    /// The map's text, when it is at hand.
+    pub map_content: Option<Arc<str>>,
 }
 
 /// Every generator name.
@@ -186,6 +199,8 @@ impl Generator {
             "shell" => Generator::Shell { radius },
             "map" => Generator::Map {
                 path: params.map.clone()?,
+                sha256: params.map_sha256.clone(),
+                content: params.map_content.clone(),
             },
             _ => return None,
         })

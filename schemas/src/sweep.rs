@@ -29,7 +29,10 @@
 use crate::planner_spec::{PlannerSpec, PlannerSpecError};
 use crate::scene::{check_dim, check_sides, GeneratorParams, SpecError, GENERATOR_NAMES};
 use crate::{Boundary, Generator, Placement, SceneSpec};
+use crate::map_content::{is_sha256_hex, map_sha256, MAX_MAPS_PER_SWEEP};
 use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
 use toml::Spanned;
 
 /// Largest number of jobs a sweep may expand to.
@@ -65,6 +68,8 @@ struct RawSweep {
     #[serde(default)]
     verify: Option<Spanned<f64>>,
     grid: Spanned<Vec<Spanned<RawGrid>>>,
+    #[serde(default)]
+    map_sha256: Option<Spanned<BTreeMap<String, Spanned<String>>>>,
 }
 
 fn one() -> Spanned<u32> {
@@ -199,6 +204,10 @@ pub struct Sweep {
     pub verify: f64,
     grids: Vec<Grid>,
     points: u64,
+    /// Map name → SHA-256 of its text (the `[map_sha256]` table).
+    map_sha256: BTreeMap<String, String>,
+    /// SHA-256 → map text, for the maps at hand ([`Sweep::attach_map`]).
+    map_texts: BTreeMap<String, Arc<str>>,
 }
 
 /// A sweep error: where (line, 1-based; 0 when the whole file) and what.
@@ -375,6 +384,7 @@ impl Sweep {
                 ),
             ));
         }
+        let map_sha256 = parse_map_table(raw.map_sha256.as_ref(), &grids, &at)?;
         Ok(Sweep {
             name: raw.name.into_inner(),
             seed: raw.seed.into_inner(),
@@ -384,7 +394,43 @@ impl Sweep {
             verify,
             grids,
             points,
+            map_sha256,
+            map_texts: BTreeMap::new(),
         })
+    }
+
+    /// The map names the sweep's grids use.
+    pub fn map_names(&self) -> BTreeSet<String> {
+        let maps = self.grids.iter().filter(|g| g.generators.iter().any(|n| n == "map"));
+        maps.flat_map(|g| g.maps.iter().cloned()).collect()
+    }
+
+    /// Map name → SHA-256 as the `[map_sha256]` table gives them.
+    pub fn map_hashes(&self) -> &BTreeMap<String, String> {
+        &self.map_sha256
+    }
+
+    /// The first map name without a hash: a sweep from the bus must carry every map by
+    /// content.
+    pub fn map_without_hash(&self) -> Option<String> {
+        (self.map_names().into_iter()).find(|name| !self.map_sha256.contains_key(name))
+    }
+
+    /// The hashes of the maps whose text is not at hand yet.
+    pub fn missing_map_texts(&self) -> BTreeSet<String> {
+        let hashes = self.map_sha256.values();
+        hashes.filter(|h| !self.map_texts.contains_key(*h)).cloned().collect()
+    }
+
+    /// Makes a map's text available to the sweep's jobs. The text must hash to one the
+    /// sweep names; returns that hash, or `None` (and keeps nothing) when it does not.
+    pub fn attach_map(&mut self, text: Arc<str>) -> Option<String> {
+        let hash = map_sha256(&text);
+        if !self.map_sha256.values().any(|h| *h == hash) {
+            return None;
+        }
+        self.map_texts.insert(hash.clone(), text);
+        Some(hash)
     }
 
     /// Verified jobs come in blocks of this many consecutive jobs (jobs / 4,096, from 1
@@ -432,7 +478,8 @@ impl Sweep {
         for grid in &self.grids {
             let count = grid.points();
             if rest < count {
-                return Some(grid_point(grid, rest, seed));
+                let maps = (&self.map_sha256, &self.map_texts);
+                return Some(grid_point(grid, rest, seed, &maps));
             }
             rest -= count;
         }
@@ -441,7 +488,8 @@ impl Sweep {
 }
 
 /// Decodes point `index` of a grid (mixed radix, last axis fastest) into a scene spec.
-fn grid_point(grid: &Grid, mut index: u64, seed: u64) -> SceneSpec {
+fn grid_point(grid: &Grid, mut index: u64, seed: u64, maps: &MapTable<'_>) -> SceneSpec {
+    let (hashes, texts) = *maps;
     let radix = grid.radix();
     let mut digit = [0usize; 11];
     for axis in (0..radix.len()).rev() {
@@ -450,12 +498,16 @@ fn grid_point(grid: &Grid, mut index: u64, seed: u64) -> SceneSpec {
     }
     let dim = grid.dims[digit[0]];
     let sides = grid.size[digit[1]].sides(dim);
+    let map = &grid.maps[digit[10]];
+    let map_hash = hashes.get(map);
     let params = GeneratorParams {
         density: grid.densities[digit[3]],
         max_side: grid.max_sides[digit[4]],
         max_radius: grid.max_radii[digit[5]],
         radius: grid.radii[digit[6]],
-        map: Some(grid.maps[digit[10]].clone()),
+        map: Some(map.clone()),
+        map_sha256: map_hash.cloned(),
+        map_content: map_hash.and_then(|h| texts.get(h)).cloned(),
     };
     let generator = Generator::from_name(&grid.generators[digit[2]], &params, &sides)
         .expect("generator names are validated when the sweep is parsed");
@@ -471,6 +523,52 @@ fn grid_point(grid: &Grid, mut index: u64, seed: u64) -> SceneSpec {
         generator,
         seed,
     }
+}
+
+/// A sweep's map hashes by name and texts by hash.
+type MapTable<'a> = (&'a BTreeMap<String, String>, &'a BTreeMap<String, Arc<str>>);
+
+/// The `[map_sha256]` table: every key a map some grid names, every value a SHA-256.
+fn parse_map_table(
+    raw: Option<&Spanned<BTreeMap<String, Spanned<String>>>>,
+    grids: &[Grid],
+    at: &At<'_>,
+) -> Result<BTreeMap<String, String>, SweepError> {
+    let used: BTreeSet<&String> = grids
+        .iter()
+        .filter(|g| g.generators.iter().any(|n| n == "map"))
+        .flat_map(|g| g.maps.iter())
+        .collect();
+    if used.len() > MAX_MAPS_PER_SWEEP {
+        let span = raw.map_or(0..0, |r| r.span());
+        return Err(at(
+            span,
+            "map",
+            format!("{} maps, more than the limit {MAX_MAPS_PER_SWEEP}", used.len()),
+        ));
+    }
+    let Some(raw) = raw else {
+        return Ok(BTreeMap::new());
+    };
+    let mut table = BTreeMap::new();
+    for (name, hash) in raw.get_ref() {
+        if !used.contains(name) {
+            return Err(at(
+                hash.span(),
+                "map_sha256",
+                format!("{name:?}: no grid uses this map"),
+            ));
+        }
+        if !is_sha256_hex(hash.get_ref()) {
+            return Err(at(
+                hash.span(),
+                "map_sha256",
+                format!("{name:?}: expected 64 lowercase hex digits (a SHA-256)"),
+            ));
+        }
+        table.insert(name.clone(), hash.get_ref().clone());
+    }
+    Ok(table)
 }
 
 type At<'a> = dyn Fn(std::ops::Range<usize>, &str, String) -> SweepError + 'a;

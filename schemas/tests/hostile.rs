@@ -50,6 +50,7 @@ fn valid_messages() -> Vec<Vec<u8>> {
         encode(&SubmitRequest {
             v,
             toml: SWEEPS[0].into(),
+            maps: Vec::new(),
         }),
         encode(&CancelRequest {
             v,

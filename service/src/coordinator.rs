@@ -23,13 +23,16 @@ use crate::error::StoreError;
 use crate::flush::SweepFlush;
 pub use crate::flush::{FlushJob, Flushed, Written};
 use crate::jobset::JobSet;
+use crate::maps;
 use crate::metrics::Metrics;
 use crate::secret::Secret;
 #[cfg(test)]
 use crate::sink::write_compacted;
 use crate::sink::Buffered;
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
-use crate::validate::{check, check_fixed, error_runs, Checked};
+use crate::validate::{
+    check, check_fixed, check_header_strings, check_lease, error_runs, Checked, Invalid,
+};
 use crate::verify::{summary, JobResult, Verdict, Verifier, MAX_HELD};
 use arrow_array::RecordBatch;
 use std::collections::{BTreeMap, VecDeque};
@@ -37,7 +40,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    FailedJobNote, HandIn, Lease, SweepState, SweepStatus, Verification, WorkerInfo, LISTED,
+    FailedJobNote, HandIn, Lease, MapText, SweepState, SweepStatus, Verification, WorkerInfo, LISTED,
     PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
@@ -437,10 +440,11 @@ impl Coordinator {
         let secret = Secret::open(&settings.results)?;
         let mut sweeps = BTreeMap::new();
         for stored in store::load_all(&settings.results)? {
-            let sweep = Sweep::parse(&stored.toml, &any_planner).map_err(|e| {
-                let path = layout::sweep_text_path(&settings.results, &stored.manifest.name);
-                StoreError::damaged(&path, e)
-            })?;
+            let path = layout::sweep_text_path(&settings.results, &stored.manifest.name);
+            let mut sweep = Sweep::parse(&stored.toml, &any_planner)
+                .map_err(|e| StoreError::damaged(&path, e))?;
+            maps::attach_all(&settings.results, &mut sweep, &[])
+                .map_err(|e| StoreError::damaged(&path, e))?;
             let mut active = Active::new(sweep, stored.toml, stored.manifest, settings.verify);
             let failed: Vec<String> = (active.manifest.failed_jobs.keys())
                 .chain(active.manifest.disputed_jobs.keys())
@@ -504,8 +508,19 @@ impl Coordinator {
     /// Accepts a sweep file. Submitting the same text again is a no-op that returns its
     /// status; a different sweep under an existing name is refused.
     pub fn submit(&mut self, toml: &str) -> Result<SweepStatus, Refusal> {
-        let sweep =
+        self.submit_with_maps(toml, &[])
+    }
+
+    /// [`Coordinator::submit`] for a sweep that may carry maps by content (see
+    /// [`crate::maps`]): the maps are checked and kept before the sweep is.
+    pub fn submit_with_maps(
+        &mut self,
+        toml: &str,
+        sent: &[MapText],
+    ) -> Result<SweepStatus, Refusal> {
+        let mut sweep =
             Sweep::parse(toml, &any_planner).map_err(|e| Refusal::Invalid(e.to_string()))?;
+        maps::attach_all(&self.settings.results, &mut sweep, sent)?;
         if let Some(existing) = self.sweeps.get(&sweep.name) {
             return if existing.sweep == sweep {
                 Ok(existing.status())
@@ -519,6 +534,7 @@ impl Coordinator {
         }
         let manifest = Manifest::new(&sweep.name, sweep.jobs());
         let cannot_store = |e: StoreError| Refusal::Unavailable(format!("cannot store it: {e}"));
+        maps::keep_all(&self.settings.results, &sweep, sent).map_err(cannot_store)?;
         save_sweep_text(&self.settings.results, &sweep.name, toml).map_err(cannot_store)?;
         save_manifest(&self.settings.results, &manifest).map_err(cannot_store)?;
         let active = Active::new(sweep, toml.to_string(), manifest, self.settings.verify);
@@ -531,6 +547,12 @@ impl Coordinator {
         self.metrics.sweep(&status.sweep, 0, status.total_jobs);
         self.sweeps.insert(status.sweep.clone(), active);
         Ok(status)
+    }
+
+    /// The text of a map some sweep here names (workers fetch maps by hash).
+    pub fn map_text(&self, hash: &str) -> Option<Arc<str>> {
+        let named = self.sweeps.values().any(|a| a.sweep.map_hashes().values().any(|h| h == hash));
+        named.then(|| maps::load(&self.settings.results, hash)).flatten()
     }
 
     /// The text and content hash of a sweep (workers expand its jobs themselves).
@@ -703,8 +725,18 @@ impl Coordinator {
                 header.worker, lease.sweep
             )));
         }
-        let checked =
-            check(&active.sweep, &active.hash, &hand_in).map_err(|e| Refusal::Invalid(e.0))?;
+        // Decode last: the header's strings, the lease's range and whether this worker
+        // was granted it are checked before any stream is decompressed.
+        let invalid = |e: Invalid| Refusal::Invalid(e.0);
+        check_header_strings(header).map_err(invalid)?;
+        check_lease(&active.sweep, &active.hash, lease).map_err(invalid)?;
+        if !active.may_hand_in(lease, &header.worker, &self.secret) {
+            return Err(Refusal::Invalid(format!(
+                "jobs {}..{} of {:?} are not leased to worker {:?}",
+                lease.start, lease.end, lease.sweep, header.worker
+            )));
+        }
+        let checked = check(&active.sweep, &active.hash, &hand_in).map_err(invalid)?;
         check_fixed(&active.sweep, &checked).map_err(|e| Refusal::Invalid(e.0))?;
         refuse_impossible_failures(active, header)?;
         let (audited, skipped, spent) = (
@@ -738,12 +770,6 @@ impl Coordinator {
             .map(|j| active.is_open(j))
             .collect();
         let fresh = open.iter().filter(|&&o| o).count() as u64;
-        if fresh > 0 && !active.may_hand_in(lease, &header.worker, &self.secret) {
-            return Err(Refusal::Invalid(format!(
-                "jobs {}..{} of {:?} are not leased to worker {:?}",
-                lease.start, lease.end, lease.sweep, header.worker
-            )));
-        }
         let mut accepted = Accepted {
             stored: fresh,
             duplicates: lease.jobs() - fresh,

@@ -24,6 +24,7 @@ pub mod coordinator;
 pub mod error;
 pub mod flush;
 pub mod jobset;
+pub mod maps;
 pub mod metrics;
 pub mod secret;
 pub mod server;

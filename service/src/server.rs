@@ -7,7 +7,7 @@ use crate::error::StoreError;
 use tactbench_bus::coordinator::{Coordinate, HandInOutcome};
 use tactbench_bus::{BusError, Keys, Peer};
 use tactbench_schemas::messages::{
-    CancelRequest, ErrorCode, ErrorReply, HandIn, RenewReply, RenewRequest, ResultAck,
+    CancelRequest, ErrorCode, ErrorReply, HandIn, MapRequest, MapText, RenewReply, RenewRequest, ResultAck,
     SubmitRequest, SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest, WorkersReply,
     PROTOCOL_VERSION,
 };
@@ -70,7 +70,21 @@ impl Coordinate for Coordinator {
     }
 
     fn submit(&mut self, ask: SubmitRequest) -> Result<SweepStatus, ErrorReply> {
-        Ok(Coordinator::submit(self, &ask.toml)?)
+        Ok(Coordinator::submit_with_maps(self, &ask.toml, &ask.maps)?)
+    }
+
+    fn map_text(&self, ask: MapRequest) -> Result<MapText, ErrorReply> {
+        let text = Coordinator::map_text(self, &ask.sha256).ok_or_else(|| {
+            ErrorReply::new(
+                ErrorCode::UnknownSweep,
+                format!("no sweep here names a map with SHA-256 {:?}", ask.sha256),
+            )
+        })?;
+        Ok(MapText {
+            v: PROTOCOL_VERSION,
+            sha256: ask.sha256,
+            text: text.to_string(),
+        })
     }
 
     fn cancel(&mut self, ask: CancelRequest) -> Result<SweepStatus, ErrorReply> {

@@ -78,18 +78,28 @@ pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Check
     let lease = &header.lease;
     check_lease(sweep, hash, lease)?;
     let failed = failed_offsets(lease, hand_in)?;
+    let jobs = lease.jobs() - failed.iter().filter(|&&f| f).count() as u64;
+    let planners = sweep.planners.len() as u64;
     let runs = with_dims(
         "runs",
-        ipc::decode_shared("runs", hand_in.runs.clone(), &run_schema()),
+        ipc::decode_shared(
+            "runs",
+            hand_in.runs.clone(),
+            &run_schema(),
+            max_decoded_bytes(jobs.saturating_mul(planners), header.runs_dims.len()),
+        ),
         &header.runs_dims,
     )?;
     let scenes = with_dims(
         "scenes",
-        ipc::decode_shared("scenes", hand_in.scenes.clone(), &scene_schema()),
+        ipc::decode_shared(
+            "scenes",
+            hand_in.scenes.clone(),
+            &scene_schema(),
+            max_decoded_bytes(jobs, header.scenes_dims.len()),
+        ),
         &header.scenes_dims,
     )?;
-    let jobs = lease.jobs() - failed.iter().filter(|&&f| f).count() as u64;
-    let planners = sweep.planners.len() as u64;
     let (run_rows, scene_rows) = (total_rows(&runs), total_rows(&scenes));
     if scene_rows != jobs || run_rows != jobs * planners {
         return Err(format!(
@@ -120,7 +130,24 @@ pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Check
     })
 }
 
-fn check_lease(sweep: &Sweep, hash: &str, lease: &Lease) -> Result<(), Invalid> {
+/// Bytes a decoded row may take at most: its fixed-width columns, start and goal (at
+/// most 8 coordinates each), and its strings within the hand-in limits (error, host,
+/// version, ids, generator parameters).
+pub(crate) const MAX_DECODED_ROW_BYTES: u64 = 8 << 10;
+
+/// Bytes a batch may take decoded beyond its rows (validity bitmaps, offsets, padding).
+const MAX_DECODED_BATCH_OVERHEAD: u64 = 64 << 10;
+
+/// The most a hand-in's stream of `rows` rows in `batches` batches may take decompressed;
+/// anything declaring more is refused before it is decompressed.
+fn max_decoded_bytes(rows: u64, batches: usize) -> u64 {
+    let batches = (batches as u64).clamp(1, 64);
+    rows.saturating_mul(MAX_DECODED_ROW_BYTES)
+        .saturating_add(batches.saturating_mul(MAX_DECODED_BATCH_OVERHEAD))
+}
+
+/// Checks that a lease names this sweep's text and a range of its jobs.
+pub(crate) fn check_lease(sweep: &Sweep, hash: &str, lease: &Lease) -> Result<(), Invalid> {
     if lease.sweep_hash != hash {
         return Err(format!(
             "results for sweep text {} of {:?}, whose text here is {hash}",
@@ -760,7 +787,7 @@ fn check_run<'b>(
 }
 
 mod fixed;
-pub(crate) use fixed::check_fixed;
+pub(crate) use fixed::{check_fixed, check_header_strings};
 
 #[cfg(test)]
 mod reference;

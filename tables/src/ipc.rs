@@ -87,19 +87,28 @@ pub fn decode(
     bytes: &[u8],
     expected: &Schema,
 ) -> Result<Vec<RecordBatch>, TableError> {
-    decode_shared(table, Bytes::copy_from_slice(bytes), expected)
+    decode_shared(table, Bytes::copy_from_slice(bytes), expected, u64::MAX)
 }
 
 /// [`decode`] in place: the batches' buffers are slices of `bytes` where the stream
 /// left them uncompressed and 8-byte aligned (a hand-in's streams are), copies of them
-/// elsewhere. The schema is checked before anything the stream's first batch says.
+/// elsewhere. The schema is checked before anything the stream's first batch says, and
+/// a stream whose bodies declare more than `max_decoded` bytes decompressed is refused
+/// before anything is decompressed (a decompression bomb).
 pub fn decode_shared(
     table: &'static str,
     bytes: Bytes,
     expected: &Schema,
+    max_decoded: u64,
 ) -> Result<Vec<RecordBatch>, TableError> {
     let shape = |reason: String| TableError::Shape { table, reason };
-    refuse_headerless_messages(table, &bytes)?;
+    let declared = walk_messages(table, &bytes)?;
+    if declared > max_decoded {
+        return Err(shape(format!(
+            "the stream declares {declared} bytes decompressed, more than the {max_decoded} \
+             its rows may take"
+        )));
+    }
     let mut buffer = Buffer::from(bytes);
     let mut decoder = StreamDecoder::new();
     let mut batches = Vec::new();
@@ -124,17 +133,20 @@ pub fn decode_shared(
     Ok(batches)
 }
 
-/// Walks the stream's message framing and refuses a message whose header type is `NONE`,
-/// which arrow's `StreamDecoder` skips in silence (so a batch whose header was damaged
-/// would read as no rows) and its `StreamReader`, the reference, refuses. Framing that
-/// cannot be walked to the end is left to the decoder, which refuses it.
-fn refuse_headerless_messages(table: &'static str, bytes: &[u8]) -> Result<(), TableError> {
+/// Walks the stream's message framing, refuses a message whose header type is `NONE`
+/// (which arrow's `StreamDecoder` skips in silence, so a batch whose header was damaged
+/// would read as no rows, while its `StreamReader`, the reference, refuses it), and
+/// returns the bytes the stream's bodies will take once decompressed, as their headers
+/// declare them (arrow never decompresses a buffer past its declared length). Framing
+/// that cannot be walked to the end is left to the decoder, which refuses it.
+fn walk_messages(table: &'static str, bytes: &[u8]) -> Result<u64, TableError> {
     const CONTINUATION: [u8; 4] = [0xff; 4];
     let word = |at: usize| -> Option<u32> {
         let four = bytes.get(at..at.checked_add(4)?)?;
         Some(u32::from_le_bytes(four.try_into().expect("four bytes")))
     };
     let mut at = 0usize;
+    let mut declared = 0u64;
     while let Some(mut length) = word(at) {
         at += 4;
         if bytes[at - 4..at] == CONTINUATION {
@@ -160,15 +172,43 @@ fn refuse_headerless_messages(table: &'static str, bytes: &[u8]) -> Result<(), T
                 reason: format!("a message at byte {} has no header (type NONE)", at - 4),
             });
         }
+        let body_start = at + length as usize;
         let Some(next) = usize::try_from(message.bodyLength())
             .ok()
-            .and_then(|body| at.checked_add(length as usize)?.checked_add(body))
+            .and_then(|body| body_start.checked_add(body))
         else {
             break;
         };
+        declared = declared.saturating_add(decoded_body_bytes(&message, bytes, body_start));
         at = next;
     }
-    Ok(())
+    Ok(declared)
+}
+
+/// The bytes a message's body takes decoded: for a compressed record batch the sum of
+/// its buffers' declared lengths (the first 8 bytes of each), else the body's length.
+fn decoded_body_bytes(message: &arrow_ipc::Message<'_>, bytes: &[u8], body_start: usize) -> u64 {
+    let body = u64::try_from(message.bodyLength()).unwrap_or(0);
+    let Some(batch) = message.header_as_record_batch() else {
+        return body;
+    };
+    let (Some(_), Some(buffers)) = (batch.compression(), batch.buffers()) else {
+        return body;
+    };
+    let mut total = 0u64;
+    for buffer in buffers.iter() {
+        let start = usize::try_from(buffer.offset()).ok().and_then(|o| body_start.checked_add(o));
+        let prefix = start.and_then(|s| bytes.get(s..s.checked_add(8)?));
+        let length = u64::try_from(buffer.length()).unwrap_or(0);
+        total = total.saturating_add(match prefix {
+            Some(eight) => match i64::from_le_bytes(eight.try_into().expect("eight bytes")) {
+                -1 => length,
+                n => u64::try_from(n).unwrap_or(0),
+            },
+            None => length,
+        });
+    }
+    total
 }
 
 /// Names the first field where `got` differs from `want`.
@@ -354,7 +394,7 @@ mod tests {
         for compression in [Compression::None, Compression::Lz4, Compression::Zstd] {
             let both = [batch.clone(), batch.slice(2, 3)];
             let bytes = encode(&run_schema(), &both, compression).unwrap();
-            let shared = decode_shared("runs", Bytes::from(bytes.clone()), &run_schema()).unwrap();
+            let shared = decode_shared("runs", Bytes::from(bytes.clone()), &run_schema(), u64::MAX).unwrap();
             assert_eq!(shared, reference_decode(&bytes, &run_schema()).unwrap());
             assert_eq!(shared, both, "{compression:?}");
             // Cut at every byte: never more than the reference reads, and the stream cut

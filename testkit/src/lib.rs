@@ -7,16 +7,19 @@
 //! - [`tables`]: the Parquet tables read back, and the exactness check;
 //! - [`forge`]: workers that forge or corrupt results, for the trust tests;
 //! - [`dishonest`]: a worker that drops leases as failed and makes up consistent scenes
-//!   where the old, public verification would not have looked.
+//!   where the old, public verification would not have looked;
+//! - [`hostile`]: raw submits and decompression bombs, and a process's peak memory.
 
 pub mod deployment;
 pub mod dishonest;
 pub mod forge;
+pub mod hostile;
 pub mod process;
 pub mod tables;
 
 pub use deployment::*;
 pub use dishonest::*;
 pub use forge::*;
+pub use hostile::*;
 pub use process::*;
 pub use tables::*;

@@ -129,20 +129,26 @@ pub fn read_columns(
 pub const JOBS: usize = 520;
 pub const PLANNERS: usize = 4;
 
-/// Exactly jobs × planners runs rows and jobs scenes rows, no (job, planner) twice, every
-/// applicable run correct, partition columns only in the path.
+/// Exactly jobs × planners runs rows and jobs scenes rows of an end-to-end sweep (see
+/// [`assert_exact_of`]).
 pub fn assert_exact(results: &Path, sweep: &str) {
+    assert_exact_of(results, sweep, JOBS, PLANNERS);
+}
+
+/// Exactly `jobs` × `planners` runs rows and `jobs` scenes rows, no (job, planner) twice,
+/// every applicable run correct, partition columns only in the path.
+pub fn assert_exact_of(results: &Path, sweep: &str, jobs_wanted: usize, planners: usize) {
     let runs = read_table(results, "runs", sweep);
     let scenes = read_table(results, "scenes", sweep);
-    assert_eq!(runs.len(), JOBS * PLANNERS, "runs rows");
-    assert_eq!(scenes.len(), JOBS, "scenes rows");
+    assert_eq!(runs.len(), jobs_wanted * planners, "runs rows");
+    assert_eq!(scenes.len(), jobs_wanted, "scenes rows");
     let pairs: BTreeSet<(String, String)> = runs
         .iter()
         .map(|r| (r["job_id"].clone(), r["planner_spec"].clone()))
         .collect();
     assert_eq!(pairs.len(), runs.len(), "a (job, planner) appears twice");
     let jobs: BTreeSet<&String> = scenes.iter().map(|s| &s["job_id"]).collect();
-    assert_eq!(jobs.len(), JOBS, "a scene appears twice");
+    assert_eq!(jobs.len(), jobs_wanted, "a scene appears twice");
     for row in &runs {
         if row["status"] == "not_applicable" {
             assert!(row["planner"] == "bug2" && row["dim"] != "2", "{row:?}");

@@ -14,6 +14,7 @@ use std::time::Instant;
 use tactbench_bus::worker::{Executor, LeaseOutput};
 use tactbench_schemas::messages::FailedJob;
 use tactbench_schemas::sweep::Sweep;
+use tactbench_schemas::record::{bounded_error, MAX_HOST_BYTES};
 use tactbench_schemas::{PlannerSpecError, RunRecord, SceneRecord};
 use tactbench_tables::ipc;
 pub use tactbench_tables::ipc::Compression;
@@ -50,7 +51,7 @@ pub fn execute(
     let failed = |error: String| JobOutput {
         scene: None,
         runs: Vec::new(),
-        error: Some(error),
+        error: Some(bounded_error(&error)),
     };
     let Some(job) = sweep.job(index) else {
         return failed(format!("job {index} is not part of sweep {}", sweep.name));
@@ -80,6 +81,7 @@ pub fn execute(
                     let mut record = r.record;
                     record.worker = worker.to_string();
                     record.host = host.to_string();
+                    record.error = record.error.as_deref().map(bounded_error);
                     record
                 })
                 .collect(),
@@ -215,11 +217,22 @@ pub fn pool_executor(
     }))
 }
 
-/// This machine's host name (the `host` column).
+/// This machine's host name (the `host` column): printable, at most [`MAX_HOST_BYTES`],
+/// as the coordinator takes it.
 pub fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|h| h.trim().to_string())
-        .ok()
-        .filter(|h| !h.is_empty())
-        .unwrap_or_else(|| "unknown-host".into())
+    let name: String = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .unwrap_or_default()
+        .trim()
+        .chars()
+        .filter(|c| !c.is_control())
+        .scan(0, |bytes, c| {
+            *bytes += c.len_utf8();
+            (*bytes <= MAX_HOST_BYTES).then_some(c)
+        })
+        .collect();
+    if name.is_empty() {
+        "unknown-host".into()
+    } else {
+        name
+    }
 }

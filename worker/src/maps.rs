@@ -8,6 +8,7 @@
 use crate::scene::Scene;
 use std::fmt::Write as _;
 use tactbench_schemas::scene::check_sides;
+use tactbench_schemas::map_content::MAX_MAP_BYTES;
 use tactbench_schemas::{Boundary, SpecError};
 
 /// What is wrong with a map file: the line (when one is to blame) and why.
@@ -33,12 +34,33 @@ impl From<SpecError> for MapError {
     }
 }
 
-/// Loads a `.map` or `.3dmap` file (recognised by its first line). Start and goal are set
-/// to the first box cube; the caller places them.
-pub fn load(path: &str, boundary: Boundary) -> Result<Scene, SpecError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SpecError::new("map", path, &format!("cannot be read: {e}")))?;
-    parse(&text, boundary).map_err(|e| SpecError::new("map", path, &e.0))
+/// Reads a map file of the person running tactbench (never a path from someone else's
+/// sweep: workers get maps by content, see `tactbench_schemas::map_content`). Refuses
+/// what is not a regular file (a FIFO would block) and files over [`MAX_MAP_BYTES`], and
+/// checks the format, so that what it returns parses.
+pub fn read_file(path: &str) -> Result<String, SpecError> {
+    let refuse = |reason: &str| SpecError::new("map", path, reason);
+    let meta = std::fs::metadata(path).map_err(|e| refuse(&format!("cannot be read: {e}")))?;
+    if !meta.is_file() {
+        return Err(refuse("is not a regular file"));
+    }
+    if meta.len() > MAX_MAP_BYTES as u64 {
+        return Err(refuse(&format!(
+            "has {} bytes, more than the limit {MAX_MAP_BYTES}",
+            meta.len()
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| refuse(&format!("cannot be read: {e}")))?;
+    check_text(&text).map_err(|e| refuse(&e.0))?;
+    Ok(text)
+}
+
+/// Checks map content as received by content (size and format), for any boundary.
+pub fn check_text(text: &str) -> Result<(), MapError> {
+    if text.len() > MAX_MAP_BYTES {
+        return Err(format!("{} bytes, more than the limit {MAX_MAP_BYTES}", text.len()).into());
+    }
+    parse(text, Boundary::Walled).map(|_| ())
 }
 
 /// Parses map text. Errors say which line is wrong and why.
@@ -50,7 +72,7 @@ pub fn parse(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
         parse_grid(text, boundary)
     } else {
         Err(format!(
-            "line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap), found `{first}`"
+            "line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap)"
         )
         .into())
     }
@@ -67,12 +89,7 @@ fn header_value(line: Option<(usize, &str)>, key: &str) -> Result<u32, MapError>
         words.next(),
     ) {
         (Some(k), Some(Ok(v)), None) if k == key => Ok(v),
-        _ => Err(format!(
-            "line {}: expected `{key} N`, found `{}`",
-            number + 1,
-            line.trim()
-        )
-        .into()),
+        _ => Err(format!("line {}: expected `{key} N`", number + 1).into()),
     }
 }
 
@@ -82,8 +99,8 @@ fn parse_grid(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
     let width = header_value(lines.next(), "width")?;
     match lines.next() {
         Some((_, l)) if l.trim() == "map" => {}
-        Some((n, l)) => {
-            return Err(format!("line {}: expected `map`, found `{}`", n + 1, l.trim()).into())
+        Some((n, _)) => {
+            return Err(format!("line {}: expected `map`", n + 1).into());
         }
         None => return Err("the file ends before its `map` line".into()),
     }
@@ -129,20 +146,15 @@ fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
     let mut lines = text.lines().enumerate();
     let (_, header) = lines.next().ok_or("empty file")?;
     let sides = parse_triple(header.trim().strip_prefix("voxel").unwrap_or(""))
-        .ok_or_else(|| format!("line 1: expected `voxel X Y Z`, found `{}`", header.trim()))?;
+        .ok_or_else(|| "line 1: expected `voxel X Y Z`".to_string())?;
     check_sides(3, &sides)?;
     let mut scene = Scene::empty(&sides, boundary, &[0, 0, 0], &[0, 0, 0])?;
     for (number, line) in lines {
         if line.trim().is_empty() {
             continue;
         }
-        let voxel = parse_triple(line).ok_or_else(|| {
-            format!(
-                "line {}: expected `x y z`, found `{}`",
-                number + 1,
-                line.trim()
-            )
-        })?;
+        let voxel = parse_triple(line)
+            .ok_or_else(|| format!("line {}: expected `x y z`", number + 1))?;
         if voxel.iter().zip(&sides).any(|(c, s)| c >= s) {
             return Err(format!(
                 "line {}: voxel {} {} {} is outside the map {}×{}×{}",

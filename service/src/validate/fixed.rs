@@ -17,9 +17,33 @@ use arrow_array::{Array, ListArray, RecordBatch, StringArray, UInt32Array, UInt6
 use std::collections::BTreeMap;
 use tactbench_schemas::scene::{Generator, Placement, SceneSpec};
 use tactbench_schemas::sweep::Sweep;
+use tactbench_schemas::messages::HandInHeader;
+use tactbench_schemas::record::{MAX_ERROR_BYTES, MAX_HOST_BYTES};
 use tactbench_schemas::Status;
 use tactbench_worker::generate::corners;
 use tactbench_worker::planners::{planner_from_spec, Planner};
+
+/// Checks the strings of a hand-in's header before anything else: the host is printable
+/// and at most [`MAX_HOST_BYTES`], each failed job's error at most [`MAX_ERROR_BYTES`]
+/// (they go into the manifest and to terminals).
+pub(crate) fn check_header_strings(header: &HandInHeader) -> Result<(), Invalid> {
+    if header.host.is_empty()
+        || header.host.len() > MAX_HOST_BYTES
+        || header.host.chars().any(char::is_control)
+    {
+        return Err(Invalid(format!(
+            "host: must be 1 to {MAX_HOST_BYTES} bytes without control characters"
+        )));
+    }
+    if let Some(failed) = header.failed.iter().find(|f| f.error.len() > MAX_ERROR_BYTES) {
+        return Err(Invalid(format!(
+            "failed job {}: its error has {} bytes, more than the limit {MAX_ERROR_BYTES}",
+            failed.job,
+            failed.error.len()
+        )));
+    }
+    Ok(())
+}
 
 /// Checks every row of a checked hand-in against what its job fixes (see the module docs).
 pub(crate) fn check_fixed(sweep: &Sweep, checked: &Checked) -> Result<(), Invalid> {
@@ -183,6 +207,7 @@ fn check_runs(
     let shortest: &UInt64Array = column(table, batch, "shortest")?;
     let fingerprints: &StringArray = column(table, batch, "fingerprint")?;
     let versions: &StringArray = column(table, batch, "tactbench_version")?;
+    let errors: &StringArray = column(table, batch, "error")?;
     let limit = sweep.limits.moves;
     // Rows repeat the same version: a version found well-formed is not parsed again.
     let mut known_version: Option<&str> = None;
@@ -218,6 +243,12 @@ fn check_runs(
                     "bfs {status} in {moved} moves where the shortest path is {shortest:?}"
                 )));
             }
+        }
+        if errors.is_valid(row) && errors.value(row).len() > MAX_ERROR_BYTES {
+            return Err(problem(format!(
+                "its error has {} bytes, more than the limit {MAX_ERROR_BYTES}",
+                errors.value(row).len()
+            )));
         }
         if !well_formed_fingerprint(fingerprints.value(row)) {
             return Err(problem("fingerprint is not 16 lowercase hex digits".into()));

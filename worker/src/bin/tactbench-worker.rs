@@ -37,6 +37,10 @@ struct Args {
     /// every --connect endpoint is on this machine, else lz4].
     #[arg(long)]
     compression: Option<Compression>,
+    /// Folder where maps fetched from the coordinator are cached, by SHA-256
+    /// [default: $HOME/.cache/tactbench/maps; none without HOME].
+    #[arg(long)]
+    map_cache: Option<std::path::PathBuf>,
     /// Log lines as text or JSON (one object per line); RUST_LOG filters them.
     #[arg(long, value_enum, default_value_t = LogFormat::Text)]
     log_format: LogFormat,
@@ -104,6 +108,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             host,
             threads: threads as u32,
             drain_timeout: Duration::from_secs(60),
+            map_cache: args.map_cache.clone().or_else(default_map_cache),
         };
         let watcher = stop.clone();
         let summary = serve(
@@ -129,6 +134,12 @@ fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// Requests a stop on the first SIGINT or SIGTERM.
+/// `$HOME/.cache/tactbench/maps`, when HOME is set.
+fn default_map_cache() -> Option<std::path::PathBuf> {
+    let home = std::env::var_os("HOME").filter(|h| !h.is_empty())?;
+    Some(std::path::Path::new(&home).join(".cache/tactbench/maps"))
+}
+
 async fn flag_on_signal(stop: Stop) {
     use tokio::signal::unix::{signal, SignalKind};
     let (Ok(mut interrupt), Ok(mut terminate)) = (

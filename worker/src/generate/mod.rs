@@ -39,8 +39,16 @@ use tactbench_schemas::{Generator, Placement, SceneSpec, SpecError};
 /// ```
 pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
     spec.validate()?;
-    if let Generator::Map { path } = &spec.generator {
-        let loaded = maps::load(path, spec.boundary)?;
+    if let Generator::Map { path, content, .. } = &spec.generator {
+        let Some(text) = content else {
+            return Err(SpecError::new(
+                "map",
+                path,
+                "its content is not at hand (maps come with the sweep, by content: a \
+                 worker never opens a path named in a sweep)",
+            ));
+        };
+        let loaded = maps::parse(text, spec.boundary).map_err(|e| SpecError::new("map", path, &e.0))?;
         return place_on_map(loaded, spec);
     }
     let mut rng = rng::seeded(spec.seed);

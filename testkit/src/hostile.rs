@@ -1,0 +1,183 @@
+//! What an attacker sends: raw submits (a sweep naming any path as its map, maps whose
+//! text is not what they claim) and decompression bombs (a hand-in whose ZSTD stream
+//! declares and expands to 1 GB), through the real bus crate, as a third-party client
+//! could; and the peak memory of a process, to show a bomb did not go off.
+
+use crate::deployment::Deployment;
+use crate::process::runtime;
+use std::time::Duration;
+use tactbench_bus::call::CallError;
+use tactbench_bus::session::Credentials;
+use tactbench_bus::{session, Keys, Peer};
+use tactbench_schemas::messages::{encode, ErrorCode, MapText, SubmitRequest, PROTOCOL_VERSION};
+
+/// The refusal of a request (code and message), or `None` if it was answered.
+pub type Refused = Option<(ErrorCode, String)>;
+
+async fn open(deployment: &Deployment, credentials: &Credentials) -> (Peer, Keys) {
+    let config = session::client(&[deployment.endpoint()], false, 2000, credentials).unwrap();
+    (
+        session::open(config).await.unwrap(),
+        Keys::new(&deployment.prefix),
+    )
+}
+
+fn refusal(outcome: Result<Vec<u8>, CallError>) -> Refused {
+    match outcome {
+        Ok(_) => None,
+        Err(CallError::Remote(e)) => Some((e.code, e.message)),
+        Err(other) => panic!("the request was not answered: {other}"),
+    }
+}
+
+/// Submits `toml` with `maps` as a raw client would (no checks of ours on the way).
+pub fn raw_submit(
+    deployment: &Deployment,
+    credentials: &Credentials,
+    toml: &str,
+    maps: Vec<MapText>,
+) -> Refused {
+    runtime().block_on(async {
+        let (peer, keys) = open(deployment, credentials).await;
+        let ask = encode(&SubmitRequest {
+            v: PROTOCOL_VERSION,
+            toml: toml.into(),
+            maps,
+        });
+        let outcome = (peer.request(&keys.sweeps_submit(), ask, Duration::from_secs(10))).await;
+        peer.close(Duration::from_secs(2)).await;
+        refusal(outcome)
+    })
+}
+
+/// A ZSTD frame that expands to `bytes` zero bytes (about 32 KB for 1 GB).
+fn zstd_bomb(bytes: usize) -> Vec<u8> {
+    use std::io::Write;
+    let mut encoder = zstd::stream::Encoder::new(Vec::new(), 19).unwrap();
+    let chunk = vec![0u8; 1 << 20];
+    for _ in 0..bytes / chunk.len() {
+        encoder.write_all(&chunk).unwrap();
+    }
+    encoder.finish().unwrap()
+}
+
+/// Bytes of a hardly compressible `error` text: its buffer has room for the bomb.
+const ERROR_TEXT_BYTES: usize = 64 << 10;
+
+/// Hands in, as `worker`, a hand-in for sweep `name` whose runs stream carries a ZSTD
+/// buffer that declares and expands to 1 GB. With `lease_it` the worker first asks for
+/// a lease and bombs that one (so only the cap on decompressed bytes can stop it);
+/// without, it bombs jobs 0..1 under a lease it was never granted. Returns the refusal
+/// and the hand-in's size in bytes.
+pub fn hand_in_bomb(
+    deployment: &Deployment,
+    name: &str,
+    worker: &str,
+    credentials: &Credentials,
+    lease_it: bool,
+) -> (Refused, usize) {
+    use tactbench_schemas::messages::{decode, Lease, WorkReply};
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
+    runtime().block_on(async {
+        let (peer, keys, _token) =
+            crate::forge::worker_session(deployment, worker, credentials).await;
+        let (text, sweep) = crate::forge::sweep_named(&peer, &keys, name).await;
+        let lease = if lease_it {
+            // The coordinator leases once it has seen the worker's liveliness token.
+            let ask = crate::forge::work_request(worker);
+            let mut lease = None;
+            for _ in 0..100 {
+                let reply = peer
+                    .request(&keys.jobs_next(worker), ask.clone(), Duration::from_secs(10))
+                    .await
+                    .unwrap();
+                lease = decode::<WorkReply>(&reply).unwrap().leases.pop();
+                if lease.is_some() {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+            lease.expect("a lease within 5 s")
+        } else {
+            Lease {
+                sweep: text.sweep.clone(),
+                sweep_hash: text.sweep_hash.clone(),
+                start: 0,
+                end: 1,
+                ..Lease::default()
+            }
+        };
+        let planners = sweep_planners(&sweep);
+        let noise = incompressible_letters(ERROR_TEXT_BYTES);
+        let outputs: Vec<_> = (lease.start..lease.end)
+            .map(|j| {
+                let mut output = execute(&sweep, j, &planners, worker, "h");
+                output.runs.iter_mut().for_each(|r| r.error = Some(noise.clone()));
+                output
+            })
+            .collect();
+        let mut packed = pack(lease.start, &outputs, 1, Compression::Zstd).unwrap();
+        let (at, length) = largest_buffer(&packed.runs);
+        let bomb = zstd_bomb(1 << 30);
+        assert!(bomb.len() + 8 <= length, "{} bytes into {length}", bomb.len());
+        packed.runs[at..at + 8].copy_from_slice(&(1i64 << 30).to_le_bytes());
+        packed.runs[at + 8..at + 8 + bomb.len()].copy_from_slice(&bomb);
+        // The rest of the buffer: one skippable ZSTD frame, so the whole buffer is valid.
+        let rest = length - 8 - bomb.len();
+        assert!(rest >= 8, "room for a skippable frame");
+        let skip = at + 8 + bomb.len();
+        packed.runs[skip..skip + 4].copy_from_slice(&0x184D_2A50u32.to_le_bytes());
+        packed.runs[skip + 4..skip + 8].copy_from_slice(&((rest - 8) as u32).to_le_bytes());
+        let message = packed.into_hand_in(worker, "h", lease).encode();
+        let size = message.len();
+        let outcome = peer
+            .request(&keys.results_submit(worker), message, Duration::from_secs(30))
+            .await;
+        peer.close(Duration::from_secs(2)).await;
+        (refusal(outcome), size)
+    })
+}
+
+/// Where the largest body buffer of the stream's first record batch starts, and its
+/// length (the `error` texts, here).
+fn largest_buffer(stream: &[u8]) -> (usize, usize) {
+    let mut at = 0;
+    loop {
+        let word = |i: usize| u32::from_le_bytes(stream[i..i + 4].try_into().unwrap()) as usize;
+        let length = if word(at) == 0xffff_ffff { at += 4; word(at) } else { word(at) };
+        at += 4;
+        let message = arrow_ipc::root_as_message(&stream[at..at + length]).unwrap();
+        let body = at + length;
+        if let Some(batch) = message.header_as_record_batch() {
+            let buffers = batch.buffers().unwrap();
+            let largest = buffers.iter().max_by_key(|b| b.length()).unwrap();
+            return (body + largest.offset() as usize, largest.length() as usize);
+        }
+        at = body + message.bodyLength() as usize;
+    }
+}
+
+/// Letters from a xorshift stream: nothing for ZSTD to shorten.
+fn incompressible_letters(count: usize) -> String {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    (0..count)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            char::from(b'a' + (state % 26) as u8)
+        })
+        .collect()
+}
+
+fn find(haystack: &[u8], needle: &[u8]) -> Option<usize> {
+    haystack.windows(needle.len()).position(|w| w == needle)
+}
+
+/// The peak resident memory of process `pid` (VmHWM), in MiB.
+pub fn peak_rss_mib(pid: u32) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let line = status.lines().find(|l| l.starts_with("VmHWM:")).unwrap();
+    let kib: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
+    kib / 1024.0
+}
