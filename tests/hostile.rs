@@ -23,7 +23,10 @@ fn arena() -> String {
             .collect();
         rows.push(row);
     }
-    format!("type octile\nheight 18\nwidth 24\nmap\n{}\n", rows.join("\n"))
+    format!(
+        "type octile\nheight 18\nwidth 24\nmap\n{}\n",
+        rows.join("\n")
+    )
 }
 
 const MAP_SWEEP: &str = r#"
@@ -77,9 +80,8 @@ fn a_map_sweep_runs_on_workers_without_the_file_and_equals_a_local_run() {
     assert!(cached >= 1, "no worker cached the map by its hash");
     let scenes = read_table(&deployment.results, "scenes", "arena");
     assert!(
-        scenes
-            .iter()
-            .all(|r| r["generator_params"].contains(&hash) && r["generator_params"].contains("maps/arena.map")),
+        scenes.iter().all(|r| r["generator_params"].contains(&hash)
+            && r["generator_params"].contains("maps/arena.map")),
         "{:?}",
         scenes[0]
     );
@@ -111,7 +113,10 @@ fn a_sweep_never_makes_anyone_open_a_path_and_no_error_quotes_a_file() {
     assert!(message.contains("was not sent"), "{message}");
     // The file's own content, sent with its right hash: not a map, and not quoted back.
     let passwd = std::fs::read_to_string("/etc/passwd").unwrap();
-    let table = format!("\n[map_sha256]\n\"/etc/passwd\" = \"{}\"\n", map_sha256(&passwd));
+    let table = format!(
+        "\n[map_sha256]\n\"/etc/passwd\" = \"{}\"\n",
+        map_sha256(&passwd)
+    );
     let sent = vec![MapText {
         v: PROTOCOL_VERSION,
         sha256: map_sha256(&passwd),
@@ -132,7 +137,11 @@ fn a_sweep_never_makes_anyone_open_a_path_and_no_error_quotes_a_file() {
     assert!(message.contains("hashes to"), "{message}");
     // The honest client refuses a FIFO at once instead of blocking on it.
     let fifo = dir.join("pipe.map");
-    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
     let sweep = dir.file(
         "fifo.toml",
         "name = \"fifo\"\nseed = 1\nplanners = [\"bfs\"]\n\n[[grid]]\ndim = 2\ngenerator = \"map\"\nmap = \"pipe.map\"\n",
@@ -140,9 +149,16 @@ fn a_sweep_never_makes_anyone_open_a_path_and_no_error_quotes_a_file() {
     let started = Instant::now();
     let out = deployment.client(&["submit", &sweep]);
     assert!(!out.status.success());
-    assert!(stderr(&out).contains("is not a regular file"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("is not a regular file"),
+        "{}",
+        stderr(&out)
+    );
     assert!(started.elapsed() < Duration::from_secs(20));
-    assert!(deployment.status(None).is_some(), "the service stopped answering");
+    assert!(
+        deployment.status(None).is_some(),
+        "the service stopped answering"
+    );
     assert!(
         !deployment.results.join("sweeps").join("peek").exists(),
         "a refused sweep was stored"
@@ -194,8 +210,16 @@ fn a_sweep_whose_job_count_overflows_is_refused_and_the_service_keeps_serving() 
     let dir = TempDir::new("overflow");
     let deployment = Deployment::new("overflow", dir.join("results"));
     let _service = deployment.service();
-    let values = |n: u32| (2..=n + 1).map(|v| v.to_string()).collect::<Vec<_>>().join(", ");
-    let densities = (1..=128).map(|v| format!("0.{v:03}")).collect::<Vec<_>>().join(", ");
+    let values = |n: u32| {
+        (2..=n + 1)
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let densities = (1..=128)
+        .map(|v| format!("0.{v:03}"))
+        .collect::<Vec<_>>()
+        .join(", ");
     let toml = format!(
         "name = \"huge\"\nseed = 1\nplanners = [\"bfs\"]\n\n[[grid]]\ndim = 2\nside = [{}]\n\
          generator = \"boxes\"\ndensity = [{densities}]\nmax_side = [{}]\nmax_radius = [{}]\n\
@@ -211,7 +235,10 @@ fn a_sweep_whose_job_count_overflows_is_refused_and_the_service_keeps_serving() 
     let (code, message) = raw_submit(&deployment, &client, &toml, Vec::new()).expect("refused");
     assert_eq!(code, ErrorCode::Invalid);
     assert!(message.contains("more than the limit"), "{message}");
-    assert!(deployment.status(None).is_some(), "the service stopped answering");
+    assert!(
+        deployment.status(None).is_some(),
+        "the service stopped answering"
+    );
 }
 
 /// The inodes of the sockets process `pid` holds.
@@ -222,7 +249,12 @@ fn socket_inodes(pid: u32) -> Vec<String> {
     fds.filter_map(|fd| std::fs::read_link(fd.ok()?.path()).ok())
         .filter_map(|target| {
             let target = target.to_string_lossy().into_owned();
-            Some(target.strip_prefix("socket:[")?.strip_suffix(']')?.to_string())
+            Some(
+                target
+                    .strip_prefix("socket:[")?
+                    .strip_suffix(']')?
+                    .to_string(),
+            )
         })
         .collect()
 }
@@ -268,5 +300,8 @@ fn tactbench_run_listens_nowhere_so_no_other_process_can_reach_it() {
     }
     let _ = run.kill();
     let _ = run.wait();
-    assert!(checked > 0, "tactbench run ended before it could be looked at");
+    assert!(
+        checked > 0,
+        "tactbench run ended before it could be looked at"
+    );
 }

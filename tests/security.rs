@@ -28,6 +28,16 @@ role = "client"
 password = "alice-secret"
 
 [[users]]
+name = "bob"
+role = "client"
+password = "bob-secret"
+
+[[users]]
+name = "ada"
+role = "admin"
+password = "ada-secret"
+
+[[users]]
 name = "rita"
 role = "reader"
 password = "rita-secret"
@@ -142,6 +152,38 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
             "{who}: a denial took too long"
         );
     }
+    // A client cancels only the sweeps it submitted; an admin any. Alice submits a
+    // second sweep; bob may not cancel either, ada cancels the second.
+    let slow = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/slow.toml");
+    assert!(deployment.client(&["submit", slow]).status.success());
+    let bob = login(&dir, "bob");
+    for sweep in ["e2e", "slow"] {
+        let out = client_as(&deployment, &bob, &["cancel", sweep]);
+        assert_eq!(
+            out.status.code(),
+            Some(6),
+            "bob cancelled {sweep}: {}",
+            stderr(&out)
+        );
+        assert!(
+            stderr(&out).contains("was submitted by \"alice\""),
+            "{}",
+            stderr(&out)
+        );
+    }
+    assert_eq!(
+        deployment.state("e2e"),
+        "running",
+        "bob's cancel took effect"
+    );
+    let ada = login(&dir, "ada");
+    let out = client_as(&deployment, &ada, &["cancel", "slow"]);
+    assert!(out.status.success(), "the admin's cancel: {}", stderr(&out));
+    assert_eq!(deployment.state("slow"), "cancelled");
+    let manifest =
+        std::fs::read_to_string(deployment.results.join("sweeps/e2e/manifest.json")).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    assert_eq!(manifest["submitter"], "alice", "{manifest}");
     for args in [["status"], ["workers"]] {
         assert!(
             client_as(&deployment, &reader, &args).status.success(),
@@ -214,7 +256,7 @@ fn progress_reaches_a_client(deployment: &Deployment, publisher: &Credentials) -
             .subscribe_latest(&keys.progress("e2e"), 64)
             .await
             .unwrap();
-        let fake = br#"{"v":4,"sweep":"e2e","state":"completed","total_jobs":520,"done_jobs":520,"leased_jobs":0,"failed_runs":0,"runs_per_second":0.0,"elapsed_seconds":0.0,"workers":["made-up"]}"#;
+        let fake = br#"{"v":5,"sweep":"e2e","state":"completed","total_jobs":520,"done_jobs":520,"leased_jobs":0,"failed_runs":0,"runs_per_second":0.0,"elapsed_seconds":0.0,"workers":["made-up"]}"#;
         tokio::time::sleep(Duration::from_millis(300)).await;
         let published = liar.publish(&keys.progress("e2e"), fake.to_vec()).await;
         let mut heard_fake = false;

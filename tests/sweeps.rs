@@ -238,8 +238,8 @@ fn malformed_messages_are_dropped_and_the_coordinator_keeps_serving() {
             (&worker, keys.jobs_next("x")),
             (&worker, keys.results_submit("x")),
             (&worker, keys.sweeps_text()),
-            (&client, keys.sweeps_submit()),
-            (&client, keys.sweeps_cancel()),
+            (&client, keys.sweeps_submit("tester")),
+            (&client, keys.sweeps_cancel("tester")),
         ];
         let garbage: [&[u8]; 5] = [
             b"\xff\xfe not json",

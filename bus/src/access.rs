@@ -7,7 +7,10 @@
 //!   hold the token `P/alive/workers/NAME`, hear `P/jobs/available`, and read sweep
 //!   texts, their maps (`P/maps`) and status. The name in the keys is the user name, so a worker cannot pull
 //!   or hand in as another;
-//! - `client`: submit, cancel, status, workers, sweep texts and maps, progress;
+//! - `client` NAME: submit on `P/sweeps/submit/NAME` and cancel on `P/sweeps/cancel/NAME`
+//!   (the coordinator records NAME as a sweep's submitter and lets it cancel only its own
+//!   sweeps), status, workers, sweep texts and maps, progress;
+//! - `admin` NAME: what a client may, and the coordinator lets it cancel any sweep;
 //! - `reader`: status, workers, sweep texts and maps, progress.
 //!
 //! Subscribers only receive: no user may publish on the progress or work-again keys
@@ -28,6 +31,8 @@ use std::path::PathBuf;
 pub enum Role {
     Worker,
     Client,
+    /// A client that may also cancel sweeps others submitted.
+    Admin,
     Reader,
 }
 
@@ -36,6 +41,7 @@ impl Role {
         match name {
             "worker" => Some(Role::Worker),
             "client" => Some(Role::Client),
+            "admin" => Some(Role::Admin),
             "reader" => Some(Role::Reader),
             _ => None,
         }
@@ -45,6 +51,7 @@ impl Role {
         match self {
             Role::Worker => "worker",
             Role::Client => "client",
+            Role::Admin => "admin",
             Role::Reader => "reader",
         }
     }
@@ -112,22 +119,24 @@ pub fn policy(keys: &Keys, users: &[User]) -> Value {
             .map(|u| u.name.as_str())
             .collect()
     };
-    let mut client_keys = readable(keys);
-    client_keys.extend([keys.sweeps_submit(), keys.sweeps_cancel()]);
-    let mut rules = vec![
-        queries("read", readable(keys)),
-        queries("client", client_keys),
-    ];
+    let mut rules = vec![queries("read", readable(keys))];
     rules.extend(subscription("progress", keys.progress("**")));
     rules.extend(subscription("wake", keys.jobs_available()));
-    let mut subjects = vec![
-        json!({"id": "clients", "usernames": names(Role::Client)}),
-        json!({"id": "readers", "usernames": names(Role::Reader)}),
-    ];
+    let mut subjects = vec![json!({"id": "readers", "usernames": names(Role::Reader)})];
     let mut policies = vec![
-        json!({"rules": ["client", "progress-declare", "progress-deliver"], "subjects": ["clients"]}),
         json!({"rules": ["read", "progress-declare", "progress-deliver"], "subjects": ["readers"]}),
     ];
+    let clients = names(Role::Client).into_iter().chain(names(Role::Admin));
+    for (i, name) in clients.enumerate() {
+        let (rule, subject) = (format!("client-{i}"), format!("client-{i}"));
+        let mut own = readable(keys);
+        own.extend([keys.sweeps_submit(name), keys.sweeps_cancel(name)]);
+        rules.push(queries(&rule, own));
+        subjects.push(json!({"id": subject, "usernames": [name]}));
+        policies.push(
+            json!({"rules": [rule, "progress-declare", "progress-deliver"], "subjects": [subject]}),
+        );
+    }
     for (i, name) in names(Role::Worker).into_iter().enumerate() {
         let (rule, subject) = (format!("worker-{i}"), format!("worker-{i}"));
         let mut own = readable(keys);

@@ -16,10 +16,10 @@ use crate::session::Peer;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    decode, decode_within, encode, CancelRequest, DecodeError, ErrorCode, ErrorReply, HandIn, RenewReply,
-    RenewRequest, ResultAck, StatusReply, SubmitRequest, SweepState, SweepStatus, SweepText,
-    SweepTextRequest, WorkReply, WorkRequest, WorkersReply, PROTOCOL_VERSION,
-    MapRequest, MapText, MAX_SUBMIT_BYTES,
+    decode, decode_within, encode, CancelRequest, DecodeError, ErrorCode, ErrorReply, HandIn,
+    MapRequest, MapText, RenewReply, RenewRequest, ResultAck, StatusReply, SubmitRequest,
+    SweepState, SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest, WorkersReply,
+    MAX_SUBMIT_BYTES, PROTOCOL_VERSION,
 };
 use tokio::sync::watch;
 use zenoh::query::Query;
@@ -44,8 +44,10 @@ pub trait Coordinate: Send {
     /// The text of a map a sweep names, by SHA-256.
     fn map_text(&self, ask: MapRequest) -> Result<MapText, ErrorReply>;
     fn hand_in(&mut self, results: HandIn) -> Result<HandInOutcome, ErrorReply>;
-    fn submit(&mut self, ask: SubmitRequest) -> Result<SweepStatus, ErrorReply>;
-    fn cancel(&mut self, ask: CancelRequest) -> Result<SweepStatus, ErrorReply>;
+    /// A sweep submitted by `client` (the user of the key it came on).
+    fn submit(&mut self, ask: SubmitRequest, client: &str) -> Result<SweepStatus, ErrorReply>;
+    /// A cancel asked by `client`: its own sweeps only, unless it is an admin.
+    fn cancel(&mut self, ask: CancelRequest, client: &str) -> Result<SweepStatus, ErrorReply>;
     /// One sweep's status or all (`None`), `workers` filled from `live`.
     fn status(&self, sweep: Option<&str>, live: &[String]) -> Result<Vec<SweepStatus>, ErrorReply>;
     fn workers(&self, live: &[String]) -> WorkersReply;
@@ -115,6 +117,17 @@ fn same_worker(keys: &Keys, query: &Query, named: &str) -> Result<(), ErrorReply
     }
 }
 
+/// The client a submit or cancel came from: the last chunk of its key.
+fn client_of(keys: &Keys, query: &Query) -> Result<String, ErrorReply> {
+    let key = query.key_expr().as_str();
+    keys.client_of(key).map(str::to_string).ok_or_else(|| {
+        ErrorReply::new(
+            ErrorCode::Invalid,
+            format!("{key}: no client name in the key"),
+        )
+    })
+}
+
 async fn answer(query: Query, reply: Result<Vec<u8>, ErrorReply>) {
     let key = query.key_expr().clone();
     let sent = match reply {
@@ -161,9 +174,9 @@ pub async fn serve<C: Coordinate>(
     let renewals = queryable(keys.jobs_renew_any()).await?;
     let texts = queryable(keys.sweeps_text()).await?;
     let maps = queryable(keys.maps()).await?;
-    let submit = queryable(keys.sweeps_submit()).await?;
+    let submit = queryable(keys.sweeps_submit_any()).await?;
     let status = queryable(keys.sweeps_status()).await?;
-    let cancel = queryable(keys.sweeps_cancel()).await?;
+    let cancel = queryable(keys.sweeps_cancel_any()).await?;
     let workers = queryable(keys.workers_list()).await?;
     let liveliness = session
         .liveliness()
@@ -225,9 +238,10 @@ pub async fn serve<C: Coordinate>(
                 answer(query, reply).await;
             }
             Ok(query) = submit.recv_async() => {
+                let client = client_of(keys, &query);
                 let reply = decode_within::<SubmitRequest>(&payload(&query), MAX_SUBMIT_BYTES)
                     .map_err(|e| refused(&query, e))
-                    .and_then(|ask| state.submit(ask))
+                    .and_then(|ask| state.submit(ask, &client?))
                     .map(|s| status_reply(vec![s]));
                 answer(query, reply).await;
             }
@@ -237,8 +251,9 @@ pub async fn serve<C: Coordinate>(
                 answer(query, reply).await;
             }
             Ok(query) = cancel.recv_async() => {
+                let client = client_of(keys, &query);
                 let reply = decode_query::<CancelRequest>(&query)
-                    .and_then(|ask| state.cancel(ask))
+                    .and_then(|ask| state.cancel(ask, &client?))
                     .map(|s| status_reply(vec![s]));
                 answer(query, reply).await;
             }

@@ -55,6 +55,7 @@ impl Kind {
             ErrorCode::UnknownSweep => Kind::NotFound,
             ErrorCode::Unavailable => Kind::Unavailable,
             ErrorCode::Cancelled => Kind::NotFound,
+            ErrorCode::Forbidden => Kind::Denied,
             ErrorCode::Version | ErrorCode::Malformed | ErrorCode::Unknown => Kind::Protocol,
         }
     }

@@ -59,8 +59,15 @@ impl Keys {
             .filter(|w| !w.is_empty() && !w.contains('/'))
     }
 
-    pub fn sweeps_submit(&self) -> String {
-        self.key("sweeps/submit")
+    /// Where client `user` submits sweeps (the name is part of the key, so access control
+    /// ties it to a user, and the coordinator records who submitted).
+    pub fn sweeps_submit(&self, user: &str) -> String {
+        self.key(&format!("sweeps/submit/{user}"))
+    }
+
+    /// Queryable (coordinator): every client's submits.
+    pub fn sweeps_submit_any(&self) -> String {
+        self.key("sweeps/submit/*")
     }
 
     /// Queryable (coordinator): workers fetch the text of a sweep named by a lease.
@@ -79,8 +86,22 @@ impl Keys {
         self.key("sweeps/status")
     }
 
-    pub fn sweeps_cancel(&self) -> String {
-        self.key("sweeps/cancel")
+    /// Where client `user` cancels sweeps (its own; an admin's, any).
+    pub fn sweeps_cancel(&self, user: &str) -> String {
+        self.key(&format!("sweeps/cancel/{user}"))
+    }
+
+    /// Queryable (coordinator): every client's cancels.
+    pub fn sweeps_cancel_any(&self) -> String {
+        self.key("sweeps/cancel/*")
+    }
+
+    /// The client named by the last chunk of a `sweeps/submit/*` or `sweeps/cancel/*` key.
+    pub fn client_of<'a>(&self, key: &'a str) -> Option<&'a str> {
+        let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
+        rest.strip_prefix("sweeps/submit/")
+            .or_else(|| rest.strip_prefix("sweeps/cancel/"))
+            .filter(|c| !c.is_empty() && !c.contains('/'))
     }
 
     pub fn workers_list(&self) -> String {
@@ -169,9 +190,12 @@ mod tests {
             keys.sweeps_text(),
             keys.results_submit(w),
             keys.results_submit_any(),
-            keys.sweeps_submit(),
+            keys.sweeps_submit("<client>"),
+            keys.sweeps_submit_any(),
             keys.sweeps_status(),
-            keys.sweeps_cancel(),
+            keys.sweeps_cancel("<client>"),
+            keys.sweeps_cancel_any(),
+            keys.maps(),
             keys.workers_list(),
             keys.jobs_available(),
             keys.progress(s),
@@ -182,6 +206,7 @@ mod tests {
         .collect();
         assert_eq!(documented(), code);
         assert_eq!(keys.worker_of("P/jobs/next/lab-7"), Some("lab-7"));
+        assert_eq!(keys.client_of("P/sweeps/cancel/alice"), Some("alice"));
         assert_eq!(keys.worker_of_token("P/alive/workers/lab-7"), Some("lab-7"));
     }
 }

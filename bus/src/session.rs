@@ -3,10 +3,10 @@
 //! session: what the other crates hold, so that none of them names zenoh.
 
 use crate::call::CallError;
-use tactbench_schemas::messages::MAX_HAND_IN_BYTES;
 use crate::error::BusError;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+use tactbench_schemas::messages::MAX_HAND_IN_BYTES;
 use zenoh::bytes::ZBytes;
 use zenoh::handlers::{RingChannel, RingChannelHandler};
 use zenoh::liveliness::LivelinessToken;

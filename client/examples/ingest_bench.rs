@@ -224,7 +224,7 @@ fn main() -> anyhow::Result<()> {
         loop {
             if client
                 .request(
-                    &keys.sweeps_submit(),
+                    &keys.sweeps_submit("bench"),
                     submit.clone(),
                     Duration::from_secs(10),
                 )

@@ -15,15 +15,15 @@ use tactbench_bus::access::Login;
 use tactbench_bus::call::CallError;
 use tactbench_bus::worker::{serve as serve_worker, Stop, WorkerOptions};
 use tactbench_bus::{session, BusError, Keys, Kind, Peer};
+use tactbench_schemas::map_content::{map_sha256, with_map_table};
 use tactbench_schemas::messages::{
     decode, encode, CancelRequest, MapText, StatusReply, SubmitRequest, SweepState, SweepStatus,
     Verification, WorkersReply, PROTOCOL_VERSION,
 };
-use tactbench_schemas::map_content::{map_sha256, with_map_table};
 use tactbench_schemas::sweep::Sweep;
-use tactbench_worker::maps::read_file;
 use tactbench_service::coordinator::{Coordinator, Settings};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
+use tactbench_worker::maps::read_file;
 use tactbench_worker::planners::check_spec;
 
 /// Where the coordinator is.
@@ -130,7 +130,11 @@ pub fn prepare_sweep(path: &PathBuf) -> Result<Prepared> {
     let (text, sweep) = load_sweep(path)?;
     let names = sweep.map_names();
     if names.is_empty() {
-        return Ok(Prepared { text, sweep, maps: Vec::new() });
+        return Ok(Prepared {
+            text,
+            sweep,
+            maps: Vec::new(),
+        });
     }
     if !sweep.map_hashes().is_empty() {
         bail!(
@@ -142,14 +146,19 @@ pub fn prepare_sweep(path: &PathBuf) -> Result<Prepared> {
     let (mut hashes, mut maps) = (BTreeMap::new(), Vec::new());
     for name in names {
         let file = folder.join(&name);
-        let content = read_file(&file.to_string_lossy())
-            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let content =
+            read_file(&file.to_string_lossy()).map_err(|e| anyhow!("{}: {e}", path.display()))?;
         let sha256 = map_sha256(&content);
         hashes.insert(name, sha256.clone());
-        maps.push(MapText { v: PROTOCOL_VERSION, sha256, text: content });
+        maps.push(MapText {
+            v: PROTOCOL_VERSION,
+            sha256,
+            text: content,
+        });
     }
     let text = with_map_table(&text, &hashes);
-    let mut sweep = Sweep::parse(&text, &check_spec).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let mut sweep =
+        Sweep::parse(&text, &check_spec).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     for map in &maps {
         sweep.attach_map(map.text.as_str().into());
     }
@@ -213,14 +222,28 @@ async fn status_of(session: &Peer, keys: &Keys, sweep: Option<&str>) -> Result<V
     Ok(reply.sweeps)
 }
 
-async fn submit_text(session: &Peer, keys: &Keys, sweep: &Prepared) -> Result<SweepStatus> {
+/// The client name in submit and cancel keys: the login's user, else `local` (without
+/// users on the coordinator a name is only a label).
+fn client_name(connection: &Connection) -> &str {
+    connection.login.user.as_deref().unwrap_or(LOCAL_CLIENT)
+}
+
+/// The client name when nobody logs in.
+const LOCAL_CLIENT: &str = "local";
+
+async fn submit_text(
+    session: &Peer,
+    keys: &Keys,
+    sweep: &Prepared,
+    client: &str,
+) -> Result<SweepStatus> {
     let request = SubmitRequest {
         v: PROTOCOL_VERSION,
         toml: sweep.text.clone(),
         maps: sweep.maps.clone(),
     };
     let reply: StatusReply =
-        decode(&call(session, keys, &keys.sweeps_submit(), encode(&request)).await?)?;
+        decode(&call(session, keys, &keys.sweeps_submit(client), encode(&request)).await?)?;
     reply
         .sweeps
         .into_iter()
@@ -235,7 +258,7 @@ pub fn submit(args: &SubmitArgs) -> Result<()> {
     let keys = Keys::new(&args.connection.prefix);
     runtime()?.block_on(async {
         let session = connect(&args.connection).await?;
-        let status = submit_text(&session, &keys, &prepared).await?;
+        let status = submit_text(&session, &keys, &prepared, client_name(&args.connection)).await?;
         eprintln!(
             "submitted {} ({} jobs, {} done)",
             status.sweep, status.total_jobs, status.done_jobs
@@ -312,6 +335,13 @@ async fn watch_until_done(
                 if let Ok(mut list) = status_of(session, keys, Some(sweep)).await {
                     status = list.remove(0);
                 }
+            }
+        }
+        if status.state != SweepState::Running {
+            // A publication is only a hint: the end is believed once the coordinator's
+            // own status reply says so.
+            if let Ok(mut list) = status_of(session, keys, Some(sweep)).await {
+                status = list.remove(0);
             }
         }
         display.update(&status);
@@ -521,8 +551,8 @@ pub fn cancel(args: &CancelArgs) -> Result<()> {
             v: PROTOCOL_VERSION,
             sweep: args.id.clone(),
         };
-        let reply: StatusReply =
-            decode(&call(&session, &keys, &keys.sweeps_cancel(), encode(&request)).await?)?;
+        let key = keys.sweeps_cancel(client_name(&args.connection));
+        let reply: StatusReply = decode(&call(&session, &keys, &key, encode(&request)).await?)?;
         for s in reply.sweeps {
             println!(
                 "{}: {:?} at {}/{} jobs",
@@ -634,7 +664,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
                 async move { serve_worker(&session, &keys, &options, executor, stop).await },
             )
         };
-        let submitted = submit_text(&client, &keys, &prepared).await?;
+        let submitted = submit_text(&client, &keys, &prepared, LOCAL_CLIENT).await?;
         eprintln!(
             "running {} ({} jobs, {} already done) with {threads} threads; results in {}",
             submitted.sweep,

@@ -6,7 +6,7 @@ use bytes::Bytes;
 use serde::{Deserialize, Serialize};
 
 /// The protocol version this build speaks.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// Why a message was refused before it was used.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -48,6 +48,8 @@ pub enum ErrorCode {
     /// The hand-in is for a sweep that was cancelled: nothing of it is kept, and it is not
     /// held against the worker (drop it, do not retry).
     Cancelled,
+    /// The user may not do this (another client's sweep cancelled by a non-admin).
+    Forbidden,
     /// A code this build does not know (sent by a newer peer).
     #[serde(other)]
     Unknown,
@@ -55,13 +57,14 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code a peer of this version sends.
-    pub const SENT: [ErrorCode; 6] = [
+    pub const SENT: [ErrorCode; 7] = [
         ErrorCode::Version,
         ErrorCode::Malformed,
         ErrorCode::Invalid,
         ErrorCode::UnknownSweep,
         ErrorCode::Unavailable,
         ErrorCode::Cancelled,
+        ErrorCode::Forbidden,
     ];
 
     /// The wire spelling.
@@ -73,6 +76,7 @@ impl ErrorCode {
             ErrorCode::UnknownSweep => "unknown_sweep",
             ErrorCode::Unavailable => "unavailable",
             ErrorCode::Cancelled => "cancelled",
+            ErrorCode::Forbidden => "forbidden",
             ErrorCode::Unknown => "unknown",
         }
     }
@@ -578,7 +582,7 @@ mod tests {
 
     #[test]
     fn unknown_versions_and_garbage_are_refused() {
-        assert!(check_version(br#"{"v":4}"#).is_ok());
+        assert!(check_version(br#"{"v":5}"#).is_ok());
         let old = check_version(br#"{"v":2,"x":1}"#).unwrap_err();
         assert_eq!(
             (old.code(), old),
@@ -588,7 +592,7 @@ mod tests {
             check_version(b"\xff\x00").unwrap_err().code(),
             ErrorCode::Malformed
         );
-        let partial = decode::<WorkRequest>(br#"{"v":4,"worker":"w"}"#).unwrap_err();
+        let partial = decode::<WorkRequest>(br#"{"v":5,"worker":"w"}"#).unwrap_err();
         assert!(
             partial.to_string().starts_with("malformed message"),
             "{partial}"

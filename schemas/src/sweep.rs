@@ -26,10 +26,10 @@
 //! Scene seeds: `scene_seed(seed, point, trial)` = SplitMix64-finalise(seed ⊕
 //! SplitMix64-finalise(point · 2^32 + trial)), so every (point, trial) has its own stream.
 
+use crate::map_content::{is_sha256_hex, map_sha256, MAX_MAPS_PER_SWEEP};
 use crate::planner_spec::{PlannerSpec, PlannerSpecError};
 use crate::scene::{check_dim, check_sides, GeneratorParams, SpecError, GENERATOR_NAMES};
 use crate::{Boundary, Generator, Placement, SceneSpec};
-use crate::map_content::{is_sha256_hex, map_sha256, MAX_MAPS_PER_SWEEP};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
@@ -401,7 +401,10 @@ impl Sweep {
 
     /// The map names the sweep's grids use.
     pub fn map_names(&self) -> BTreeSet<String> {
-        let maps = self.grids.iter().filter(|g| g.generators.iter().any(|n| n == "map"));
+        let maps = self
+            .grids
+            .iter()
+            .filter(|g| g.generators.iter().any(|n| n == "map"));
         maps.flat_map(|g| g.maps.iter().cloned()).collect()
     }
 
@@ -419,7 +422,10 @@ impl Sweep {
     /// The hashes of the maps whose text is not at hand yet.
     pub fn missing_map_texts(&self) -> BTreeSet<String> {
         let hashes = self.map_sha256.values();
-        hashes.filter(|h| !self.map_texts.contains_key(*h)).cloned().collect()
+        hashes
+            .filter(|h| !self.map_texts.contains_key(*h))
+            .cloned()
+            .collect()
     }
 
     /// Makes a map's text available to the sweep's jobs. The text must hash to one the
@@ -544,7 +550,10 @@ fn parse_map_table(
         return Err(at(
             span,
             "map",
-            format!("{} maps, more than the limit {MAX_MAPS_PER_SWEEP}", used.len()),
+            format!(
+                "{} maps, more than the limit {MAX_MAPS_PER_SWEEP}",
+                used.len()
+            ),
         ));
     }
     let Some(raw) = raw else {

@@ -40,8 +40,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tactbench_schemas::messages::{
-    FailedJobNote, HandIn, Lease, MapText, SweepState, SweepStatus, Verification, WorkerInfo, LISTED,
-    PROTOCOL_VERSION,
+    FailedJobNote, HandIn, Lease, MapText, SweepState, SweepStatus, Verification, WorkerInfo,
+    LISTED, PROTOCOL_VERSION,
 };
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tactbench_schemas::PlannerSpecError;
@@ -70,6 +70,10 @@ pub struct Settings {
     pub audit_share: f64,
     /// The most CPU the audits take, as a share of one core.
     pub audit_budget: f64,
+    /// Clients that may cancel any sweep (the `admin` role); others cancel only their own.
+    pub admins: std::collections::BTreeSet<String>,
+    /// The most sweeps running at once; a submit beyond it is refused.
+    pub max_running_sweeps: usize,
 }
 
 impl Settings {
@@ -85,6 +89,8 @@ impl Settings {
             verify_wait: Duration::from_secs(600),
             audit_share: 0.05,
             audit_budget: 0.05,
+            admins: Default::default(),
+            max_running_sweeps: 64,
         }
     }
 }
@@ -508,15 +514,17 @@ impl Coordinator {
     /// Accepts a sweep file. Submitting the same text again is a no-op that returns its
     /// status; a different sweep under an existing name is refused.
     pub fn submit(&mut self, toml: &str) -> Result<SweepStatus, Refusal> {
-        self.submit_with_maps(toml, &[])
+        self.submit_as(toml, &[], "local")
     }
 
-    /// [`Coordinator::submit`] for a sweep that may carry maps by content (see
-    /// [`crate::maps`]): the maps are checked and kept before the sweep is.
-    pub fn submit_with_maps(
+    /// [`Coordinator::submit`] by client `client` (recorded as the submitter) of a sweep
+    /// that may carry maps by content (see [`crate::maps`]): the maps are checked and kept
+    /// before the sweep is.
+    pub fn submit_as(
         &mut self,
         toml: &str,
         sent: &[MapText],
+        client: &str,
     ) -> Result<SweepStatus, Refusal> {
         let mut sweep =
             Sweep::parse(toml, &any_planner).map_err(|e| Refusal::Invalid(e.to_string()))?;
@@ -532,7 +540,15 @@ impl Coordinator {
                 )))
             };
         }
-        let manifest = Manifest::new(&sweep.name, sweep.jobs());
+        let running = self.sweeps.values().filter(|a| a.running()).count();
+        if running >= self.settings.max_running_sweeps {
+            return Err(Refusal::Unavailable(format!(
+                "{running} sweeps are running, the most this coordinator runs at once \
+                 (--max-running-sweeps); submit again when one has ended"
+            )));
+        }
+        let mut manifest = Manifest::new(&sweep.name, sweep.jobs());
+        manifest.submitter = client.to_string();
         let cannot_store = |e: StoreError| Refusal::Unavailable(format!("cannot store it: {e}"));
         maps::keep_all(&self.settings.results, &sweep, sent).map_err(cannot_store)?;
         save_sweep_text(&self.settings.results, &sweep.name, toml).map_err(cannot_store)?;
@@ -551,8 +567,13 @@ impl Coordinator {
 
     /// The text of a map some sweep here names (workers fetch maps by hash).
     pub fn map_text(&self, hash: &str) -> Option<Arc<str>> {
-        let named = self.sweeps.values().any(|a| a.sweep.map_hashes().values().any(|h| h == hash));
-        named.then(|| maps::load(&self.settings.results, hash)).flatten()
+        let named = self
+            .sweeps
+            .values()
+            .any(|a| a.sweep.map_hashes().values().any(|h| h == hash));
+        named
+            .then(|| maps::load(&self.settings.results, hash))
+            .flatten()
     }
 
     /// The text and content hash of a sweep (workers expand its jobs themselves).
@@ -1172,10 +1193,24 @@ impl Coordinator {
 
     /// Stops handing out a sweep's jobs; what is already stored stays.
     pub fn cancel(&mut self, name: &str) -> Result<SweepStatus, Refusal> {
+        self.cancel_as(name, "local")
+    }
+
+    /// Cancels a sweep for client `client`: its submitter, or an admin (a sweep from a
+    /// manifest that recorded no submitter may be cancelled by any client).
+    pub fn cancel_as(&mut self, name: &str, client: &str) -> Result<SweepStatus, Refusal> {
+        let admin = self.settings.admins.contains(client);
         let active = self
             .sweeps
             .get_mut(name)
             .ok_or_else(|| Refusal::UnknownSweep(format!("no sweep named {name:?}")))?;
+        let submitter = &active.manifest.submitter;
+        if !admin && !submitter.is_empty() && submitter != client {
+            return Err(Refusal::Forbidden(format!(
+                "sweep {name:?} was submitted by {submitter:?}: only that client or an admin \
+                 may cancel it"
+            )));
+        }
         if active.running() {
             active.manifest.state = SweepState::Cancelled;
             active.manifest.finished_unix = Some(unix_now());

@@ -74,6 +74,9 @@ pub enum Refusal {
     /// count against the worker.
     #[error("{0}")]
     Cancelled(String),
+    /// The user may not do this (cancel another client's sweep).
+    #[error("{0}")]
+    Forbidden(String),
 }
 
 impl Refusal {
@@ -84,6 +87,7 @@ impl Refusal {
             Refusal::Invalid(_) => ErrorCode::Invalid,
             Refusal::Unavailable(_) => ErrorCode::Unavailable,
             Refusal::Cancelled(_) => ErrorCode::Cancelled,
+            Refusal::Forbidden(_) => ErrorCode::Forbidden,
         }
     }
 }

@@ -48,7 +48,7 @@ struct Args {
     /// The most CPU the scene audits take, as a share of one core (0 to 1).
     #[arg(long, default_value_t = 0.05, value_parser = share)]
     audit_budget: f64,
-    /// Users who may connect (TOML: [[users]] name, role = worker|client|reader,
+    /// Users who may connect (TOML: [[users]] name, role = worker|client|admin|reader,
     /// password); each role may do only its part (see SECURITY.md). Without it anyone who
     /// reaches the endpoint may do anything.
     #[arg(long)]
@@ -74,36 +74,60 @@ struct Args {
     /// may submit, cancel and hand in results).
     #[arg(long)]
     insecure: bool,
+    /// The most sweeps running at once; a submit beyond it is refused until one ends.
+    #[arg(long, default_value_t = 64)]
+    max_running_sweeps: usize,
 }
 
-/// The usrpwd dictionary Zenoh reads, in a file only this user can read, removed when
-/// the service stops.
-struct Dictionary(PathBuf);
+/// The usrpwd dictionary Zenoh reads, in a file with no name (`O_TMPFILE`, mode 0600)
+/// that Zenoh opens through `/proc/self/fd`: no other process finds it, and nothing of it
+/// is left behind when the service stops, however it stops.
+struct Dictionary {
+    file: std::fs::File,
+}
 
 impl Dictionary {
-    fn write(users: &[tactbench_bus::access::User]) -> Result<Self> {
+    fn write(users: &[tactbench_bus::access::User], results: &std::path::Path) -> Result<Self> {
         use std::io::Write;
         use std::os::unix::fs::OpenOptionsExt;
-        let path = std::env::temp_dir().join(format!("tactbench-usrpwd-{}", std::process::id()));
-        let _ = std::fs::remove_file(&path);
-        let mut file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .mode(0o600)
-            .open(&path)?;
+        let open = |folder: &std::path::Path| {
+            std::fs::OpenOptions::new()
+                .write(true)
+                .mode(0o600)
+                .custom_flags(libc::O_TMPFILE)
+                .open(folder)
+        };
+        std::fs::create_dir_all(results)?;
+        let mut file = open(&std::env::temp_dir())
+            .or_else(|_| open(results))
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot make a nameless file for the users' passwords (O_TMPFILE) in {} \
+                     or {}: {e}",
+                    std::env::temp_dir().display(),
+                    results.display()
+                )
+            })?;
         file.write_all(tactbench_bus::access::dictionary(users).as_bytes())?;
-        Ok(Dictionary(path))
+        file.flush()?;
+        Ok(Dictionary { file })
     }
-}
 
-impl Drop for Dictionary {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
+    /// The path Zenoh reads the dictionary from (this process's descriptor).
+    fn path(&self) -> PathBuf {
+        use std::os::fd::AsRawFd;
+        PathBuf::from(format!("/proc/self/fd/{}", self.file.as_raw_fd()))
     }
 }
 
 /// The router's security from the flags, and the dictionary file it reads (if any).
 fn security(args: &Args, keys: &Keys) -> Result<(RouterSecurity, Option<Dictionary>)> {
+    if args.tls_ca.is_some() || args.tls_cert.is_some() {
+        anyhow::ensure!(
+            args.listen.iter().any(|e| e.starts_with("tls/")),
+            "--tls-cert and --tls-ca apply to tls/ endpoints only, and --listen gives none"
+        );
+    }
     if let Some(open) = args.listen.iter().find(|e| !session::is_loopback(e)) {
         anyhow::ensure!(
             args.users.is_some() || args.insecure,
@@ -131,11 +155,8 @@ fn security(args: &Args, keys: &Keys) -> Result<(RouterSecurity, Option<Dictiona
     let mut dictionary = None;
     if let Some(path) = &args.users {
         let users = tactbench_service::users::load(path).map_err(anyhow::Error::msg)?;
-        let written = Dictionary::write(&users)?;
-        security.users = Some((
-            written.0.clone(),
-            tactbench_bus::access::policy(keys, &users),
-        ));
+        let written = Dictionary::write(&users, &args.results)?;
+        security.users = Some((written.path(), tactbench_bus::access::policy(keys, &users)));
         dictionary = Some(written);
     }
     Ok((security, dictionary))
@@ -168,6 +189,8 @@ fn run(args: Args) -> Result<()> {
         settings.verify_wait = Duration::from_secs(args.verify_wait_seconds);
         settings.audit_share = args.audit_share;
         settings.audit_budget = args.audit_budget;
+        settings.max_running_sweeps = args.max_running_sweeps.max(1);
+        settings.admins = admins(&args)?;
         let coordinator = Coordinator::open(settings)?;
         if let Some(address) = args.metrics {
             let listener = tokio::net::TcpListener::bind(address)
@@ -185,6 +208,13 @@ fn run(args: Args) -> Result<()> {
             Some(_) => "users and roles from --users",
             None => "open to anyone who reaches it",
         };
+        if security.users.is_none() {
+            tracing::warn!(
+                "no --users: every local user (and anyone who reaches {}) may submit, cancel \
+                 and hand in results",
+                args.listen.join(", ")
+            );
+        }
         tracing::info!(
             "listening on {} (prefix {}; {access}), results in {}, {} sweeps on record",
             args.listen.join(", "),
@@ -199,6 +229,19 @@ fn run(args: Args) -> Result<()> {
         });
         Ok(server::serve(session, keys, coordinator, shutdown).await?)
     })
+}
+
+/// The users of the `admin` role in `--users` (they may cancel any sweep).
+fn admins(args: &Args) -> Result<std::collections::BTreeSet<String>> {
+    let Some(path) = &args.users else {
+        return Ok(Default::default());
+    };
+    let users = tactbench_service::users::load(path).map_err(anyhow::Error::msg)?;
+    Ok(users
+        .into_iter()
+        .filter(|u| u.role == tactbench_bus::access::Role::Admin)
+        .map(|u| u.name)
+        .collect())
 }
 
 async fn wait_for_signal() {

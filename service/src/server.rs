@@ -7,9 +7,9 @@ use crate::error::StoreError;
 use tactbench_bus::coordinator::{Coordinate, HandInOutcome};
 use tactbench_bus::{BusError, Keys, Peer};
 use tactbench_schemas::messages::{
-    CancelRequest, ErrorCode, ErrorReply, HandIn, MapRequest, MapText, RenewReply, RenewRequest, ResultAck,
-    SubmitRequest, SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest, WorkersReply,
-    PROTOCOL_VERSION,
+    CancelRequest, ErrorCode, ErrorReply, HandIn, MapRequest, MapText, RenewReply, RenewRequest,
+    ResultAck, SubmitRequest, SweepStatus, SweepText, SweepTextRequest, WorkReply, WorkRequest,
+    WorkersReply, PROTOCOL_VERSION,
 };
 use tokio::sync::watch;
 
@@ -69,8 +69,8 @@ impl Coordinate for Coordinator {
         }
     }
 
-    fn submit(&mut self, ask: SubmitRequest) -> Result<SweepStatus, ErrorReply> {
-        Ok(Coordinator::submit_with_maps(self, &ask.toml, &ask.maps)?)
+    fn submit(&mut self, ask: SubmitRequest, client: &str) -> Result<SweepStatus, ErrorReply> {
+        Ok(Coordinator::submit_as(self, &ask.toml, &ask.maps, client)?)
     }
 
     fn map_text(&self, ask: MapRequest) -> Result<MapText, ErrorReply> {
@@ -87,8 +87,8 @@ impl Coordinate for Coordinator {
         })
     }
 
-    fn cancel(&mut self, ask: CancelRequest) -> Result<SweepStatus, ErrorReply> {
-        Ok(Coordinator::cancel(self, &ask.sweep)?)
+    fn cancel(&mut self, ask: CancelRequest, client: &str) -> Result<SweepStatus, ErrorReply> {
+        Ok(Coordinator::cancel_as(self, &ask.sweep, client)?)
     }
 
     fn status(&self, sweep: Option<&str>, live: &[String]) -> Result<Vec<SweepStatus>, ErrorReply> {

@@ -45,6 +45,10 @@ pub struct Manifest {
     pub finished_unix: Option<u64>,
     /// Seconds the sweep has been running under a coordinator (summed across restarts).
     pub running_seconds: f64,
+    /// The client that submitted the sweep (the user of its submit key; empty in
+    /// manifests written before it was recorded).
+    #[serde(default)]
+    pub submitter: String,
     /// Jobs that failed as a whole (their scene could not be built), with the reason.
     /// They have no rows; they count as done.
     #[serde(default)]
@@ -88,6 +92,7 @@ impl Manifest {
             submitted_unix: unix_now(),
             finished_unix: None,
             running_seconds: 0.0,
+            submitter: String::new(),
             failed_jobs: BTreeMap::new(),
             superseded_below: 0,
             verified_jobs: 0,

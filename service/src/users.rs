@@ -58,13 +58,21 @@ pub fn load(path: &Path) -> Result<Vec<User>, UsersError> {
         let role = Role::parse(&entry.role).ok_or_else(|| {
             field(
                 "role",
-                &format!("{:?} is not worker, client or reader", entry.role),
+                &format!("{:?} is not worker, client, admin or reader", entry.role),
             )
         })?;
         if entry.password.is_empty() || entry.password.contains(['\n', '\r', ':']) {
             return Err(field(
                 "password",
                 "must not be empty or hold ':' or a line break",
+            ));
+        }
+        // Zenoh trims the passwords of its dictionary: one with outer spaces would never
+        // match what the user types.
+        if entry.password.trim() != entry.password {
+            return Err(field(
+                "password",
+                "must not begin or end with spaces (Zenoh would trim them)",
             ));
         }
         users.push(User {

@@ -197,7 +197,9 @@ fn decoded_body_bytes(message: &arrow_ipc::Message<'_>, bytes: &[u8], body_start
     };
     let mut total = 0u64;
     for buffer in buffers.iter() {
-        let start = usize::try_from(buffer.offset()).ok().and_then(|o| body_start.checked_add(o));
+        let start = usize::try_from(buffer.offset())
+            .ok()
+            .and_then(|o| body_start.checked_add(o));
         let prefix = start.and_then(|s| bytes.get(s..s.checked_add(8)?));
         let length = u64::try_from(buffer.length()).unwrap_or(0);
         total = total.saturating_add(match prefix {
@@ -394,7 +396,8 @@ mod tests {
         for compression in [Compression::None, Compression::Lz4, Compression::Zstd] {
             let both = [batch.clone(), batch.slice(2, 3)];
             let bytes = encode(&run_schema(), &both, compression).unwrap();
-            let shared = decode_shared("runs", Bytes::from(bytes.clone()), &run_schema(), u64::MAX).unwrap();
+            let shared =
+                decode_shared("runs", Bytes::from(bytes.clone()), &run_schema(), u64::MAX).unwrap();
             assert_eq!(shared, reference_decode(&bytes, &run_schema()).unwrap());
             assert_eq!(shared, both, "{compression:?}");
             // Cut at every byte: never more than the reference reads, and the stream cut

@@ -44,7 +44,12 @@ pub fn raw_submit(
             toml: toml.into(),
             maps,
         });
-        let outcome = (peer.request(&keys.sweeps_submit(), ask, Duration::from_secs(10))).await;
+        let client = credentials
+            .user
+            .as_ref()
+            .map_or("local", |(user, _)| user.as_str());
+        let key = keys.sweeps_submit(client);
+        let outcome = (peer.request(&key, ask, Duration::from_secs(10))).await;
         peer.close(Duration::from_secs(2)).await;
         refusal(outcome)
     })
@@ -88,7 +93,11 @@ pub fn hand_in_bomb(
             let mut lease = None;
             for _ in 0..100 {
                 let reply = peer
-                    .request(&keys.jobs_next(worker), ask.clone(), Duration::from_secs(10))
+                    .request(
+                        &keys.jobs_next(worker),
+                        ask.clone(),
+                        Duration::from_secs(10),
+                    )
                     .await
                     .unwrap();
                 lease = decode::<WorkReply>(&reply).unwrap().leases.pop();
@@ -112,14 +121,21 @@ pub fn hand_in_bomb(
         let outputs: Vec<_> = (lease.start..lease.end)
             .map(|j| {
                 let mut output = execute(&sweep, j, &planners, worker, "h");
-                output.runs.iter_mut().for_each(|r| r.error = Some(noise.clone()));
+                output
+                    .runs
+                    .iter_mut()
+                    .for_each(|r| r.error = Some(noise.clone()));
                 output
             })
             .collect();
         let mut packed = pack(lease.start, &outputs, 1, Compression::Zstd).unwrap();
         let (at, length) = largest_buffer(&packed.runs);
         let bomb = zstd_bomb(1 << 30);
-        assert!(bomb.len() + 8 <= length, "{} bytes into {length}", bomb.len());
+        assert!(
+            bomb.len() + 8 <= length,
+            "{} bytes into {length}",
+            bomb.len()
+        );
         packed.runs[at..at + 8].copy_from_slice(&(1i64 << 30).to_le_bytes());
         packed.runs[at + 8..at + 8 + bomb.len()].copy_from_slice(&bomb);
         // The rest of the buffer: one skippable ZSTD frame, so the whole buffer is valid.
@@ -131,7 +147,11 @@ pub fn hand_in_bomb(
         let message = packed.into_hand_in(worker, "h", lease).encode();
         let size = message.len();
         let outcome = peer
-            .request(&keys.results_submit(worker), message, Duration::from_secs(30))
+            .request(
+                &keys.results_submit(worker),
+                message,
+                Duration::from_secs(30),
+            )
             .await;
         peer.close(Duration::from_secs(2)).await;
         (refusal(outcome), size)
@@ -144,7 +164,12 @@ fn largest_buffer(stream: &[u8]) -> (usize, usize) {
     let mut at = 0;
     loop {
         let word = |i: usize| u32::from_le_bytes(stream[i..i + 4].try_into().unwrap()) as usize;
-        let length = if word(at) == 0xffff_ffff { at += 4; word(at) } else { word(at) };
+        let length = if word(at) == 0xffff_ffff {
+            at += 4;
+            word(at)
+        } else {
+            word(at)
+        };
         at += 4;
         let message = arrow_ipc::root_as_message(&stream[at..at + length]).unwrap();
         let body = at + length;
@@ -168,10 +193,6 @@ fn incompressible_letters(count: usize) -> String {
             char::from(b'a' + (state % 26) as u8)
         })
         .collect()
-}
-
-fn find(haystack: &[u8], needle: &[u8]) -> Option<usize> {
-    haystack.windows(needle.len()).position(|w| w == needle)
 }
 
 /// The peak resident memory of process `pid` (VmHWM), in MiB.

@@ -7,8 +7,8 @@
 
 use crate::scene::Scene;
 use std::fmt::Write as _;
-use tactbench_schemas::scene::check_sides;
 use tactbench_schemas::map_content::MAX_MAP_BYTES;
+use tactbench_schemas::scene::check_sides;
 use tactbench_schemas::{Boundary, SpecError};
 
 /// What is wrong with a map file: the line (when one is to blame) and why.
@@ -50,7 +50,8 @@ pub fn read_file(path: &str) -> Result<String, SpecError> {
             meta.len()
         )));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| refuse(&format!("cannot be read: {e}")))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| refuse(&format!("cannot be read: {e}")))?;
     check_text(&text).map_err(|e| refuse(&e.0))?;
     Ok(text)
 }
@@ -71,10 +72,7 @@ pub fn parse(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
     } else if first.starts_with("type") {
         parse_grid(text, boundary)
     } else {
-        Err(format!(
-            "line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap)"
-        )
-        .into())
+        Err(format!("line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap)").into())
     }
 }
 
@@ -153,8 +151,8 @@ fn parse_voxels(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
         if line.trim().is_empty() {
             continue;
         }
-        let voxel = parse_triple(line)
-            .ok_or_else(|| format!("line {}: expected `x y z`", number + 1))?;
+        let voxel =
+            parse_triple(line).ok_or_else(|| format!("line {}: expected `x y z`", number + 1))?;
         if voxel.iter().zip(&sides).any(|(c, s)| c >= s) {
             return Err(format!(
                 "line {}: voxel {} {} {} is outside the map {}×{}×{}",

@@ -28,7 +28,11 @@ fn map_spec(name: &str, start: &[u32], goal: &[u32]) -> SceneSpec {
         generator: Generator::Map {
             path: map_path(name),
             sha256: None,
-            content: Some(tactbench_worker::maps::read_file(&map_path(name)).unwrap().into()),
+            content: Some(
+                tactbench_worker::maps::read_file(&map_path(name))
+                    .unwrap()
+                    .into(),
+            ),
         },
         seed: 1,
     }

@@ -15,10 +15,10 @@
 use super::{column, Checked, Invalid};
 use arrow_array::{Array, ListArray, RecordBatch, StringArray, UInt32Array, UInt64Array};
 use std::collections::BTreeMap;
-use tactbench_schemas::scene::{Generator, Placement, SceneSpec};
-use tactbench_schemas::sweep::Sweep;
 use tactbench_schemas::messages::HandInHeader;
 use tactbench_schemas::record::{MAX_ERROR_BYTES, MAX_HOST_BYTES};
+use tactbench_schemas::scene::{Generator, Placement, SceneSpec};
+use tactbench_schemas::sweep::Sweep;
 use tactbench_schemas::Status;
 use tactbench_worker::generate::corners;
 use tactbench_worker::planners::{planner_from_spec, Planner};
@@ -35,7 +35,11 @@ pub(crate) fn check_header_strings(header: &HandInHeader) -> Result<(), Invalid>
             "host: must be 1 to {MAX_HOST_BYTES} bytes without control characters"
         )));
     }
-    if let Some(failed) = header.failed.iter().find(|f| f.error.len() > MAX_ERROR_BYTES) {
+    if let Some(failed) = header
+        .failed
+        .iter()
+        .find(|f| f.error.len() > MAX_ERROR_BYTES)
+    {
         return Err(Invalid(format!(
             "failed job {}: its error has {} bytes, more than the limit {MAX_ERROR_BYTES}",
             failed.job,

@@ -48,7 +48,8 @@ pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
                  worker never opens a path named in a sweep)",
             ));
         };
-        let loaded = maps::parse(text, spec.boundary).map_err(|e| SpecError::new("map", path, &e.0))?;
+        let loaded =
+            maps::parse(text, spec.boundary).map_err(|e| SpecError::new("map", path, &e.0))?;
         return place_on_map(loaded, spec);
     }
     let mut rng = rng::seeded(spec.seed);
