@@ -305,3 +305,111 @@ fn tactbench_run_listens_nowhere_so_no_other_process_can_reach_it() {
         "tactbench run ended before it could be looked at"
     );
 }
+
+#[test]
+fn a_worker_claiming_four_billion_threads_gets_a_fair_share_only() {
+    let dir = TempDir::new("hoard");
+    let deployment = Deployment::new("hoard", dir.join("results"));
+    let _service = deployment.service();
+    let slow = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e-long.toml");
+    assert!(deployment.client(&["submit", slow]).status.success());
+    let status = &deployment.status(None).unwrap()[0];
+    let (name, total) = (
+        status["sweep"].as_str().unwrap().to_string(),
+        status["total_jobs"].as_u64().unwrap(),
+    );
+    let _honest = deployment.worker("w1");
+    wait_for(
+        Duration::from_secs(30),
+        "the honest worker holds a lease",
+        || deployment.status(Some(&name)).unwrap()[0]["leased_jobs"].as_u64() > Some(0),
+    );
+    let leased = hoard(&deployment, "x", &deployment.credentials("x"), 20);
+    eprintln!("20 requests for u32::MAX threads leased {leased} of {total} jobs");
+    assert!(leased > 0, "the hoarder got nothing at all");
+    assert!(
+        leased <= total.div_ceil(2),
+        "the hoarder holds {leased} of {total} jobs with one other worker present"
+    );
+    assert!(deployment.status(None).is_some());
+}
+
+const HUGE_JOBS: &str = r#"
+name = "huge-jobs"
+seed = 5
+trials = 2
+planners = ["dstar-lite"]
+
+[limits]
+seconds = 3
+
+[[grid]]
+dim = 3
+side = 490
+generator = "empty"
+"#;
+
+/// The peak resident memory of a process that is still running, or 0 once it is gone.
+fn peak_or_zero(pid: u32) -> f64 {
+    if std::path::Path::new(&format!("/proc/{pid}/status")).exists() {
+        peak_rss_mib(pid)
+    } else {
+        0.0
+    }
+}
+
+/// With a budget of 30,000 MiB (both jobs at once) the same worker peaked at 4,386 MiB;
+/// with 3,000 MiB it runs them one after the other (2,444 MiB).
+#[test]
+fn jobs_of_490_cubed_run_one_at_a_time_within_the_memory_budget_and_the_time_limit() {
+    let dir = TempDir::new("huge-jobs");
+    let deployment = Deployment::new("huge-jobs", dir.join("results"));
+    let _service = deployment.service();
+    let sweep = dir.file("huge.toml", HUGE_JOBS);
+    assert!(deployment.client(&["submit", &sweep]).status.success());
+    // Two threads, and a budget that holds one such job (492³ × 24 bytes = 2.7 GiB), not two.
+    let budget_mib = 3_000u64;
+    let mut worker = std::process::Command::new(binary("tactbench-worker"))
+        .args([
+            "--connect",
+            &deployment.endpoint(),
+            "--prefix",
+            &deployment.prefix,
+        ])
+        .args(["--threads", "2", "--name", "w1"])
+        .args(["--max-job-memory-mib", &budget_mib.to_string()])
+        .args(deployment.login_flags("w1"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid = worker.id();
+    let started = Instant::now();
+    let mut peak = 0.0f64;
+    while started.elapsed() < Duration::from_secs(240)
+        && deployment.state("huge-jobs") != "completed"
+    {
+        peak = peak.max(peak_or_zero(pid));
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    peak = peak.max(peak_or_zero(pid));
+    let took = started.elapsed();
+    let _ = worker.kill();
+    let _ = worker.wait();
+    assert_eq!(deployment.state("huge-jobs"), "completed");
+    eprintln!(
+        "two 490³ dstar-lite jobs on a 2-thread worker with a {budget_mib} MiB budget: \
+         worker peak RSS {peak:.0} MiB, {:.1} s",
+        took.as_secs_f64()
+    );
+    assert!(
+        peak < budget_mib as f64,
+        "peak {peak:.0} MiB: the jobs ran together"
+    );
+    let runs = read_table(&deployment.results, "runs", "huge-jobs");
+    assert_eq!(runs.len(), 2);
+    assert!(
+        runs.iter().all(|r| r["status"] == "time_limit"),
+        "3 s covers building the scene too: {runs:?}"
+    );
+}

@@ -57,6 +57,7 @@ pub fn plan(args: &PlanArgs) -> Result<()> {
     let limits = Limits {
         max_moves: args.max_moves,
         max_seconds: args.max_seconds,
+        ..Limits::default()
     };
     let run = run_scene(
         &built.scene,

@@ -24,6 +24,7 @@ use tactbench_schemas::sweep::Sweep;
 use tactbench_service::coordinator::{Coordinator, Settings};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
 use tactbench_worker::maps::read_file;
+use tactbench_worker::memory::{default_budget, MemoryGate};
 use tactbench_worker::planners::check_spec;
 
 /// Where the coordinator is.
@@ -655,6 +656,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             worker: name,
             host,
             compression: Compression::None,
+            memory: std::sync::Arc::new(MemoryGate::new(default_budget())),
         };
         let executor = pool_executor(threads, packing)?;
         let stop_worker = Stop::default();

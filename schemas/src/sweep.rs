@@ -115,6 +115,11 @@ impl SweepLimits {
     pub const DEFAULT_MOVES: u64 = 50_000_000;
     /// Seconds per run when a sweep (or `tactbench plan`) sets none.
     pub const DEFAULT_SECONDS: f64 = 60.0;
+    /// The most moves a sweep may allow a run (20 times the default).
+    pub const MAX_MOVES: u64 = 1_000_000_000;
+    /// The most seconds a sweep may allow a run (an hour; the time covers building the
+    /// scene and its statistics too).
+    pub const MAX_SECONDS: f64 = 3600.0;
 }
 
 impl Default for SweepLimits {
@@ -585,22 +590,29 @@ type At<'a> = dyn Fn(std::ops::Range<usize>, &str, String) -> SweepError + 'a;
 fn parse_limits(raw: &RawLimits, at: &At<'_>) -> Result<SweepLimits, SweepError> {
     let mut limits = SweepLimits::default();
     if let Some(moves) = &raw.moves {
-        if *moves.get_ref() == 0 {
+        if !(1..=SweepLimits::MAX_MOVES).contains(moves.get_ref()) {
             return Err(at(
                 moves.span(),
                 "limits.moves",
-                "must be at least 1".into(),
+                format!(
+                    "{}: must be from 1 to {}",
+                    moves.get_ref(),
+                    SweepLimits::MAX_MOVES
+                ),
             ));
         }
         limits.moves = *moves.get_ref();
     }
     if let Some(seconds) = &raw.seconds {
         let s = *seconds.get_ref();
-        if s.is_nan() || s <= 0.0 {
+        if !(s > 0.0 && s <= SweepLimits::MAX_SECONDS) {
             return Err(at(
                 seconds.span(),
                 "limits.seconds",
-                format!("{s}: must be a positive number"),
+                format!(
+                    "{s}: must be a positive number of seconds, at most {}",
+                    SweepLimits::MAX_SECONDS
+                ),
             ));
         }
         limits.seconds = s;

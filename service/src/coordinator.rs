@@ -414,6 +414,13 @@ struct WorkerStats {
     rejected: u64,
 }
 
+/// The most threads a work request is believed to have (more is counted as this many).
+pub const MAX_CLAIMED_THREADS: u32 = 1024;
+
+/// The least time a job is believed to take, whatever `busy_ns` a worker reports (a
+/// smaller time would size leases larger).
+const MIN_JOB_NS: u64 = 1_000;
+
 /// How recently a worker must have asked for work to count towards lease sizing.
 const ACTIVE_WORKER: Duration = Duration::from_secs(10);
 
@@ -607,16 +614,29 @@ impl Coordinator {
         };
         let wanted = threads.saturating_mul(jobs_in(self.settings.lease_target));
         let floor = threads.saturating_mul(jobs_in(MIN_LEASE_WORK));
-        let held: u64 = active
-            .leases
-            .iter()
-            .filter(|(_, granted)| granted.worker == worker)
-            .map(|(start, granted)| granted.end - start)
-            .sum();
+        let held = active.leased_jobs(Some(worker));
         let share = (active.unleased() * threads).div_ceil(2 * self.active_threads());
-        wanted
+        let size = wanted
             .min(share.saturating_sub(held).max(floor))
-            .clamp(1, self.settings.max_lease_jobs)
+            .clamp(1, self.settings.max_lease_jobs);
+        // Whatever threads a worker claims, it holds at most an equal share of the jobs
+        // still open among the workers present.
+        let fair = self.fair_share(active);
+        size.min(fair.saturating_sub(held))
+    }
+
+    /// The most jobs of a sweep one worker may hold: the open jobs (not stored, leased
+    /// or not) split equally among the workers that asked for work recently, and at
+    /// least one.
+    fn fair_share(&self, active: &Active) -> u64 {
+        let present = self
+            .workers
+            .values()
+            .filter(|w| w.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER))
+            .count()
+            .max(1) as u64;
+        let open = active.unleased() + active.leased_jobs(None);
+        open.div_ceil(present).max(1)
     }
 
     /// Whether [`Coordinator::lease`] would lease anything now (not paused, a running
@@ -633,7 +653,7 @@ impl Coordinator {
 
     /// Leases a range of jobs to a worker, taking turns across running sweeps.
     pub fn lease(&mut self, worker: &str, host: &str, threads: u32) -> Vec<Lease> {
-        let threads = u64::from(threads.clamp(1, 4096));
+        let threads = u64::from(threads.clamp(1, MAX_CLAIMED_THREADS));
         let stats = self.workers.entry(worker.to_string()).or_default();
         stats.host = host.to_string();
         stats.threads = threads;
@@ -661,6 +681,8 @@ impl Coordinator {
             let range = match active.verification_range(worker) {
                 Some(range) => Some(range),
                 None if active.verifier.held_jobs() >= MAX_HELD => None,
+                // The worker holds its fair share already.
+                None if size == 0 => None,
                 None => active.next_range(size),
             };
             if let Some((start, end)) = range {
@@ -1454,7 +1476,7 @@ fn record_job_time(active: &mut Active, busy_ns: u64, jobs: u64) {
     if jobs == 0 || busy_ns == 0 {
         return;
     }
-    let sample = busy_ns as f64 / jobs as f64;
+    let sample = busy_ns.max(jobs.saturating_mul(MIN_JOB_NS)) as f64 / jobs as f64;
     active.job_ns = Some(active.job_ns.map_or(sample, |old| 0.5 * old + 0.5 * sample));
 }
 

@@ -202,3 +202,44 @@ pub fn peak_rss_mib(pid: u32) -> f64 {
     let kib: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
     kib / 1024.0
 }
+
+/// Asks for work `requests` times as `worker`, claiming `u32::MAX` threads and handing
+/// nothing in; returns the jobs it was leased in all.
+pub fn hoard(
+    deployment: &Deployment,
+    worker: &str,
+    credentials: &Credentials,
+    requests: usize,
+) -> u64 {
+    use tactbench_schemas::messages::{decode, WorkReply, WorkRequest};
+    runtime().block_on(async {
+        let (peer, keys, _token) =
+            crate::forge::worker_session(deployment, worker, credentials).await;
+        let ask = encode(&WorkRequest {
+            v: PROTOCOL_VERSION,
+            worker: worker.into(),
+            host: "h".into(),
+            threads: u32::MAX,
+        });
+        let mut leased = 0;
+        for _ in 0..requests {
+            let reply = peer
+                .request(
+                    &keys.jobs_next(worker),
+                    ask.clone(),
+                    Duration::from_secs(10),
+                )
+                .await
+                .unwrap();
+            leased += decode::<WorkReply>(&reply)
+                .unwrap()
+                .leases
+                .iter()
+                .map(|l| l.jobs())
+                .sum::<u64>();
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        peer.close(Duration::from_secs(2)).await;
+        leased
+    })
+}

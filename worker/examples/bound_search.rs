@@ -98,6 +98,7 @@ fn excesses(scene: &Scene, planners: &[Box<dyn Planner>]) -> Vec<Option<i64>> {
     let limits = Limits {
         max_moves: 1_000_000,
         max_seconds: 10.0,
+        ..Limits::default()
     };
     planners
         .iter()

@@ -3,6 +3,7 @@
 //! packed as Arrow IPC streams for the hand-in ([`run_lease`], [`pool_executor`]). The
 //! bus is the caller's business: this module sees only plain data.
 
+use crate::memory::{job_bytes, MemoryGate};
 use crate::planners::{planner_from_spec, Planner};
 use crate::robot::Limits;
 use crate::run::{run_spec, JobKey};
@@ -63,6 +64,7 @@ pub fn execute(
     let limits = Limits {
         max_moves: sweep.limits.moves,
         max_seconds: sweep.limits.seconds,
+        ..Limits::default()
     };
     let key = JobKey {
         sweep: sweep.name.clone(),
@@ -114,6 +116,8 @@ pub struct Packing {
     pub worker: String,
     pub host: String,
     pub compression: Compression,
+    /// What jobs may take in memory at once (see [`crate::memory`]).
+    pub memory: Arc<MemoryGate>,
 }
 
 /// Runs jobs `start..end` of a sweep in parallel (on the current rayon pool), in chunks
@@ -130,7 +134,11 @@ pub fn run_lease(sweep: &Sweep, start: u64, end: u64, packing: &Packing) -> Leas
             let to = (from + chunk).min(end);
             let started = Instant::now();
             let outputs: Vec<JobOutput> = (from..to)
-                .map(|index| execute(sweep, index, &planners, worker, host))
+                .map(|index| {
+                    let bytes = sweep.job(index).map_or(0, |job| job_bytes(&job.scene));
+                    let _pass = packing.memory.enter(bytes);
+                    execute(sweep, index, &planners, worker, host)
+                })
                 .collect();
             let mut packed = batches(from, &outputs).expect("valid rows always make batches");
             packed.busy_ns = started.elapsed().as_nanos() as u64;

@@ -18,6 +18,7 @@ pub mod generate;
 pub mod job;
 pub mod line;
 pub mod maps;
+pub mod memory;
 pub mod planners;
 pub mod rng;
 pub mod robot;

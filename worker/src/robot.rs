@@ -18,6 +18,9 @@ use tactbench_schemas::sweep::SweepLimits;
 pub struct Limits {
     pub max_moves: u64,
     pub max_seconds: f64,
+    /// Time the job spent before this run (building the scene, its statistics): it counts
+    /// against `max_seconds`, so a run's limit covers its share of the whole job.
+    pub spent_before: Duration,
 }
 
 impl Default for Limits {
@@ -25,6 +28,7 @@ impl Default for Limits {
         Limits {
             max_moves: SweepLimits::DEFAULT_MOVES,
             max_seconds: SweepLimits::DEFAULT_SECONDS,
+            spent_before: Duration::ZERO,
         }
     }
 }
@@ -269,8 +273,9 @@ impl<'s> Robot<'s> {
     /// Fails with `TimeLimit` once the run's seconds are used up. Planners call it from
     /// long internal computations that make no move.
     pub fn check_clock(&self) -> Result<(), Halt> {
-        let limit = Duration::from_secs_f64(self.limits.max_seconds.max(0.0));
-        if self.started.elapsed() > limit {
+        let limit =
+            Duration::try_from_secs_f64(self.limits.max_seconds.max(0.0)).unwrap_or(Duration::MAX);
+        if self.started.elapsed() + self.limits.spent_before > limit {
             Err(Halt::TimeLimit)
         } else {
             Ok(())
@@ -398,6 +403,7 @@ mod tests {
         let limits = Limits {
             max_moves: 1,
             max_seconds: 60.0,
+            ..Limits::default()
         };
         let mut robot = Robot::new(&scene, limits, false);
         let next = scene.frame().index(&[1]).unwrap();

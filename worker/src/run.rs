@@ -125,7 +125,15 @@ pub fn run_scene(
     record_paths: bool,
     key: &JobKey,
 ) -> SceneRun {
+    let measured = Instant::now();
     let (stats, surface) = scene_stats_and_surface(scene);
+    // Building the scene and its statistics count against each run's time limit.
+    let limits = Limits {
+        spent_before: limits.spent_before
+            + std::time::Duration::from_nanos(gen_ns)
+            + measured.elapsed(),
+        ..limits
+    };
     let dim = scene.dim() as u32;
     let runs = planners
         .iter()

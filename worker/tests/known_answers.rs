@@ -265,6 +265,7 @@ fn limits_end_runs_with_their_own_status() {
     let tight = Limits {
         max_moves: 5,
         max_seconds: 60.0,
+        ..Limits::default()
     };
     let run = run_scene(
         &scene,
@@ -283,6 +284,7 @@ fn limits_end_runs_with_their_own_status() {
     let no_time = Limits {
         max_moves: 1_000,
         max_seconds: 0.0,
+        ..Limits::default()
     };
     let big = Scene::empty(&[300, 300], Boundary::Open, &[0, 0], &[299, 299]).unwrap();
     let run = run_scene(

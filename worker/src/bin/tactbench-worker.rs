@@ -11,6 +11,7 @@ use tactbench_bus::logging::{self, LogFormat};
 use tactbench_bus::worker::{serve, Stop, WorkerOptions};
 use tactbench_bus::{keys::sanitize, session, Keys};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
+use tactbench_worker::memory::{default_budget, MemoryGate};
 
 #[derive(Parser)]
 #[command(
@@ -37,6 +38,11 @@ struct Args {
     /// every --connect endpoint is on this machine, else lz4].
     #[arg(long)]
     compression: Option<Compression>,
+    /// Memory the jobs running at once may take together, in MiB, by each job's estimate
+    /// (24 bytes per cube of its frame); a job over it runs alone [default: half of this
+    /// machine's memory].
+    #[arg(long, value_name = "MIB")]
+    max_job_memory_mib: Option<u64>,
     /// Folder where maps fetched from the coordinator are cached, by SHA-256
     /// [default: $HOME/.cache/tactbench/maps; none without HOME].
     #[arg(long)]
@@ -83,10 +89,14 @@ fn run(args: Args) -> anyhow::Result<()> {
             Compression::Lz4
         }
     });
+    let memory = args
+        .max_job_memory_mib
+        .map_or_else(default_budget, |mib| mib << 20);
     let packing = Packing {
         worker: name.clone(),
         host: host.clone(),
         compression,
+        memory: std::sync::Arc::new(MemoryGate::new(memory)),
     };
     let executor = pool_executor(threads, packing)?;
     let stop = Stop::default();
@@ -100,8 +110,9 @@ fn run(args: Args) -> anyhow::Result<()> {
             session::open(session::client(&args.connect, true, 2000, &credentials)?).await?;
         tracing::info!(
             worker = name,
-            "{threads} threads, coordinator {}, hand-ins {compression:?}",
-            args.connect.join(", ")
+            "{threads} threads, coordinator {}, hand-ins {compression:?}, {} MiB for jobs at once",
+            args.connect.join(", "),
+            memory >> 20
         );
         let options = WorkerOptions {
             name: name.clone(),

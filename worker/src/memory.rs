@@ -1,0 +1,134 @@
+//! Job memory budgets: a worker estimates what a job takes before building its scene and
+//! runs at once only the jobs whose estimates fit its budget (`--max-job-memory`), so
+//! `threads` large jobs cannot exhaust the machine together. A job larger than the whole
+//! budget runs alone, when nothing else runs.
+//!
+//! The estimate is [`BYTES_PER_FRAME_CELL`] per cube of the frame (the box grown by one
+//! per side): measured on the largest scenes the limits allow (a 3-D side-490 box, 1.19e8
+//! frame cubes, took 2.4 GB with `dstar-lite`, the hungriest planner: 20 bytes a cube).
+
+use std::sync::{Condvar, Mutex};
+use tactbench_schemas::SceneSpec;
+
+/// Bytes a job is budgeted per frame cube (see the module docs).
+pub const BYTES_PER_FRAME_CELL: u64 = 24;
+
+/// A job's estimated peak memory: its frame cubes times [`BYTES_PER_FRAME_CELL`] (a map
+/// scene's sides are known once its text is parsed, so its text length stands in for
+/// them: a map has about one byte per cell).
+pub fn job_bytes(spec: &SceneSpec) -> u64 {
+    let cells = match &spec.generator {
+        tactbench_schemas::Generator::Map { content, .. } => {
+            content.as_ref().map_or(0, |t| t.len() as u64)
+        }
+        _ => spec
+            .sides
+            .iter()
+            .fold(1u64, |n, &s| n.saturating_mul(u64::from(s) + 2)),
+    };
+    cells.saturating_mul(BYTES_PER_FRAME_CELL)
+}
+
+/// The default budget: half of this machine's memory (`MemTotal`), or 4 GiB if unknown.
+pub fn default_budget() -> u64 {
+    let total_kib = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|text| {
+            let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+            line.split_whitespace().nth(1)?.parse::<u64>().ok()
+        });
+    total_kib.map_or(4 << 30, |kib| kib.saturating_mul(1024) / 2)
+}
+
+/// Memory handed out to running jobs, within a budget.
+#[derive(Debug)]
+pub struct MemoryGate {
+    budget: u64,
+    in_use: Mutex<u64>,
+    freed: Condvar,
+}
+
+impl MemoryGate {
+    pub fn new(budget: u64) -> Self {
+        MemoryGate {
+            budget: budget.max(1),
+            in_use: Mutex::new(0),
+            freed: Condvar::new(),
+        }
+    }
+
+    pub fn budget(&self) -> u64 {
+        self.budget
+    }
+
+    /// Waits until `bytes` fit beside what runs (or, for a job over the whole budget,
+    /// until nothing runs), and holds them until the returned pass is dropped.
+    pub fn enter(&self, bytes: u64) -> Pass<'_> {
+        let bytes = bytes.min(self.budget);
+        let mut in_use = self
+            .in_use
+            .lock()
+            .expect("the gate's lock is never poisoned");
+        while *in_use + bytes > self.budget {
+            in_use = self.freed.wait(in_use).expect("never poisoned");
+        }
+        *in_use += bytes;
+        Pass { gate: self, bytes }
+    }
+}
+
+/// Memory held by a running job; given back on drop.
+pub struct Pass<'g> {
+    gate: &'g MemoryGate,
+    bytes: u64,
+}
+
+impl Drop for Pass<'_> {
+    fn drop(&mut self) {
+        let mut in_use = self.gate.in_use.lock().expect("never poisoned");
+        *in_use -= self.bytes;
+        self.gate.freed.notify_all();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    use std::sync::Arc;
+
+    #[test]
+    fn jobs_run_together_only_while_their_estimates_fit() {
+        let gate = Arc::new(MemoryGate::new(100));
+        let (running, most) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
+        let threads: Vec<_> = [60u64, 60, 30, 500]
+            .into_iter()
+            .map(|bytes| {
+                let (gate, running, most) = (gate.clone(), running.clone(), most.clone());
+                std::thread::spawn(move || {
+                    let _pass = gate.enter(bytes);
+                    let now = running.fetch_add(bytes.min(100), Ordering::SeqCst) + bytes.min(100);
+                    most.fetch_max(now, Ordering::SeqCst);
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                    running.fetch_sub(bytes.min(100), Ordering::SeqCst);
+                })
+            })
+            .collect();
+        threads.into_iter().for_each(|t| t.join().unwrap());
+        assert!(most.load(Ordering::SeqCst) <= 100);
+    }
+
+    #[test]
+    fn the_estimate_counts_the_frame() {
+        use tactbench_schemas::{Boundary, Generator, Placement};
+        let spec = SceneSpec {
+            dim: 3,
+            sides: vec![490; 3],
+            boundary: Boundary::Walled,
+            placement: Placement::Corners,
+            generator: Generator::Empty,
+            seed: 1,
+        };
+        assert_eq!(job_bytes(&spec), 492u64.pow(3) * BYTES_PER_FRAME_CELL);
+    }
+}
