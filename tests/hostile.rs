@@ -413,3 +413,77 @@ fn jobs_of_490_cubed_run_one_at_a_time_within_the_memory_budget_and_the_time_lim
         "3 s covers building the scene too: {runs:?}"
     );
 }
+
+#[test]
+fn tls_files_without_a_tls_endpoint_are_refused_and_plain_tcp_logins_off_loopback_warned() {
+    let dir = TempDir::new("tls-checks");
+    let ca = dir.file("ca.pem", "not read");
+    let out = tactbench(&["status", "--connect", "tcp/127.0.0.1:9", "--tls-ca", &ca]);
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("apply to tls/ endpoints only"),
+        "{}",
+        stderr(&out)
+    );
+    let password = dir.file("pw", "secret\n");
+    let out = tactbench(&[
+        "status",
+        "--connect",
+        "tcp/192.0.2.1:7447",
+        "--user",
+        "alice",
+        "--password-file",
+        &password,
+    ]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("unencrypted"), "{}", stderr(&out));
+    let service = std::process::Command::new(binary("tactbench-service"))
+        .args(["--listen", "tcp/127.0.0.1:9", "--tls-ca", &ca])
+        .args(["--tls-cert", &ca, "--tls-key", &ca, "--results"])
+        .arg(dir.join("results"))
+        .output()
+        .unwrap();
+    assert!(!service.status.success());
+    assert!(
+        String::from_utf8_lossy(&service.stderr).contains("apply to tls/ endpoints only"),
+        "{}",
+        String::from_utf8_lossy(&service.stderr)
+    );
+}
+
+#[test]
+fn the_password_dictionary_has_no_name_and_nothing_is_left_after_kill_9() {
+    let dir = TempDir::new("dictionary");
+    let users = dir.file(
+        "users.toml",
+        "[[users]]\nname = \"alice\"\nrole = \"client\"\npassword = \"alice-pw-1\"\n",
+    );
+    let mut deployment = Deployment::new("dictionary", dir.join("results"));
+    deployment.service_flags = vec!["--users".into(), users];
+    deployment.client_login = vec![
+        "--user".into(),
+        "alice".into(),
+        "--password-file".into(),
+        dir.file("alice.pw", "alice-pw-1\n"),
+    ];
+    let mut service = deployment.service();
+    let pid = service.child.id();
+    let named = || {
+        std::fs::read_dir(std::env::temp_dir())
+            .unwrap()
+            .filter_map(Result::ok)
+            .any(|e| e.file_name().to_string_lossy().contains("usrpwd"))
+    };
+    assert!(deployment.status(None).is_some(), "alice logs in");
+    assert!(
+        !named(),
+        "a password file with a name in the temporary folder"
+    );
+    let held = std::fs::read_dir(format!("/proc/{pid}/fd"))
+        .unwrap()
+        .filter_map(|fd| std::fs::read_link(fd.ok()?.path()).ok())
+        .any(|target| target.to_string_lossy().ends_with("(deleted)"));
+    assert!(held, "the service holds its nameless dictionary");
+    service.kill();
+    assert!(!named(), "kill -9 left a password file behind");
+}

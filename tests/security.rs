@@ -120,7 +120,7 @@ fn users_and_roles_decide_who_may_do_what_and_a_sweep_still_completes_exactly() 
         let out = client_as(&deployment, &flags, &["status"]);
         assert!(!out.status.success(), "{what} was let in");
         assert!(
-            stderr(&out).contains("refused this login"),
+            stderr(&out).contains("refused this session") && out.status.code() == Some(6),
             "{what}: {}",
             stderr(&out)
         );

@@ -239,6 +239,7 @@ pub fn client(
     lease_ms: u64,
     credentials: &Credentials,
 ) -> Result<Config, BusError> {
+    check_transport(connect, credentials)?;
     let mut config = base("client")?;
     if let Some((user, password)) = &credentials.user {
         let quoted = |s: &str| serde_json::to_string(s).expect("strings serialise");
@@ -279,6 +280,28 @@ pub fn client(
         &lease_ms.to_string(),
     )?;
     Ok(config)
+}
+
+/// TLS files only mean something for `tls/` endpoints: refused elsewhere, instead of
+/// being ignored in silence. A password sent over plain TCP to another machine is sent
+/// in the clear: said once, as a warning.
+fn check_transport(connect: &[String], credentials: &Credentials) -> Result<(), BusError> {
+    let tls_files = credentials.tls_ca.is_some() || credentials.tls_identity.is_some();
+    if let Some(plain) = connect.iter().find(|e| !e.starts_with("tls/")) {
+        if tls_files {
+            return Err(BusError::Config(format!(
+                "--tls-ca, --tls-cert and --tls-key apply to tls/ endpoints only, and {plain} \
+                 is not one (use tls/HOST:PORT)"
+            )));
+        }
+        if credentials.user.is_some() && !is_loopback(plain) {
+            tracing::warn!(
+                "logging in over {plain}, plain TCP to another machine: the password and \
+                 everything else cross the network unencrypted (use tls/ endpoints)"
+            );
+        }
+    }
+    Ok(())
 }
 
 fn list_or_error(list: &[String]) -> Result<&[String], BusError> {

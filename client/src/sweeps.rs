@@ -175,14 +175,32 @@ async fn connect(connection: &Connection) -> Result<Peer> {
         &credentials,
     )?;
     session::open(config).await.map_err(|e| {
+        if something_listens(&connection.connect) {
+            let message = format!(
+                "the coordinator at {} refused this session: check --user and its password, \
+                 and for tls/ endpoints --tls-ca, --tls-cert and --tls-key ({e})",
+                connection.connect
+            );
+            return anyhow::Error::new(Failure::new(Kind::Denied, message));
+        }
         let message = format!(
-            "cannot reach a coordinator at {}: {e} (if one runs there, it refused this \
-                 login: check --user and its password, and for tls/ endpoints --tls-ca, \
-                 --tls-cert and --tls-key)",
+            "cannot reach a coordinator at {}: {e} (nothing accepts connections there)",
             connection.connect
         );
         anyhow::Error::new(Failure::new(Kind::Unreachable, message))
     })
+}
+
+/// Whether a TCP connection to an endpoint's address is accepted: a session that failed
+/// there was refused (a login, TLS), not unreachable. Zenoh's own error is the same.
+fn something_listens(endpoint: &str) -> bool {
+    use std::net::ToSocketAddrs;
+    let address = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    let address = address.split(['#', '?']).next().unwrap_or(address);
+    let Ok(mut addresses) = address.to_socket_addrs() else {
+        return false;
+    };
+    addresses.any(|a| std::net::TcpStream::connect_timeout(&a, Duration::from_millis(500)).is_ok())
 }
 
 /// One call, retried briefly while nothing answers yet (a fresh connection may not see
@@ -453,6 +471,20 @@ fn print_failed_jobs(status: &SweepStatus) {
     }
 }
 
+/// Text from the bus as a terminal may show it: control characters (escape sequences,
+/// line breaks) escaped, everything else as is.
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_debug().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// `tactbench status`.
 pub fn status(args: &StatusArgs) -> Result<()> {
     let keys = Keys::new(&args.connection.prefix);
@@ -498,9 +530,11 @@ pub fn status(args: &StatusArgs) -> Result<()> {
             }
             for s in &sweeps {
                 for (worker, count) in &s.rejected_hand_ins {
+                    let worker = printable(worker);
                     println!("{}: {count} hand-ins of worker {worker} refused", s.sweep);
                 }
                 for (worker, reason) in &s.quarantined {
+                    let worker = printable(worker);
                     println!(
                         "{}: worker {worker} quarantined ({}); its rows were run again elsewhere",
                         s.sweep,
@@ -538,7 +572,10 @@ fn print_verification(sweep: &str, v: &Verification) {
         );
         println!(
             "{sweep}: mismatch in job {}: workers {} and {} differ in {}; {decided}",
-            m.job_id, m.workers[0], m.workers[1], m.field
+            m.job_id,
+            printable(&m.workers[0]),
+            printable(&m.workers[1]),
+            m.field
         );
     }
 }
@@ -581,8 +618,8 @@ pub fn workers(args: &WorkersArgs) -> Result<()> {
         for w in reply.workers {
             println!(
                 "{:<32} {:<20} {:>8} {:>10} {:>9} {:>10} {:>8}",
-                w.worker,
-                w.host,
+                printable(&w.worker),
+                printable(&w.host),
                 w.leased_jobs,
                 w.done_jobs,
                 w.rejected_hand_ins,

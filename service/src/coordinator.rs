@@ -43,6 +43,7 @@ use tactbench_schemas::messages::{
     FailedJobNote, HandIn, Lease, MapText, SweepState, SweepStatus, Verification, WorkerInfo,
     LISTED, PROTOCOL_VERSION,
 };
+use tactbench_schemas::record::MAX_HOST_BYTES;
 use tactbench_schemas::sweep::{content_hash, Sweep};
 use tactbench_schemas::PlannerSpecError;
 use tactbench_tables::{layout, rows};
@@ -655,7 +656,7 @@ impl Coordinator {
     pub fn lease(&mut self, worker: &str, host: &str, threads: u32) -> Vec<Lease> {
         let threads = u64::from(threads.clamp(1, MAX_CLAIMED_THREADS));
         let stats = self.workers.entry(worker.to_string()).or_default();
-        stats.host = host.to_string();
+        stats.host = bounded_host(host);
         stats.threads = threads;
         stats.last_seen = Some(Instant::now());
         let recent = |s: &WorkerStats| s.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER);
@@ -1472,6 +1473,19 @@ fn runs_of(flags: &[bool]) -> Vec<(u64, u64)> {
 }
 
 /// Folds a lease's thread time per job into the sweep's moving average.
+/// A host name from a work request as the coordinator keeps it: printable, and at most
+/// [`MAX_HOST_BYTES`] (a hand-in's host is refused otherwise; a work request's is trimmed).
+fn bounded_host(host: &str) -> String {
+    let mut kept = String::new();
+    for c in host.chars().filter(|c| !c.is_control()) {
+        if kept.len() + c.len_utf8() > MAX_HOST_BYTES {
+            break;
+        }
+        kept.push(c);
+    }
+    kept
+}
+
 fn record_job_time(active: &mut Active, busy_ns: u64, jobs: u64) {
     if jobs == 0 || busy_ns == 0 {
         return;
