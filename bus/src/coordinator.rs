@@ -110,9 +110,13 @@ fn decode_query<T: for<'de> serde::Deserialize<'de>>(query: &Query) -> Result<T,
 fn same_worker(keys: &Keys, query: &Query, named: &str) -> Result<(), ErrorReply> {
     match keys.worker_of(query.key_expr().as_str()) {
         Some(worker) if worker == named => Ok(()),
-        on => Err(ErrorReply::new(
+        Some(other) => Err(ErrorReply::new(
             ErrorCode::Invalid,
-            format!("the message names worker {named:?} but came on the key of {on:?}"),
+            format!("the message names worker {named:?} but came on the key of worker {other:?}"),
+        )),
+        None => Err(ErrorReply::new(
+            ErrorCode::Invalid,
+            format!("the message names worker {named:?} but its key names no worker"),
         )),
     }
 }

@@ -65,6 +65,8 @@ const MESSAGES: &[&str] = &[
     "HandInHeader",
     "ResultAck",
     "SubmitRequest",
+    "MapRequest",
+    "MapText",
     "CancelRequest",
     "SweepStatus",
     "StatusReply",
@@ -87,6 +89,8 @@ fn every_documented_message_example_round_trips() {
             "HandInHeader" => round_trip::<HandInHeader>(name, json),
             "ResultAck" => round_trip::<ResultAck>(name, json),
             "SubmitRequest" => round_trip::<SubmitRequest>(name, json),
+            "MapRequest" => round_trip::<MapRequest>(name, json),
+            "MapText" => round_trip::<MapText>(name, json),
             "CancelRequest" => round_trip::<CancelRequest>(name, json),
             "SweepStatus" => round_trip::<SweepStatus>(name, json),
             "StatusReply" => round_trip::<StatusReply>(name, json),
@@ -129,4 +133,59 @@ fn the_documented_version_is_this_builds() {
     let current = format!("Version {PROTOCOL_VERSION} is the current version.");
     assert!(text.contains(&current), "PROTOCOL.md must say {current:?}");
     assert!(text.contains(&format!("`\"v\": {PROTOCOL_VERSION}`")));
+}
+
+/// The fenced block of `language` after `heading`, and the rows of the first table after
+/// it (cells trimmed, backquotes dropped).
+fn section(text: &str, heading: &str, language: &str) -> (String, Vec<Vec<String>>) {
+    let start = text.find(heading).expect("the section");
+    let rest = &text[start..];
+    let open = format!("```{language}\n");
+    let block_start = rest.find(&open).expect("the block") + open.len();
+    let block_end = block_start + rest[block_start..].find("```").unwrap();
+    let rows = rest[block_end..]
+        .lines()
+        .skip_while(|l| !l.starts_with("| index"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            l.split('|')
+                .map(|c| c.trim().trim_matches('`').to_string())
+                .filter(|c| !c.is_empty())
+                .collect()
+        })
+        .collect();
+    (rest[block_start..block_end].to_string(), rows)
+}
+
+#[test]
+fn the_documented_job_expansion_is_the_codes() {
+    use tactbench_schemas::sweep::Sweep;
+    let (toml, rows) = section(&protocol(), "## Jobs of a sweep", "toml");
+    let sweep = Sweep::parse(&toml, &|_| Ok(())).unwrap();
+    let actual: Vec<Vec<String>> = (0..sweep.jobs())
+        .map(|index| {
+            let job = sweep.job(index).unwrap();
+            let sides: Vec<String> = job.scene.sides.iter().map(u32::to_string).collect();
+            vec![
+                index.to_string(),
+                job.job_id,
+                job.scene.seed.to_string(),
+                sides.join("×"),
+                job.scene.generator.params_json(),
+                job.scene.boundary.as_str().to_string(),
+                job.scene.placement.name().to_string(),
+            ]
+        })
+        .collect();
+    let table: Vec<String> = actual
+        .iter()
+        .map(|r| {
+            format!(
+                "| {} | `{}` | {} | {} | `{}` | {} | {} |",
+                r[0], r[1], r[2], r[3], r[4], r[5], r[6]
+            )
+        })
+        .collect();
+    assert_eq!(rows, actual, "the table should read:\n{}", table.join("\n"));
 }
