@@ -165,6 +165,32 @@ pub const RUN_COLUMNS: &[&str] = &[
     "tactbench_version",
 ];
 
+/// The longest `error` a row or a failed job may carry, in bytes: workers shorten theirs
+/// to fit ([`bounded_error`]); the coordinator refuses longer ones.
+pub const MAX_ERROR_BYTES: usize = 1024;
+
+/// The longest `host` name taken, in bytes (a DNS name's limit).
+pub const MAX_HOST_BYTES: usize = 253;
+
+/// An error message cut to [`MAX_ERROR_BYTES`] (at a character boundary, marked with `…`).
+///
+/// ```
+/// use tactbench_schemas::record::{bounded_error, MAX_ERROR_BYTES};
+/// assert_eq!(bounded_error("short"), "short");
+/// let long = bounded_error(&"é".repeat(2000));
+/// assert!(long.len() <= MAX_ERROR_BYTES && long.ends_with('…'));
+/// ```
+pub fn bounded_error(text: &str) -> String {
+    if text.len() <= MAX_ERROR_BYTES {
+        return text.to_string();
+    }
+    let mut end = MAX_ERROR_BYTES - '…'.len_utf8();
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}…", &text[..end])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -216,30 +242,4 @@ mod tests {
         assert_eq!(got, expected);
         assert_eq!(value["status"], "no_path");
     }
-}
-
-/// The longest `error` a row or a failed job may carry, in bytes: workers shorten theirs
-/// to fit ([`bounded_error`]); the coordinator refuses longer ones.
-pub const MAX_ERROR_BYTES: usize = 1024;
-
-/// The longest `host` name taken, in bytes (a DNS name's limit).
-pub const MAX_HOST_BYTES: usize = 253;
-
-/// An error message cut to [`MAX_ERROR_BYTES`] (at a character boundary, marked with `…`).
-///
-/// ```
-/// use tactbench_schemas::record::{bounded_error, MAX_ERROR_BYTES};
-/// assert_eq!(bounded_error("short"), "short");
-/// let long = bounded_error(&"é".repeat(2000));
-/// assert!(long.len() <= MAX_ERROR_BYTES && long.ends_with('…'));
-/// ```
-pub fn bounded_error(text: &str) -> String {
-    if text.len() <= MAX_ERROR_BYTES {
-        return text.to_string();
-    }
-    let mut end = MAX_ERROR_BYTES - '…'.len_utf8();
-    while !text.is_char_boundary(end) {
-        end -= 1;
-    }
-    format!("{}…", &text[..end])
 }

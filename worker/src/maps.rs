@@ -72,7 +72,7 @@ pub fn parse(text: &str, boundary: Boundary) -> Result<Scene, MapError> {
     } else if first.starts_with("type") {
         parse_grid(text, boundary)
     } else {
-        Err(format!("line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap)").into())
+        Err("line 1: expected `type ...` (.map) or `voxel X Y Z` (.3dmap)".into())
     }
 }
 
