@@ -6,11 +6,26 @@ integer column and a few derived columns on the runs: `ratio` (moves / shortest,
 runs only) and `ns_per_move`.
 """
 
+import os
 from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")  # headless: figures are written to files
+
+def in_notebook():
+    """Whether this runs in a Jupyter kernel (where figures are shown inline)."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    shell = get_ipython()
+    return shell is not None and "IPKernelApp" in shell.config
+
+
+# Inside Jupyter the kernel's inline backend shows figures; elsewhere, with no display
+# and no backend asked for (MPLBACKEND), figures are only written to files.
+if not in_notebook() and not os.environ.get("DISPLAY") and "MPLBACKEND" not in os.environ:
+    matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 import pyarrow.dataset as ds  # noqa: E402
@@ -47,10 +62,15 @@ def tactile(runs):
 
 
 def save(fig, figures, name):
-    """Writes a figure as PNG into `figures` and closes it; returns the path."""
+    """Writes a figure as PNG into `figures`, shows it inline when this runs in a
+    notebook, and closes it (so it is shown once); returns the path."""
     Path(figures).mkdir(parents=True, exist_ok=True)
     path = Path(figures) / f"{name}.png"
     fig.savefig(path, dpi=100, bbox_inches="tight")
+    if in_notebook():
+        from IPython.display import display
+
+        display(fig)
     plt.close(fig)
     return path
 
@@ -64,4 +84,5 @@ FIGURES = [
     "sensed_and_memory",
     "reached_by_generator",
     "time_per_move",
+    "makepath_bound_ratio",
 ]

@@ -15,6 +15,11 @@ use tactbench_schemas::sweep::Sweep;
 
 const FETCH_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// Why a map could not be had: which map, and what went wrong.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct MapFetchError(pub String);
+
 /// Attaches every map `sweep` names, from the cache folder or the coordinator. The error
 /// says which map could not be had and why.
 pub async fn attach_maps(
@@ -22,7 +27,7 @@ pub async fn attach_maps(
     keys: &Keys,
     sweep: &mut Sweep,
     cache: Option<&Path>,
-) -> Result<(), String> {
+) -> Result<(), MapFetchError> {
     for hash in sweep.missing_map_texts() {
         let text = match cache.and_then(|folder| cached(folder, &hash)) {
             Some(text) => text,
@@ -36,7 +41,7 @@ pub async fn attach_maps(
         };
         sweep
             .attach_map(text)
-            .ok_or_else(|| format!("map {hash}: not named by the sweep"))?;
+            .ok_or_else(|| MapFetchError(format!("map {hash}: not named by the sweep")))?;
     }
     Ok(())
 }
@@ -72,19 +77,19 @@ fn keep(folder: &Path, hash: &str, text: &str) {
     }
 }
 
-async fn fetch(peer: &Peer, keys: &Keys, hash: &str) -> Result<Arc<str>, String> {
+async fn fetch(peer: &Peer, keys: &Keys, hash: &str) -> Result<Arc<str>, MapFetchError> {
     let ask = encode(&MapRequest {
         v: PROTOCOL_VERSION,
         sha256: hash.to_string(),
     });
     let bytes = (peer.request(&keys.maps(), ask, FETCH_TIMEOUT).await)
-        .map_err(|e| format!("map {hash}: cannot fetch it: {e}"))?;
+        .map_err(|e| MapFetchError(format!("map {hash}: cannot fetch it: {e}")))?;
     let map: MapText = decode_within(&bytes, MAX_SUBMIT_BYTES)
-        .map_err(|e| format!("map {hash}: the coordinator's reply: {e}"))?;
+        .map_err(|e| MapFetchError(format!("map {hash}: the coordinator's reply: {e}")))?;
     if map.text.len() > MAX_MAP_BYTES || map_sha256(&map.text) != hash {
-        return Err(format!(
+        return Err(MapFetchError(format!(
             "map {hash}: the coordinator sent a text that does not hash to it"
-        ));
+        )));
     }
     Ok(Arc::from(map.text))
 }

@@ -399,6 +399,7 @@ async fn sweep_of(
             crate::map_fetch::attach_maps(session, keys, &mut sweep, cache)
                 .await
                 .map(|()| sweep)
+                .map_err(|e| e.to_string())
         }
         Err(e) => Err(e),
     };

@@ -536,6 +536,9 @@ fn grid_point(grid: &Grid, mut index: u64, seed: u64, maps: &MapTable<'_>) -> Sc
     }
 }
 
+/// Map name → SHA-256.
+type MapHashes = BTreeMap<String, String>;
+
 /// A sweep's map hashes by name and texts by hash.
 type MapTable<'a> = (&'a BTreeMap<String, String>, &'a BTreeMap<String, Arc<str>>);
 
@@ -544,7 +547,7 @@ fn parse_map_table(
     raw: Option<&Spanned<BTreeMap<String, Spanned<String>>>>,
     grids: &[Grid],
     at: &At<'_>,
-) -> Result<BTreeMap<String, String>, SweepError> {
+) -> Result<MapHashes, SweepError> {
     let used: BTreeSet<&String> = grids
         .iter()
         .filter(|g| g.generators.iter().any(|n| n == "map"))

@@ -44,6 +44,18 @@ def test_every_figure_is_written_and_not_blank(figures, name):
     assert (rgb.sum(axis=-1) < 1.5).mean() > 0.002, f"{name} has almost nothing drawn"
 
 
+def test_the_executed_notebook_shows_every_figure_inline(figures):
+    """A person who opens the notebook sees its figures: one PNG output per figure."""
+    import nbformat
+
+    nb = nbformat.read(figures / "dimensions.ipynb", as_version=4)
+    images = [
+        o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+        if "image/png" in o.get("data", {})
+    ]
+    assert len(images) >= len(tactbench_analysis.FIGURES) >= 7, len(images)
+
+
 def test_the_executed_notebook_has_output_in_every_code_cell(figures):
     import nbformat
 
