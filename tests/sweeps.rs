@@ -339,10 +339,19 @@ fn bad_sweeps_are_refused_before_anything_is_sent() {
         let file = dir.join(&format!("{name}.toml"));
         std::fs::write(&file, text).unwrap();
         let path = file.to_str().unwrap();
-        for args in [
-            vec!["submit", path, "--connect", &nowhere],
-            vec!["run", path, "--results", dir.join("r").to_str().unwrap()],
-        ] {
+        // A planner that is not built in may be offered by a worker (--planner-cmd):
+        // submit takes it (with a note), tactbench run, which has no such worker, refuses it.
+        let submit = vec!["submit", path, "--connect", &nowhere];
+        let results = dir.join("r");
+        let run = vec!["run", path, "--results", results.to_str().unwrap()];
+        let commands = if *name == "unknown_planner" {
+            let out = tactbench(&submit);
+            assert!(String::from_utf8_lossy(&out.stderr).contains("not built in"));
+            vec![run]
+        } else {
+            vec![submit, run]
+        };
+        for args in commands {
             let out = tactbench(&args);
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(1), "{name} {args:?}: {err}");
@@ -860,6 +869,7 @@ fn an_idle_worker_is_told_when_there_is_work_again() {
             worker: "w".into(),
             host: "h".into(),
             threads: 1,
+            planners: Vec::new(),
         });
         let timeout = Duration::from_secs(10);
         let pull = async || {

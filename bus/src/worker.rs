@@ -105,6 +105,9 @@ pub struct WorkerOptions {
     pub drain_timeout: Duration,
     /// Where fetched maps are cached by hash (`None`: in memory only).
     pub map_cache: Option<std::path::PathBuf>,
+    /// The external planners this worker offers (`--planner-cmd`): the coordinator leases
+    /// it only sweeps whose planners it has.
+    pub planners: Vec<String>,
 }
 
 /// What a worker did.
@@ -290,6 +293,7 @@ async fn pull_loop(
         worker: options.name.clone(),
         host: options.host.clone(),
         threads: options.threads,
+        planners: options.planners.clone(),
     });
     while !stop.is_requested() {
         let slot = tokio::select! {

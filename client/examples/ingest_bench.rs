@@ -106,6 +106,7 @@ async fn synthetic_worker(
         worker: name.clone(),
         host: "ingest-bench".into(),
         threads: LEASE_JOBS as u32,
+        planners: Vec::new(),
     });
     let slots = Arc::new(tokio::sync::Semaphore::new(16));
     let started = Instant::now();

@@ -7,7 +7,10 @@ use serde::Serialize;
 use std::io::Write;
 use tactbench_schemas::RunRecord;
 use tactbench_worker::maps::to_map_text;
-use tactbench_worker::planners::{planner_from_spec, Dims, Knowledge, Planner, CATALOGUE};
+use tactbench_worker::planners::external_args::ExternalPlanners;
+use tactbench_worker::planners::{
+    is_built_in, planner_from_spec, Dims, Knowledge, Planner, CATALOGUE,
+};
 use tactbench_worker::robot::Limits;
 use tactbench_worker::run::{run_scene, JobKey, RunOutput, SceneRun};
 use tactbench_worker::scene_file::SceneFile;
@@ -32,6 +35,15 @@ pub struct PlanArgs {
     /// Seconds after which a run ends with status time_limit.
     #[arg(long, default_value_t = Limits::default().max_seconds)]
     pub max_seconds: f64,
+    #[command(flatten)]
+    pub external: ExternalPlanners,
+}
+
+/// `tactbench planners [--planner-cmd ...]`.
+#[derive(Args, Debug)]
+pub struct PlannersArgs {
+    #[command(flatten)]
+    pub external: ExternalPlanners,
 }
 
 #[derive(Args, Debug)]
@@ -51,6 +63,7 @@ pub fn plan(args: &PlanArgs) -> Result<()> {
             args.max_seconds
         );
     }
+    args.external.register()?;
     let built = args.scene.build()?;
     let dim = built.scene.dim();
     let planners = choose_planners(&args.planners, dim)?;
@@ -206,9 +219,15 @@ pub fn export(args: &ExportArgs) -> Result<()> {
 }
 
 /// `tactbench planners`: every planner's description.
-pub fn list_planners() -> Result<()> {
-    for entry in CATALOGUE {
-        let d = entry.description;
+pub fn list_planners(args: &PlannersArgs) -> Result<()> {
+    let external = args.external.register()?;
+    let descriptions = CATALOGUE.iter().map(|e| e.description).chain(
+        external
+            .iter()
+            .filter_map(|name| tactbench_worker::planners::external::registered(name))
+            .map(|r| r.description),
+    );
+    for d in descriptions {
         let knows = match d.knowledge {
             Knowledge::Tactile => "senses only the cubes around the robot",
             Knowledge::Global => "knows the whole scene",
@@ -222,7 +241,12 @@ pub fn list_planners() -> Result<()> {
         } else {
             ""
         };
-        println!("{:<11} {}", d.name, d.summary);
+        let from = if is_built_in(d.name) {
+            ""
+        } else {
+            " (external program)"
+        };
+        println!("{:<11} {}{from}", d.name, d.summary);
         println!("{:<11}   {knows}; {dims}{split}", "");
         for param in d.params {
             println!(

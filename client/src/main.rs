@@ -44,8 +44,9 @@ enum Command {
     /// Scene files.
     #[command(subcommand)]
     Scene(SceneCommand),
-    /// List the planners, their parameters and defaults.
-    Planners,
+    /// List the planners, their parameters and defaults (with --planner-cmd, external ones
+    /// too, as they describe themselves).
+    Planners(commands::PlannersArgs),
     /// Draw planner runs on one scene as SVG or PNG (2-D whole, n ≥ 3 as slices).
     Render(render::RenderArgs),
     /// Run a sweep here: coordinator and worker in this process on one Zenoh session,
@@ -94,7 +95,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Plan(args) => commands::plan(&args),
         Command::Scene(SceneCommand::Export(args)) => commands::export(&args),
-        Command::Planners => commands::list_planners(),
+        Command::Planners(args) => commands::list_planners(&args),
         Command::Render(args) => render::render(&args),
         Command::Run(args) => sweeps::run(&args).and_then(|completed| {
             if completed {

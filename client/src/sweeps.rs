@@ -25,7 +25,8 @@ use tactbench_service::coordinator::{Coordinator, Settings};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
 use tactbench_worker::maps::read_file;
 use tactbench_worker::memory::{default_budget, MemoryGate};
-use tactbench_worker::planners::check_spec;
+use tactbench_worker::planners::external_args::ExternalPlanners;
+use tactbench_worker::planners::{check_spec, is_built_in};
 
 /// Where the coordinator is.
 #[derive(Args, Debug, Clone)]
@@ -97,6 +98,8 @@ pub struct RunArgs {
     /// Threads for running planners [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
+    #[command(flatten)]
+    pub external: ExternalPlanners,
 }
 
 const CALL_TIMEOUT: Duration = Duration::from_secs(10);
@@ -109,11 +112,51 @@ fn runtime() -> Result<tokio::runtime::Runtime> {
 }
 
 /// Reads and validates a sweep file; errors name the file, line, field and reason.
-pub fn load_sweep(path: &PathBuf) -> Result<(String, Sweep)> {
+/// Reads and checks a sweep file. With `strict`, every planner must be built in or
+/// registered here (`tactbench run`); without (`submit`), a name that is neither is left
+/// to the workers that offer it, with a note.
+pub fn load_sweep(path: &PathBuf, strict: bool) -> Result<(String, Sweep)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let sweep = Sweep::parse(&text, &check_spec).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let check: &dyn Fn(&str) -> Result<(), tactbench_schemas::PlannerSpecError> = if strict {
+        &check_spec
+    } else {
+        &check_known_spec
+    };
+    let sweep = Sweep::parse(&text, check).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    for name in external_names(&sweep) {
+        eprintln!(
+            "planner {name} is not built in: its jobs wait for a worker that offers it \
+             (tactbench-worker --planner-cmd {name}=COMMAND)"
+        );
+    }
     Ok((text, sweep))
+}
+
+/// A built-in planner's spec is checked here; a name that is not built in is left to
+/// the workers that offer it (registered with --planner-cmd), unless it is registered in
+/// this process, which checks it.
+fn check_known_spec(text: &str) -> Result<(), tactbench_schemas::PlannerSpecError> {
+    let spec = tactbench_schemas::PlannerSpec::parse(text)?;
+    let registered = tactbench_worker::planners::external::registered(&spec.name).is_some();
+    if is_built_in(&spec.name) || registered {
+        check_spec(text)
+    } else {
+        Ok(())
+    }
+}
+
+/// The names of a sweep's planners that are not built in.
+fn external_names(sweep: &Sweep) -> Vec<String> {
+    let mut names: Vec<String> = (sweep.planners.iter())
+        .filter_map(|s| tactbench_schemas::PlannerSpec::parse(s).ok())
+        .map(|s| s.name)
+        .filter(|n| {
+            !is_built_in(n) && tactbench_worker::planners::external::registered(n).is_none()
+        })
+        .collect();
+    names.dedup();
+    names
 }
 
 /// A sweep ready to submit: its text with the `[map_sha256]` table added (when it uses
@@ -127,8 +170,8 @@ pub struct Prepared {
 /// Reads a sweep file and the map files it names (relative to the sweep file's folder),
 /// checks each map, and adds their hashes to the text, so that maps travel with the sweep
 /// by content (workers never open a path named in a sweep).
-pub fn prepare_sweep(path: &PathBuf) -> Result<Prepared> {
-    let (text, sweep) = load_sweep(path)?;
+pub fn prepare_sweep(path: &PathBuf, strict: bool) -> Result<Prepared> {
+    let (text, sweep) = load_sweep(path, strict)?;
     let names = sweep.map_names();
     if names.is_empty() {
         return Ok(Prepared {
@@ -159,7 +202,7 @@ pub fn prepare_sweep(path: &PathBuf) -> Result<Prepared> {
     }
     let text = with_map_table(&text, &hashes);
     let mut sweep =
-        Sweep::parse(&text, &check_spec).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        Sweep::parse(&text, &|_| Ok(())).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     for map in &maps {
         sweep.attach_map(map.text.as_str().into());
     }
@@ -272,7 +315,7 @@ async fn submit_text(
 
 /// `tactbench submit`.
 pub fn submit(args: &SubmitArgs) -> Result<()> {
-    let prepared = prepare_sweep(&args.file)?;
+    let prepared = prepare_sweep(&args.file, false)?;
     let sweep = &prepared.sweep;
     let keys = Keys::new(&args.connection.prefix);
     runtime()?.block_on(async {
@@ -650,7 +693,8 @@ async fn wait_for_coordinator(session: &Peer, keys: &Keys) -> Result<()> {
 /// neither listens nor connects (no other process, of this user or another, can reach
 /// it; the worker's requests reach the coordinator's queryables inside the process).
 pub fn run(args: &RunArgs) -> Result<bool> {
-    let prepared = prepare_sweep(&args.file)?;
+    let offered = args.external.register()?;
+    let prepared = prepare_sweep(&args.file, true)?;
     let sweep = &prepared.sweep;
     let threads = args
         .threads
@@ -688,6 +732,7 @@ pub fn run(args: &RunArgs) -> Result<bool> {
             threads: threads as u32,
             drain_timeout: Duration::from_secs(30),
             map_cache: None,
+            planners: offered.clone(),
         };
         let packing = Packing {
             worker: name,

@@ -164,6 +164,10 @@ pub struct WorkRequest {
     pub host: String,
     /// Threads the worker runs jobs on; the coordinator sizes the lease to them.
     pub threads: u32,
+    /// The external planners the worker offers (registered with `--planner-cmd`; see
+    /// `PLANNERS.md`). Built-in planners are not listed.
+    #[serde(default)]
+    pub planners: Vec<String>,
 }
 
 /// A lease: the jobs `start..end` (job indices, `end` exclusive) of a sweep. The worker
@@ -458,6 +462,10 @@ pub struct SweepStatus {
     /// caught: they get no leases of it and their rows were removed and run again.
     #[serde(default)]
     pub quarantined: std::collections::BTreeMap<String, String>,
+    /// External planners of the sweep that no worker present offers: its jobs wait for a
+    /// worker started with `--planner-cmd` for each (absent when none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub waiting_for_planners: Vec<String>,
 }
 
 /// How many failed jobs and mismatches a status carries (the manifest has them all).

@@ -32,6 +32,7 @@ fn valid_messages() -> Vec<Vec<u8>> {
             worker: "w".into(),
             host: "h".into(),
             threads: 4,
+            planners: Vec::new(),
         }),
         encode(&WorkReply {
             v,

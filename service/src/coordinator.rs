@@ -396,6 +396,7 @@ impl Active {
                 .collect(),
             disputed_jobs: self.manifest.disputed_jobs.len() as u64,
             quarantined: self.manifest.quarantined.clone(),
+            waiting_for_planners: Vec::new(),
         }
     }
 }
@@ -413,6 +414,21 @@ struct WorkerStats {
     done: u64,
     /// Hand-ins refused (invalid or for an unknown sweep) in this session.
     rejected: u64,
+    /// The external planners it offers (`--planner-cmd` on the worker).
+    offers: Vec<String>,
+}
+
+/// The planners of a sweep that are not built in: only workers that offer them all get
+/// its jobs.
+fn external_planners(sweep: &Sweep) -> Vec<String> {
+    let mut names: Vec<String> = (sweep.planners.iter())
+        .filter_map(|s| tactbench_schemas::PlannerSpec::parse(s).ok())
+        .map(|s| s.name)
+        .filter(|n| !tactbench_worker::planners::is_built_in(n))
+        .collect();
+    names.sort();
+    names.dedup();
+    names
 }
 
 /// The most threads a work request is believed to have (more is counted as this many).
@@ -654,8 +670,21 @@ impl Coordinator {
 
     /// Leases a range of jobs to a worker, taking turns across running sweeps.
     pub fn lease(&mut self, worker: &str, host: &str, threads: u32) -> Vec<Lease> {
+        self.lease_offering(worker, host, threads, &[])
+    }
+
+    /// [`Coordinator::lease`] for a worker that offers these external planners: only
+    /// sweeps whose planners it has are leased to it.
+    pub fn lease_offering(
+        &mut self,
+        worker: &str,
+        host: &str,
+        threads: u32,
+        offers: &[String],
+    ) -> Vec<Lease> {
         let threads = u64::from(threads.clamp(1, MAX_CLAIMED_THREADS));
         let stats = self.workers.entry(worker.to_string()).or_default();
+        stats.offers = offers.iter().take(64).cloned().collect();
         stats.host = bounded_host(host);
         stats.threads = threads;
         stats.last_seen = Some(Instant::now());
@@ -671,6 +700,11 @@ impl Coordinator {
             .sweeps
             .iter()
             .filter(|(_, a)| a.running() && !a.manifest.quarantined.contains_key(worker))
+            .filter(|(_, a)| {
+                external_planners(&a.sweep)
+                    .iter()
+                    .all(|p| offers.contains(p))
+            })
             .map(|(n, _)| n.clone())
             .collect();
         for _ in 0..names.len() {
@@ -1261,8 +1295,29 @@ impl Coordinator {
         };
         for status in &mut statuses {
             status.paused = self.paused().map(String::from);
+            if let Some(active) = self.sweeps.get(&status.sweep) {
+                status.waiting_for_planners = self.planners_nobody_offers(active);
+            }
         }
         Ok(statuses)
+    }
+
+    /// The external planners of a running sweep that no worker seen recently offers (its
+    /// jobs wait for one).
+    fn planners_nobody_offers(&self, active: &Active) -> Vec<String> {
+        if !active.running() {
+            return Vec::new();
+        }
+        let recent = |w: &&WorkerStats| w.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER);
+        let offered: Vec<&String> = self
+            .workers
+            .values()
+            .filter(recent)
+            .flat_map(|w| &w.offers)
+            .collect();
+        (external_planners(&active.sweep).into_iter())
+            .filter(|p| !offered.contains(&p))
+            .collect()
     }
 
     /// Workers seen, with leased and finished jobs.
@@ -1768,9 +1823,12 @@ generator = ["empty", "uniform"]
         // Alone, worker a gets half of the 1,000 jobs; then a and b share what is left.
         assert_eq!(range(f.c.lease("a", "h", 1)), (0, 500));
         assert_eq!(range(f.c.lease("b", "h", 1)), (500, 625));
-        // a's share of half of the 375 left is 94, but it holds 500 already: the floor.
-        assert_eq!(range(f.c.lease("a", "h", 1)), (625, 665));
-        assert_eq!(range(f.c.lease("b", "h", 1)), (665, 705));
+        // a holds its fair share (the 1,000 open jobs split between two workers): nothing
+        // more, however many threads it claims.
+        assert!(f.c.lease("a", "h", 1).is_empty());
+        assert!(f.c.lease("a", "h", u32::MAX).is_empty());
+        // b's share of half of the 375 left is 94, but it holds 125 already: the floor.
+        assert_eq!(range(f.c.lease("b", "h", 1)), (625, 665));
     }
 
     #[test]

@@ -17,7 +17,7 @@ impl Coordinate for Coordinator {
     fn work(&mut self, ask: WorkRequest) -> WorkReply {
         WorkReply {
             v: PROTOCOL_VERSION,
-            leases: self.lease(&ask.worker, &ask.host, ask.threads),
+            leases: self.lease_offering(&ask.worker, &ask.host, ask.threads, &ask.planners),
             lease_ms: self.settings().lease.as_millis() as u64,
         }
     }

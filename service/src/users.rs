@@ -112,8 +112,8 @@ mod tests {
                 "users[0].name",
             ),
             (
-                "[[users]]\nname = \"a\"\nrole = \"admin\"\npassword = \"p\"\n",
-                "users[0].role: \"admin\"",
+                "[[users]]\nname = \"a\"\nrole = \"boss\"\npassword = \"p\"\n",
+                "users[0].role: \"boss\"",
             ),
             (
                 "[[users]]\nname = \"a\"\nrole = \"reader\"\npassword = \"\"\n",
@@ -129,6 +129,10 @@ mod tests {
                 "missing field `password`",
             ),
             ("users = []\n", "no [[users]]"),
+            (
+                "[[users]]\nname = \"a\"\nrole = \"client\"\npassword = \" padded \"\n",
+                "must not begin or end with spaces",
+            ),
         ] {
             let err = load_text("bad", text).unwrap_err();
             assert!(err.0.contains(expected), "{expected}: {err}");

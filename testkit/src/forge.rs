@@ -16,6 +16,7 @@ pub(crate) fn work_request(worker: &str) -> Vec<u8> {
         worker: worker.into(),
         host: "h".into(),
         threads: 1,
+        planners: Vec::new(),
     })
 }
 

@@ -220,6 +220,7 @@ pub fn hoard(
             worker: worker.into(),
             host: "h".into(),
             threads: u32::MAX,
+            planners: Vec::new(),
         });
         let mut leased = 0;
         for _ in 0..requests {

@@ -270,6 +270,18 @@ impl<'s> Robot<'s> {
         Ok(())
     }
 
+    /// The run's limits.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// The run's time left (zero once it is used up).
+    pub fn time_left(&self) -> Duration {
+        let limit =
+            Duration::try_from_secs_f64(self.limits.max_seconds.max(0.0)).unwrap_or(Duration::MAX);
+        limit.saturating_sub(self.started.elapsed() + self.limits.spent_before)
+    }
+
     /// Fails with `TimeLimit` once the run's seconds are used up. Planners call it from
     /// long internal computations that make no move.
     pub fn check_clock(&self) -> Result<(), Halt> {

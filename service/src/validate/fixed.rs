@@ -219,10 +219,19 @@ fn check_runs(
         let (id, spec, status) = (ids.value(row), specs.value(row), statuses.value(row));
         let problem =
             |what: String| Invalid(format!("runs row {row} (job {id}, planner {spec}): {what}"));
-        let applies = planners.applies(spec, dim).ok_or_else(|| {
-            problem("no such planner here, so no run of it can be checked".into())
-        })?;
+        // An external planner's description lives on the workers that offer it, so where
+        // it applies is not checked here; its runs are checked like every other run.
+        let external = !tactbench_worker::planners::is_built_in(names.value(row));
         let not_applicable = status == Status::NotApplicable.as_str();
+        let applies = match planners.applies(spec, dim) {
+            Some(applies) => applies,
+            None if external => !not_applicable,
+            None => {
+                return Err(problem(
+                    "no such planner here, so no run of it can be checked".into(),
+                ))
+            }
+        };
         if not_applicable == applies {
             return Err(problem(format!(
                 "status {status} in {dim} dimensions, but the planner {} apply there",

@@ -12,6 +12,7 @@ use tactbench_bus::worker::{serve, Stop, WorkerOptions};
 use tactbench_bus::{keys::sanitize, session, Keys};
 use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
 use tactbench_worker::memory::{default_budget, MemoryGate};
+use tactbench_worker::planners::external_args::ExternalPlanners;
 
 #[derive(Parser)]
 #[command(
@@ -38,6 +39,8 @@ struct Args {
     /// every --connect endpoint is on this machine, else lz4].
     #[arg(long)]
     compression: Option<Compression>,
+    #[command(flatten)]
+    external: ExternalPlanners,
     /// Memory the jobs running at once may take together, in MiB, by each job's estimate
     /// (24 bytes per cube of its frame); a job over it runs alone [default: half of this
     /// machine's memory].
@@ -89,6 +92,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             Compression::Lz4
         }
     });
+    let offered = args.external.register()?;
     let memory = args
         .max_job_memory_mib
         .map_or_else(default_budget, |mib| mib << 20);
@@ -120,6 +124,7 @@ fn run(args: Args) -> anyhow::Result<()> {
             threads: threads as u32,
             drain_timeout: Duration::from_secs(60),
             map_cache: args.map_cache.clone().or_else(default_map_cache),
+            planners: offered.clone(),
         };
         let watcher = stop.clone();
         let summary = serve(

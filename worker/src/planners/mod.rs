@@ -10,6 +10,8 @@ pub mod bug1;
 pub mod bug2;
 pub mod dfs;
 pub mod dstar_lite;
+pub mod external;
+pub mod external_args;
 pub mod makepath;
 mod memory;
 pub mod registry;
@@ -19,7 +21,7 @@ use crate::robot::{Halt, Robot};
 use crate::scene::Scene;
 use tactbench_schemas::PlannerSpec;
 
-pub use registry::{check_spec, planner_from_spec, CATALOGUE};
+pub use registry::{check_spec, is_built_in, planner_from_spec, CATALOGUE};
 
 /// What a planner may know of the world.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -5,6 +5,7 @@ use super::bug1::{self, Bug1};
 use super::bug2::{self, Bug2};
 use super::dfs::{self, Dfs};
 use super::dstar_lite::{self, DStarLite};
+use super::external::{self, External};
 use super::makepath::{self, Makepath};
 use super::{Description, Planner};
 use tactbench_schemas::{PlannerSpec, PlannerSpecError};
@@ -51,15 +52,27 @@ pub fn planner_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecErro
         spec: text.to_string(),
         reason,
     };
-    let Some(entry) = CATALOGUE.iter().find(|e| e.description.name == spec.name) else {
-        let names: Vec<&str> = CATALOGUE.iter().map(|e| e.description.name).collect();
+    let entry = CATALOGUE.iter().find(|e| e.description.name == spec.name);
+    let external = entry
+        .is_none()
+        .then(|| external::registered(&spec.name))
+        .flatten();
+    let Some(description) = entry
+        .map(|e| e.description)
+        .or(external.as_ref().map(|x| x.description))
+    else {
+        let mut names: Vec<String> = CATALOGUE
+            .iter()
+            .map(|e| e.description.name.to_string())
+            .collect();
+        names.extend(external::names());
         return Err(error(format!(
-            "unknown planner `{}` (known: {})",
+            "unknown planner `{}` (known: {}; another program is registered with \
+             --planner-cmd NAME=COMMAND)",
             spec.name,
             names.join(", ")
         )));
     };
-    let description = entry.description;
     for (key, value) in &spec.params {
         let Some(param) = description.params.iter().find(|p| p.key == key) else {
             let keys: Vec<&str> = description.params.iter().map(|p| p.key).collect();
@@ -80,7 +93,16 @@ pub fn planner_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecErro
             )));
         }
     }
-    Ok((entry.build)(&spec))
+    Ok(match (entry, external) {
+        (Some(entry), _) => (entry.build)(&spec),
+        (None, Some(external)) => Box::new(External::new(external, &spec)),
+        (None, None) => unreachable!("a description was found"),
+    })
+}
+
+/// Whether `name` is a planner built into tactbench (not an external program).
+pub fn is_built_in(name: &str) -> bool {
+    CATALOGUE.iter().any(|e| e.description.name == name)
 }
 
 /// Whether a spec names a known planner with known parameters: the check

@@ -1,0 +1,231 @@
+//! Bring your own planner (PLANNERS.md), end to end on the real binaries: a Python
+//! planner written with the SDK runs beside the built-in ones and is checked against BFS;
+//! planners that crash, hang, print garbage or walk into walls end their runs as `error`
+//! and never take the worker down; a sweep that names an external planner waits for a
+//! worker that offers it, and its rows equal a `tactbench run` of it.
+
+use std::time::Duration;
+use tactbench_testkit::*;
+
+fn sdk_example(name: &str) -> String {
+    format!(
+        "{}/../sdk/python/examples/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+fn test_planner(name: &str) -> String {
+    format!(
+        "{}/../tests/data/planners/{name}.py",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+fn tdfs_flag() -> String {
+    format!("tdfs=python3 {}", sdk_example("tactile_dfs.py"))
+}
+
+fn json_lines(out: &std::process::Output) -> Vec<serde_json::Value> {
+    assert!(out.status.success(), "{}", stderr(out));
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn a_python_planner_runs_beside_the_built_ins_and_agrees_with_bfs() {
+    let flag = tdfs_flag();
+    let mut checked = 0;
+    for (dim, side, seed) in [
+        (2, "20", "1"),
+        (2, "20", "2"),
+        (2, "24", "3"),
+        (3, "8", "4"),
+        (3, "8", "5"),
+    ] {
+        let out = tactbench(&[
+            "plan",
+            "--dim",
+            &dim.to_string(),
+            "--side",
+            side,
+            "--generator",
+            "uniform",
+            "--density",
+            "0.3",
+            "--seed",
+            seed,
+            "--planner",
+            "bfs",
+            "--planner",
+            "tdfs",
+            "--planner",
+            "tdfs:order=reverse",
+            "--planner",
+            "dfs",
+            "--planner-cmd",
+            &flag,
+            "--json",
+        ]);
+        let runs = json_lines(&out);
+        let bfs = &runs[0];
+        for run in &runs[1..3] {
+            assert_eq!(run["planner"], "tdfs", "{run}");
+            let reached = run["status"] == "reached";
+            assert_eq!(
+                reached,
+                bfs["status"] == "reached",
+                "tdfs against bfs: {run}"
+            );
+            assert_eq!(run["correct"], true, "{run}");
+            if reached {
+                assert!(run["moves"].as_u64() >= bfs["moves"].as_u64(), "{run}");
+                let split = run["search_moves"].as_u64().unwrap()
+                    + run["backtrack_moves"].as_u64().unwrap();
+                assert_eq!(split, run["moves"].as_u64().unwrap(), "moves split: {run}");
+            }
+            checked += 1;
+        }
+        assert_eq!(runs[2]["planner_spec"], "tdfs:order=reverse");
+    }
+    assert_eq!(checked, 10);
+    let listed = tactbench(&["planners", "--planner-cmd", &flag]);
+    assert!(listed.status.success());
+    let text = String::from_utf8_lossy(&listed.stdout);
+    assert!(
+        text.contains("tdfs")
+            && text.contains("external program")
+            && text.contains("order=forward|reverse"),
+        "{text}"
+    );
+}
+
+const SMALL: &str = r#"
+name = "byo"
+seed = 9
+trials = 3
+planners = ["bfs", "PLANNER"]
+
+[limits]
+seconds = 2
+
+[[grid]]
+dim = 2
+side = 12
+generator = "uniform"
+density = 0.2
+boundary = "walled"
+"#;
+
+#[test]
+fn planners_that_crash_hang_print_garbage_or_walk_into_walls_end_runs_as_error_only() {
+    let dir = TempDir::new("byo-bad");
+    for (name, why) in [
+        ("crash", "it has exited"),
+        ("garbage", "not JSON"),
+        ("hang", ""),
+        ("wall", "blocked"),
+    ] {
+        let sweep = dir.file(&format!("{name}.toml"), &SMALL.replace("PLANNER", name));
+        let flag = format!("{name}=python3 {}", test_planner(name));
+        let results = dir.join(&format!("results-{name}"));
+        let out = tactbench(&[
+            "run",
+            &sweep,
+            "--threads",
+            "1",
+            "--planner-cmd",
+            &flag,
+            "--results",
+            results.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{name}: {}", stderr(&out));
+        let runs = read_table(&results, "runs", "byo");
+        assert_eq!(runs.len(), 6, "{name}");
+        for run in runs.iter().filter(|r| r["planner"] == name) {
+            let status = &run["status"];
+            if name == "hang" {
+                assert_eq!(status, "time_limit", "{run:?}");
+            } else {
+                assert_eq!(status, "error", "{run:?}");
+                assert!(run["error"].contains(why), "{name}: {}", run["error"]);
+            }
+        }
+        if name == "crash" {
+            let first = runs.iter().find(|r| r["planner"] == "crash").unwrap();
+            assert!(
+                first["error"].contains("giving up on purpose"),
+                "the stderr tail: {}",
+                first["error"]
+            );
+        }
+        assert!(runs
+            .iter()
+            .filter(|r| r["planner"] == "bfs")
+            .all(|r| r["correct"] == "true"));
+    }
+}
+
+#[test]
+fn a_sweep_with_an_external_planner_waits_for_a_worker_that_offers_it() {
+    let dir = TempDir::new("byo-service");
+    let sweep = dir.file(
+        "byo.toml",
+        &SMALL
+            .replace("PLANNER", "tdfs")
+            .replace("seconds = 2", "seconds = 20"),
+    );
+    let deployment = Deployment::new("byo", dir.join("results"));
+    let _service = deployment.service();
+    let _plain = deployment.worker("w1");
+    let submitted = deployment.client(&["submit", &sweep]);
+    assert!(submitted.status.success(), "{}", stderr(&submitted));
+    assert!(
+        stderr(&submitted).contains("not built in"),
+        "{}",
+        stderr(&submitted)
+    );
+    wait_for(
+        Duration::from_secs(20),
+        "status says what the sweep waits for",
+        || {
+            deployment.status(Some("byo")).unwrap()[0]["waiting_for_planners"]
+                == serde_json::json!(["tdfs"])
+        },
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(
+        deployment.done_jobs("byo"),
+        0,
+        "a worker without tdfs ran its jobs"
+    );
+    let flags = vec!["--planner-cmd".to_string(), tdfs_flag()];
+    let _offering = deployment.worker_with("w2", &flags, std::process::Stdio::null());
+    wait_for(Duration::from_secs(60), "the sweep completes", || {
+        deployment.state("byo") == "completed"
+    });
+    assert_exact_of(&deployment.results, "byo", 3, 2);
+    let runs = read_table(&deployment.results, "runs", "byo");
+    assert!(
+        runs.iter().all(|r| r["worker"] == "w2"),
+        "only the offering worker ran jobs"
+    );
+    let local = dir.join("local");
+    let run = tactbench(&[
+        "run",
+        &sweep,
+        "--planner-cmd",
+        &tdfs_flag(),
+        "--results",
+        local.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    for table in ["runs", "scenes"] {
+        assert_eq!(
+            comparable(read_table(&deployment.results, table, "byo")),
+            comparable(read_table(&local, table, "byo")),
+            "{table}"
+        );
+    }
+}
