@@ -229,3 +229,53 @@ fn a_sweep_with_an_external_planner_waits_for_a_worker_that_offers_it() {
         );
     }
 }
+
+const EQUIVALENCE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../tests/data/byo-equivalence.toml"
+);
+
+/// The protocol's sensing order and the gate are exactly the built-in robot's: the
+/// Python tactile DFS, given only the protocol's messages, moves exactly as the built-in
+/// `dfs:ties=first` on every scene.
+#[test]
+fn the_python_tactile_dfs_moves_exactly_as_the_built_in_dfs() {
+    let dir = TempDir::new("byo-equivalence");
+    let results = dir.join("results");
+    let out = tactbench(&[
+        "run",
+        EQUIVALENCE,
+        "--planner-cmd",
+        &tdfs_flag(),
+        "--results",
+        results.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let runs = read_table(&results, "runs", "byo-equivalence");
+    let mut by_job: std::collections::BTreeMap<
+        &str,
+        Vec<&std::collections::BTreeMap<String, String>>,
+    > = Default::default();
+    for run in &runs {
+        by_job.entry(run["job_id"].as_str()).or_default().push(run);
+    }
+    assert!(by_job.len() >= 300, "{} scenes", by_job.len());
+    let mut dims = std::collections::BTreeSet::new();
+    for (job, pair) in &by_job {
+        let built_in = pair.iter().find(|r| r["planner"] == "dfs").expect("dfs");
+        let python = pair.iter().find(|r| r["planner"] == "tdfs").expect("tdfs");
+        for column in [
+            "status",
+            "moves",
+            "search_moves",
+            "backtrack_moves",
+            "line_moves",
+            "sensed_cubes",
+            "correct",
+        ] {
+            assert_eq!(built_in[column], python[column], "job {job}: {column}");
+        }
+        dims.insert(built_in["dim"].clone());
+    }
+    assert_eq!(dims.len(), 4, "{dims:?}");
+}

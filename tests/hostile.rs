@@ -487,3 +487,22 @@ fn the_password_dictionary_has_no_name_and_nothing_is_left_after_kill_9() {
     service.kill();
     assert!(!named(), "kill -9 left a password file behind");
 }
+
+#[test]
+fn a_sweep_whose_traps_never_fit_ends_with_failed_jobs_instead_of_running_forever() {
+    // Trap and shell scenes that do not fit (a 5-D box of side 4) fail as jobs; such a
+    // failure is a fact the coordinator takes, not a forgery to refuse and re-run forever.
+    let dir = TempDir::new("no-fit");
+    let sweep = dir.file(
+        "nofit.toml",
+        "name = \"nofit\"\nseed = 2\ntrials = 3\nplanners = [\"bfs\"]\n\n[[grid]]\ndim = 5\nside = 4\ngenerator = [\"trap\", \"shell\", \"uniform\"]\ndensity = 0.1\n",
+    );
+    let started = Instant::now();
+    let results = dir.join("results");
+    let out = tactbench(&["run", &sweep, "--results", results.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let said = format!("{}{}", stdout(&out), stderr(&out));
+    assert!(said.contains("6 failed jobs"), "{said}");
+    assert!(started.elapsed() < Duration::from_secs(60));
+    assert_eq!(read_table(&results, "scenes", "nofit").len(), 3);
+}

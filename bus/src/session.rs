@@ -126,7 +126,6 @@ pub fn in_process() -> Result<Config, BusError> {
     let mut config = base("peer")?;
     set(&mut config, "listen/endpoints", "[]")?;
     set(&mut config, "connect/endpoints", "[]")?;
-    set(&mut config, "scouting/gossip/enabled", "false")?;
     Ok(config)
 }
 

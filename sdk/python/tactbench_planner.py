@@ -65,8 +65,8 @@ class Robot:
         return dict(zip(self._offsets, self._cubes))
 
     def face_moves(self):
-        """The 2n face moves as (axis, step)."""
-        return [(axis, step) for axis in range(self.dim) for step in (1, -1)]
+        """The 2n face moves as (axis, step), in axis order: axis 0 down, axis 0 up, ..."""
+        return [(axis, step) for axis in range(self.dim) for step in (-1, 1)]
 
     def is_free(self, move):
         axis, step = move

@@ -1411,7 +1411,7 @@ fn refuse_impossible_failures(
         let Some(job) = active.sweep.job(failed.job) else {
             continue;
         };
-        if !job.scene.can_fail() {
+        if !tactbench_worker::generate::can_fail(&job.scene) {
             return Err(Refusal::Invalid(format!(
                 "job {} ({}) is reported failed ({:?}), but its scene ({} generator, {} placement) is always built",
                 failed.job,

@@ -1,6 +1,7 @@
-"""Tactile depth-first search: enter every reachable free cube once, backtracking along
-the way it came, until the goal is reached (or nothing is left: no path). Complete, so
-its runs agree with BFS on reachability."""
+"""Tactile depth-first search, the built-in `dfs:ties=first` in Python: from each cube
+move to the unvisited free face neighbour nearest the goal (ties: the first in axis
+order), else step back the way it came; no path once back at the start with nothing left.
+Its runs equal the built-in's move for move (a test checks it on hundreds of scenes)."""
 
 import os
 import sys
@@ -13,16 +14,17 @@ def plan(robot):
     order = robot.face_moves()
     if robot.params.get("order") == "reverse":
         order = order[::-1]
-    entered, trail = {robot.position}, []
+    far = lambda cube: sum((a - b) ** 2 for a, b in zip(cube, robot.goal))  # noqa: E731
+    visited, back = {robot.position}, []
     while robot.position != robot.goal:
-        fresh = [m for m in order if robot.is_free(m) and robot.neighbour(m) not in entered]
+        fresh = [m for m in order if robot.is_free(m) and robot.neighbour(m) not in visited]
         if fresh:
-            axis, step = fresh[0]
-            trail.append((axis, -step))
+            axis, step = min(fresh, key=lambda m: far(robot.neighbour(m)))
+            back.append((axis, -step))
             robot.move(axis, step, "search")
-            entered.add(robot.position)
-        elif trail:
-            robot.move(*trail.pop(), "backtrack")
+            visited.add(robot.position)
+        elif back:
+            robot.move(*back.pop(), "backtrack")
         else:
             return NO_PATH
 

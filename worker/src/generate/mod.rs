@@ -168,6 +168,33 @@ fn choose_endpoints(
     }
 }
 
+/// Whether building this scene can fail at all ([`SceneSpec::can_fail`], made exact for
+/// `trap` and `shell` under `corners` or `fixed` placement, whose endpoints do not depend
+/// on the seed: they fail exactly when no radius fits, which is checked here without
+/// building the scene). A worker that reports a failure where this is false is wrong.
+pub fn can_fail(spec: &SceneSpec) -> bool {
+    if !spec.can_fail() {
+        return false;
+    }
+    let (start, goal) = match &spec.placement {
+        Placement::Corners => corners(&spec.sides),
+        Placement::Fixed { start, goal } => (start.clone(), goal.clone()),
+        Placement::Random { .. } => return true,
+    };
+    if spec.validate().is_err() {
+        return true;
+    }
+    match spec.generator {
+        Generator::Trap { radius } => {
+            shapes::trap_radius(&spec.sides, spec.boundary, &start, &goal, radius).is_err()
+        }
+        Generator::Shell { radius } => {
+            shapes::shell_radius(&spec.sides, spec.boundary, &start, &goal, radius).is_err()
+        }
+        _ => true,
+    }
+}
+
 /// Opposite corners inset by one cube, clamped into the box.
 pub fn corners(sides: &[u32]) -> (Vec<u32>, Vec<u32>) {
     let start = sides.iter().map(|&s| 1.min(s - 1)).collect();

@@ -226,22 +226,21 @@ fn cubes_near_goal(
     cubes
 }
 
-/// The cubes of a trap (paper, figure 1): a hollow box of inner radius `r` around the
-/// goal, closed towards the start and open on the far side of the main axis. In open mode
-/// `r` shrinks until the walls fit inside the box; in both modes it shrinks until the start
-/// lies outside the trap.
-pub fn trap_cubes(
-    scene: &Scene,
+/// The radius a trap around `goal` takes: `radius`, shrunk until it fits (open boxes)
+/// and leaves the start outside; an error when no radius does. Needs no scene, so it
+/// also tells whether a trap scene can be built at all.
+pub fn trap_radius(
+    sides: &[u32],
+    boundary: Boundary,
     start: &[u32],
     goal: &[u32],
     radius: u32,
-) -> Result<Vec<usize>, SpecError> {
-    let sides = scene.frame().sides().to_vec();
+) -> Result<u32, SpecError> {
     let (axis, sign) = main_axis(start, goal);
     let mut r = radius;
-    if scene.boundary() == Boundary::Open {
+    if boundary == Boundary::Open {
         let lateral: Vec<usize> = (0..sides.len()).filter(|&a| a != axis).collect();
-        let side_room = fitting_radius(&sides, goal, &lateral, r);
+        let side_room = fitting_radius(sides, goal, &lateral, r);
         let bottom_room = if sign > 0 {
             goal[axis]
         } else {
@@ -265,7 +264,44 @@ pub fn trap_cubes(
             .all(|a| start[a].abs_diff(goal[a]) <= r + 1);
         (-(i64::from(r) + 1)..=0).contains(&t) && lateral_ok
     };
-    let r = shrink_until_outside(r, "trap", inside)?;
+    shrink_until_outside(r, "trap", inside)
+}
+
+/// The radius a shell around `goal` takes (see [`trap_radius`]).
+pub fn shell_radius(
+    sides: &[u32],
+    boundary: Boundary,
+    start: &[u32],
+    goal: &[u32],
+    radius: u32,
+) -> Result<u32, SpecError> {
+    let mut r = radius;
+    if boundary == Boundary::Open {
+        let axes: Vec<usize> = (0..sides.len()).collect();
+        r = fitting_radius(sides, goal, &axes, r).ok_or_else(|| {
+            SpecError::new(
+                "generator",
+                "shell",
+                "the goal is too close to the box's faces to seal it in",
+            )
+        })?;
+    }
+    shrink_until_outside(r, "shell", |r| chebyshev(start, goal) <= r + 1)
+}
+
+/// The cubes of a trap (paper, figure 1): a hollow box of inner radius `r` around the
+/// goal, closed towards the start and open on the far side of the main axis. In open mode
+/// `r` shrinks until the walls fit inside the box; in both modes it shrinks until the start
+/// lies outside the trap.
+pub fn trap_cubes(
+    scene: &Scene,
+    start: &[u32],
+    goal: &[u32],
+    radius: u32,
+) -> Result<Vec<usize>, SpecError> {
+    let sides = scene.frame().sides().to_vec();
+    let (axis, sign) = main_axis(start, goal);
+    let r = trap_radius(&sides, scene.boundary(), start, goal, radius)?;
     let g: Vec<i64> = goal.iter().map(|&c| i64::from(c)).collect();
     let opening = g[axis] + sign;
     let top = if opening >= 0 && opening < i64::from(sides[axis]) {
@@ -298,18 +334,7 @@ pub fn shell_cubes(
     radius: u32,
 ) -> Result<Vec<usize>, SpecError> {
     let sides = scene.frame().sides().to_vec();
-    let mut r = radius;
-    if scene.boundary() == Boundary::Open {
-        let axes: Vec<usize> = (0..sides.len()).collect();
-        r = fitting_radius(&sides, goal, &axes, r).ok_or_else(|| {
-            SpecError::new(
-                "generator",
-                "shell",
-                "the goal is too close to the box's faces to seal it in",
-            )
-        })?;
-    }
-    let r = shrink_until_outside(r, "shell", |r| chebyshev(start, goal) <= r + 1)?;
+    let r = shell_radius(&sides, scene.boundary(), start, goal, radius)?;
     let g: Vec<i64> = goal.iter().map(|&c| i64::from(c)).collect();
     let reach = i64::from(r) + 1;
     Ok(cubes_near_goal(scene, &g, reach, |point| {

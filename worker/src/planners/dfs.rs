@@ -3,7 +3,8 @@
 //! the search to boundary cubes buys.
 //!
 //! From each cube the robot senses its neighbours and moves to an unvisited free face
-//! neighbour, the one closest to the goal (Euclidean; ties by the run's seeded RNG). When
+//! neighbour, the one closest to the goal (Euclidean; ties by the run's seeded RNG, or with
+//! `ties=first` the first in axis order: axis 0 down, axis 0 up, axis 1 down, ...). When
 //! none is left it steps back to the cube it came from (the DFS stack is its path), so
 //! every move is a search move (into a never-entered cube) or a backtrack move. It visits
 //! the whole free component of the start if it must, so it reaches the goal exactly when
@@ -11,21 +12,38 @@
 //! back at the start with nothing left.
 
 use super::memory::{Known, Record};
-use super::{Description, Dims, Finish, Knowledge, Planner, RunContext};
+use super::registry::canonical;
+use super::{Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::cubeset::CubeSet;
 use crate::rng::{self, Rng};
 use crate::robot::{Halt, Phase, Robot};
+use tactbench_schemas::PlannerSpec;
 
 pub const DESCRIPTION: Description = Description {
     name: "dfs",
     summary: "online depth-first search over all free cubes, gradient-ordered (the baseline makepath improves on)",
-    params: &[],
+    params: &[Param {
+        key: "ties",
+        values: &["random", "first"],
+        meaning: "ties between equally near neighbours: the run's seeded RNG, or the first in axis order (axis 0 down, axis 0 up, axis 1 down, ...), as the SDK's Python example does",
+    }],
     knowledge: Knowledge::Tactile,
     dims: Dims::Any,
     splits_moves: true,
 };
 
-pub struct Dfs;
+pub struct Dfs {
+    /// Ties go to the first neighbour in axis order instead of a seeded draw.
+    first: bool,
+}
+
+impl Dfs {
+    pub fn from_spec(spec: &PlannerSpec) -> Self {
+        Dfs {
+            first: DESCRIPTION.param_or_default(spec, "ties") == "first",
+        }
+    }
+}
 
 impl Planner for Dfs {
     fn describe(&self) -> &'static Description {
@@ -33,20 +51,27 @@ impl Planner for Dfs {
     }
 
     fn spec(&self) -> String {
-        "dfs".into()
+        let ties = if self.first { "first" } else { "random" };
+        canonical(&DESCRIPTION, &[("ties", ties)])
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
         let robot = &mut *run.robot;
         let mut record = Record::new(robot.frame(), robot.outside_is_blocked());
-        let result = explore(robot, &mut record, &mut run.rng);
+        let rng = (!self.first).then_some(&mut run.rng);
+        let result = explore(robot, &mut record, rng);
         run.report.memory_cubes = record.size();
         result
     }
 }
 
 /// The depth-first walk; the stack holds the cubes back to the start.
-fn explore(robot: &mut Robot<'_>, record: &mut Record, rng: &mut Rng) -> Result<Finish, Halt> {
+/// Ties go to a draw from `rng`, or without one to the first in axis order.
+fn explore(
+    robot: &mut Robot<'_>,
+    record: &mut Record,
+    mut rng: Option<&mut Rng>,
+) -> Result<Finish, Halt> {
     let frame = robot.frame();
     let goal = frame.coords(robot.goal());
     let mut visited = CubeSet::new(frame.len());
@@ -77,7 +102,10 @@ fn explore(robot: &mut Robot<'_>, record: &mut Record, rng: &mut Rng) -> Result<
         };
         let best = open.iter().map(|&c| distance(c)).min().expect("not empty");
         let tied: Vec<usize> = open.into_iter().filter(|&c| distance(c) == best).collect();
-        let next = tied[rng::below(rng, tied.len() as u64) as usize];
+        let next = match rng.as_deref_mut() {
+            Some(rng) => tied[rng::below(rng, tied.len() as u64) as usize],
+            None => tied[0],
+        };
         robot.step_to(next, Phase::Surface)?;
         visited.insert(next);
         stack.push(next);

@@ -376,6 +376,8 @@ impl External {
         process.send(&self.episode(run))?;
         loop {
             if run.robot.position() == run.robot.goal() {
+                // The robot senses where it arrives, as every built-in planner's does.
+                run.robot.sense();
                 process.send(&json!({"type": "end", "status": "reached"}))?;
                 return Ok(Ok(Finish::Reached));
             }

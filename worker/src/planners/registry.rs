@@ -36,7 +36,7 @@ pub const CATALOGUE: &[Entry] = &[
     },
     Entry {
         description: &dfs::DESCRIPTION,
-        build: |_| Box::new(Dfs),
+        build: |spec| Box::new(Dfs::from_spec(spec)),
     },
     Entry {
         description: &dstar_lite::DESCRIPTION,
