@@ -572,6 +572,13 @@ pub fn status(args: &StatusArgs) -> Result<()> {
                 println!("paused: {reason}");
             }
             for s in &sweeps {
+                if !s.waiting_for_planners.is_empty() {
+                    println!(
+                        "{}: waiting for a worker that offers {} (tactbench-worker --planner-cmd NAME=COMMAND)",
+                        s.sweep,
+                        s.waiting_for_planners.join(", ")
+                    );
+                }
                 for (worker, count) in &s.rejected_hand_ins {
                     let worker = printable(worker);
                     println!("{}: {count} hand-ins of worker {worker} refused", s.sweep);

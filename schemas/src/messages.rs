@@ -166,7 +166,7 @@ pub struct WorkRequest {
     pub threads: u32,
     /// The external planners the worker offers (registered with `--planner-cmd`; see
     /// `PLANNERS.md`). Built-in planners are not listed.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub planners: Vec<String>,
 }
 

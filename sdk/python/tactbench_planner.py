@@ -47,6 +47,12 @@ class Robot:
         self.max_moves = episode.get("max_moves")
         self._channel = channel
         self._offsets = [o for o in itertools.product((-1, 0, 1), repeat=self.dim) if any(o)]
+        # Where each face move's cube is in the `cubes` string (no dict per question).
+        self._face_at = {}
+        for axis in range(self.dim):
+            for step in (-1, 1):
+                offset = tuple(step if a == axis else 0 for a in range(self.dim))
+                self._face_at[(axis, step)] = self._offsets.index(offset)
         self.position = self.start
         self._cubes = ""
         self._read_sensed()
@@ -69,9 +75,8 @@ class Robot:
         return [(axis, step) for axis in range(self.dim) for step in (-1, 1)]
 
     def is_free(self, move):
-        axis, step = move
-        offset = tuple(step if a == axis else 0 for a in range(self.dim))
-        return self.sensed()[offset] == "0"
+        """Whether the face neighbour of `move` (axis, step) is free."""
+        return self._cubes[self._face_at[move]] == "0"
 
     def neighbour(self, move):
         axis, step = move
