@@ -279,3 +279,87 @@ fn the_python_tactile_dfs_moves_exactly_as_the_built_in_dfs() {
     }
     assert_eq!(dims.len(), 4, "{dims:?}");
 }
+
+const ESCAPE: &str = r#"
+name = "escape"
+seed = 4
+trials = 2
+planners = ["bfs", "escape:way=diagonal", "escape:way=double", "escape:way=huge", "escape:way=exit", "escape:way=fork", "escape:way=env"]
+
+[limits]
+seconds = 5
+
+[[grid]]
+dim = 2
+side = 10
+generator = "uniform"
+density = 0.1
+boundary = "walled"
+"#;
+
+/// A planner that tries every way out of the gate gets `error` runs with clear reasons,
+/// sees no secret, and cannot keep the worker waiting (a forked child holding the pipe
+/// is killed with its process group).
+#[test]
+fn a_planner_trying_every_way_out_gets_error_runs_and_the_worker_keeps_serving() {
+    let dir = TempDir::new("byo-escape");
+    let sweep = dir.file("escape.toml", ESCAPE);
+    let results = dir.join("results");
+    let flag = format!("escape=python3 {}", test_planner("escape"));
+    let started = std::time::Instant::now();
+    let out = std::process::Command::new(binary("tactbench"))
+        .args([
+            "run",
+            &sweep,
+            "--threads",
+            "1",
+            "--planner-cmd",
+            &flag,
+            "--results",
+        ])
+        .arg(&results)
+        .env("TACTBENCH_PASSWORD", "never-shown-to-planners")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        started.elapsed() < Duration::from_secs(60),
+        "{:?}",
+        started.elapsed()
+    );
+    let runs = read_table(&results, "runs", "escape");
+    let reason = |way: &str| -> Vec<(String, String)> {
+        runs.iter()
+            .filter(|r| r["planner_spec"] == format!("escape:way={way}"))
+            .map(|r| (r["status"].clone(), r["error"].clone()))
+            .collect()
+    };
+    for (way, says) in [
+        ("diagonal", "axis"),
+        ("double", "step ±1"),
+        ("huge", "more than"),
+        ("exit", "exited"),
+        ("fork", "exited"),
+    ] {
+        let got = reason(way);
+        assert_eq!(got.len(), 2, "{way}");
+        for (status, error) in got {
+            assert_eq!(status, "error", "{way}: {error}");
+            assert!(error.contains(says), "{way}: {error}");
+        }
+    }
+    assert!(
+        reason("env").iter().all(|(status, _)| status == "no_path"),
+        "{:?}",
+        reason("env")
+    );
+    let left = std::process::Command::new("pgrep")
+        .args(["-f", &test_planner("escape")])
+        .output()
+        .unwrap();
+    assert!(
+        left.stdout.is_empty(),
+        "planner processes left: {}",
+        String::from_utf8_lossy(&left.stdout)
+    );
+}

@@ -15,6 +15,7 @@ use crate::robot::{Halt, Phase, Robot};
 use serde_json::{json, Value};
 use std::collections::{HashMap, VecDeque};
 use std::io::{BufRead, BufReader, Read, Write};
+use std::os::unix::process::CommandExt;
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex, OnceLock, RwLock};
@@ -182,6 +183,8 @@ impl Process {
         );
         let mut child = Command::new("sh")
             .args(["-c", &limited])
+            // Its own process group, so that whatever it forks dies with it.
+            .process_group(0)
             .env_clear()
             .envs(
                 ["PATH", "HOME", "LANG"]
@@ -219,8 +222,31 @@ impl Process {
         .map_err(|e| ExternalError(format!("cannot write to it ({e}): it has exited")))
     }
 
+    /// The next line, waiting at most `within`, and noticing at once when the program
+    /// has exited (even if something it forked still holds its output open).
     fn receive(&mut self, within: Duration) -> Result<Value, ExternalError> {
-        match self.lines.recv_timeout(within) {
+        let deadline = std::time::Instant::now() + within;
+        loop {
+            let slice = deadline
+                .saturating_duration_since(std::time::Instant::now())
+                .min(Duration::from_millis(20));
+            match self.lines.recv_timeout(slice) {
+                Err(RecvTimeoutError::Timeout) if std::time::Instant::now() < deadline => {
+                    if let Ok(Some(status)) = self.child.try_wait() {
+                        return Err(ExternalError(format!("it has exited ({status})")));
+                    }
+                }
+                other => return self.parse(other, within),
+            }
+        }
+    }
+
+    fn parse(
+        &mut self,
+        line: Result<Result<String, String>, RecvTimeoutError>,
+        within: Duration,
+    ) -> Result<Value, ExternalError> {
+        match line {
             Ok(Ok(line)) => serde_json::from_str(&line).map_err(|_| {
                 let shown: String = line.chars().take(80).collect();
                 ExternalError(format!("printed a line that is not JSON: {shown:?}"))
@@ -263,6 +289,9 @@ impl Process {
 
 impl Drop for Process {
     fn drop(&mut self) {
+        // The whole process group: the program and anything it forked.
+        let group = format!("-{}", self.child.id());
+        let _ = Command::new("kill").args(["-KILL", "--", &group]).status();
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
