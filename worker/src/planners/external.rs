@@ -171,7 +171,7 @@ fn description_of(reply: &Value) -> Result<&'static Description, ExternalError> 
 struct Process {
     child: Child,
     input: ChildStdin,
-    lines: Receiver<Result<String, String>>,
+    lines: Receiver<Result<String, ExternalError>>,
     stderr: Arc<Mutex<VecDeque<u8>>>,
 }
 
@@ -243,7 +243,7 @@ impl Process {
 
     fn parse(
         &mut self,
-        line: Result<Result<String, String>, RecvTimeoutError>,
+        line: Result<Result<String, ExternalError>, RecvTimeoutError>,
         within: Duration,
     ) -> Result<Value, ExternalError> {
         match line {
@@ -251,7 +251,7 @@ impl Process {
                 let shown: String = line.chars().take(80).collect();
                 ExternalError(format!("printed a line that is not JSON: {shown:?}"))
             }),
-            Ok(Err(reason)) => Err(ExternalError(reason)),
+            Ok(Err(reason)) => Err(reason),
             Err(RecvTimeoutError::Timeout) => Err(ExternalError(format!(
                 "gave no answer within {:.1} s",
                 within.as_secs_f64()
@@ -297,7 +297,7 @@ impl Drop for Process {
     }
 }
 
-fn read_lines(mut output: impl BufRead, send: mpsc::Sender<Result<String, String>>) {
+fn read_lines(mut output: impl BufRead, send: mpsc::Sender<Result<String, ExternalError>>) {
     loop {
         let mut line = Vec::new();
         let read = (&mut output)
@@ -305,13 +305,12 @@ fn read_lines(mut output: impl BufRead, send: mpsc::Sender<Result<String, String
             .read_until(b'\n', &mut line);
         let message = match read {
             Ok(0) => return,
-            Ok(_) if line.len() > MAX_LINE => {
-                Err(format!("printed a line of more than {MAX_LINE} bytes"))
-            }
-            Ok(_) => {
-                String::from_utf8(line).map_err(|_| "printed a line that is not UTF-8".to_string())
-            }
-            Err(e) => Err(format!("cannot read its output: {e}")),
+            Ok(_) if line.len() > MAX_LINE => Err(ExternalError(format!(
+                "printed a line of more than {MAX_LINE} bytes"
+            ))),
+            Ok(_) => String::from_utf8(line)
+                .map_err(|_| ExternalError("printed a line that is not UTF-8".into())),
+            Err(e) => Err(ExternalError(format!("cannot read its output: {e}"))),
         };
         let failed = message.is_err();
         if send.send(message).is_err() || failed {
