@@ -353,13 +353,12 @@ fn a_planner_trying_every_way_out_gets_error_runs_and_the_worker_keeps_serving()
         "{:?}",
         reason("env")
     );
-    let left = std::process::Command::new("pgrep")
-        .args(["-f", &test_planner("escape")])
-        .output()
-        .unwrap();
-    assert!(
-        left.stdout.is_empty(),
-        "planner processes left: {}",
-        String::from_utf8_lossy(&left.stdout)
-    );
+    let escape = test_planner("escape");
+    let left: Vec<String> = std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| std::fs::read(e.ok()?.path().join("cmdline")).ok())
+        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+        .filter(|c| c.contains(&escape))
+        .collect();
+    assert!(left.is_empty(), "planner processes left: {left:?}");
 }
