@@ -81,7 +81,7 @@ pub fn hand_in_bomb(
     credentials: &Credentials,
     lease_it: bool,
 ) -> (Refused, usize) {
-    use tactbench_schemas::messages::{decode, Lease, WorkReply};
+    use tactbench_schemas::messages::Lease;
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
     runtime().block_on(async {
         let (peer, keys, _token) =
@@ -92,15 +92,7 @@ pub fn hand_in_bomb(
             let ask = crate::forge::work_request(worker);
             let mut lease = None;
             for _ in 0..100 {
-                let reply = peer
-                    .request(
-                        &keys.jobs_next(worker),
-                        ask.clone(),
-                        Duration::from_secs(10),
-                    )
-                    .await
-                    .unwrap();
-                lease = decode::<WorkReply>(&reply).unwrap().leases.pop();
+                lease = ask_for_work(&peer, &keys, worker, &ask).await.pop();
                 if lease.is_some() {
                     break;
                 }
@@ -203,6 +195,25 @@ pub fn peak_rss_mib(pid: u32) -> f64 {
     kib / 1024.0
 }
 
+/// One work request (`ask`, encoded) from `worker`; the leases it was given.
+async fn ask_for_work(
+    peer: &Peer,
+    keys: &Keys,
+    worker: &str,
+    ask: &[u8],
+) -> Vec<tactbench_schemas::messages::Lease> {
+    use tactbench_schemas::messages::{decode, WorkReply};
+    let reply = peer
+        .request(
+            &keys.jobs_next(worker),
+            ask.to_vec(),
+            Duration::from_secs(10),
+        )
+        .await
+        .unwrap();
+    decode::<WorkReply>(&reply).unwrap().leases
+}
+
 /// Asks for work `requests` times as `worker`, claiming `u32::MAX` threads and handing
 /// nothing in; returns the jobs it was leased in all.
 pub fn hoard(
@@ -211,7 +222,7 @@ pub fn hoard(
     credentials: &Credentials,
     requests: usize,
 ) -> u64 {
-    use tactbench_schemas::messages::{decode, WorkReply, WorkRequest};
+    use tactbench_schemas::messages::WorkRequest;
     runtime().block_on(async {
         let (peer, keys, _token) =
             crate::forge::worker_session(deployment, worker, credentials).await;
@@ -224,20 +235,8 @@ pub fn hoard(
         });
         let mut leased = 0;
         for _ in 0..requests {
-            let reply = peer
-                .request(
-                    &keys.jobs_next(worker),
-                    ask.clone(),
-                    Duration::from_secs(10),
-                )
-                .await
-                .unwrap();
-            leased += decode::<WorkReply>(&reply)
-                .unwrap()
-                .leases
-                .iter()
-                .map(|l| l.jobs())
-                .sum::<u64>();
+            let leases = ask_for_work(&peer, &keys, worker, &ask).await;
+            leased += leases.iter().map(|l| l.jobs()).sum::<u64>();
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
         peer.close(Duration::from_secs(2)).await;
