@@ -235,11 +235,16 @@ const EQUIVALENCE: &str = concat!(
     "/../tests/data/byo-equivalence.toml"
 );
 
+/// The compiled example of the Rust SDK, registered as `tdfs-rs`.
+fn tdfs_rs_flag() -> String {
+    format!("tdfs-rs={} tdfs-rs", binary("tactile-dfs").display())
+}
+
 /// The protocol's sensing order and the gate are exactly the built-in robot's: the
-/// Python tactile DFS, given only the protocol's messages, moves exactly as the built-in
-/// `dfs:ties=first` on every scene.
+/// SDK's tactile DFS examples (Python and compiled Rust), given only the protocol's
+/// messages, move exactly as the built-in `dfs:ties=first` on every scene.
 #[test]
-fn the_python_tactile_dfs_moves_exactly_as_the_built_in_dfs() {
+fn the_sdk_tactile_dfs_examples_move_exactly_as_the_built_in_dfs() {
     let dir = TempDir::new("byo-equivalence");
     let results = dir.join("results");
     let out = tactbench(&[
@@ -247,6 +252,8 @@ fn the_python_tactile_dfs_moves_exactly_as_the_built_in_dfs() {
         EQUIVALENCE,
         "--planner-cmd",
         &tdfs_flag(),
+        "--planner-cmd",
+        &tdfs_rs_flag(),
         "--results",
         results.to_str().unwrap(),
     ]);
@@ -264,6 +271,10 @@ fn the_python_tactile_dfs_moves_exactly_as_the_built_in_dfs() {
     for (job, pair) in &by_job {
         let built_in = pair.iter().find(|r| r["planner"] == "dfs").expect("dfs");
         let python = pair.iter().find(|r| r["planner"] == "tdfs").expect("tdfs");
+        let compiled = pair
+            .iter()
+            .find(|r| r["planner"] == "tdfs-rs")
+            .expect("tdfs-rs");
         for column in [
             "status",
             "moves",
@@ -274,6 +285,10 @@ fn the_python_tactile_dfs_moves_exactly_as_the_built_in_dfs() {
             "correct",
         ] {
             assert_eq!(built_in[column], python[column], "job {job}: {column}");
+            assert_eq!(
+                built_in[column], compiled[column],
+                "job {job}: {column} (Rust)"
+            );
         }
         dims.insert(built_in["dim"].clone());
     }
@@ -361,4 +376,105 @@ fn a_planner_trying_every_way_out_gets_error_runs_and_the_worker_keeps_serving()
         .filter(|c| c.contains(&escape))
         .collect();
     assert!(left.is_empty(), "planner processes left: {left:?}");
+}
+
+const VERIFIED: &str = r#"
+name = "NAME"
+seed = 12
+trials = 6
+verify = 1.0
+planners = ["PLANNER"]
+
+[limits]
+seconds = 20
+
+[[grid]]
+dim = 2
+side = 14
+generator = "uniform"
+density = 0.2
+boundary = "walled"
+"#;
+
+/// Verification holds external planners to the determinism of built-in ones: a planner
+/// that draws from the operating system's randomness instead of the episode's seed shows
+/// up as mismatches (its jobs disputed, none of its rows stored), while the deterministic
+/// SDK example, verified on the same two workers at the same time, agrees on every job.
+#[test]
+fn a_nondeterministic_entrant_shows_up_as_verification_mismatches() {
+    let dir = TempDir::new("byo-verify");
+    let steady = dir.file(
+        "steady.toml",
+        &VERIFIED
+            .replace("NAME", "steady")
+            .replace("PLANNER", "tdfs"),
+    );
+    let noisy = dir.file(
+        "noisy.toml",
+        &VERIFIED
+            .replace("NAME", "noisy")
+            .replace("PLANNER", "noisy"),
+    );
+    let deployment = Deployment::new("byo-verify", dir.join("results"));
+    let _service = deployment.service_logging(
+        &dir.join("service.log"),
+        "warn",
+        &["--flush-ms", "200", "--verify-wait-seconds", "3"],
+    );
+    let flags = vec![
+        "--planner-cmd".to_string(),
+        tdfs_flag(),
+        "--planner-cmd".to_string(),
+        format!("noisy=python3 {}", test_planner("noisy")),
+    ];
+    let _workers = [
+        deployment.worker_with("w1", &flags, std::process::Stdio::null()),
+        deployment.worker_with("w2", &flags, std::process::Stdio::null()),
+    ];
+    for sweep in [&steady, &noisy] {
+        let submitted = deployment.client(&["submit", sweep]);
+        assert!(submitted.status.success(), "{}", stderr(&submitted));
+    }
+    for name in ["steady", "noisy"] {
+        wait_for(Duration::from_secs(90), "the sweep completes", || {
+            deployment.state(name) == "completed"
+        });
+    }
+    let status_of = |name: &str| deployment.status(Some(name)).unwrap().remove(0);
+    let steady_status = status_of("steady");
+    assert_eq!(
+        steady_status["verification"]["mismatches"],
+        serde_json::json!([]),
+        "{steady_status}"
+    );
+    assert_eq!(steady_status["disputed_jobs"], 0, "{steady_status}");
+    assert_exact_of(&deployment.results, "steady", 6, 1);
+
+    let noisy_status = status_of("noisy");
+    let mismatches = noisy_status["verification"]["mismatches"]
+        .as_array()
+        .unwrap()
+        .clone();
+    assert!(mismatches.len() >= 3, "{noisy_status}");
+    for m in &mismatches {
+        let field = m["field"].as_str().unwrap();
+        assert!(field.starts_with("runs."), "{m}");
+    }
+    let disputed = noisy_status["disputed_jobs"].as_u64().unwrap();
+    assert_eq!(disputed, mismatches.len() as u64, "{noisy_status}");
+    let stored: std::collections::BTreeSet<String> =
+        read_table(&deployment.results, "runs", "noisy")
+            .into_iter()
+            .map(|r| r["job_id"].clone())
+            .collect();
+    for m in &mismatches {
+        assert!(
+            !stored.contains(m["job_id"].as_str().unwrap()),
+            "a disputed job's rows were stored: {m}"
+        );
+    }
+    eprintln!(
+        "noisy: {} of 6 jobs mismatched and disputed; steady: 0 of 6",
+        mismatches.len()
+    );
 }

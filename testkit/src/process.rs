@@ -22,6 +22,7 @@ const BINARIES: &[(&str, &str, &[&str])] = &[
         "tactbench-worker",
         &["schemas", "tables", "bus", "worker"],
     ),
+    ("tactile-dfs", "tactbench-planner", &["sdk/rust"]),
 ];
 
 /// The folder cargo puts this profile's binaries in: the test executable runs from its

@@ -9,16 +9,14 @@
 //! hangs or prints garbage ends that run as `error` (with the tail of its stderr), is
 //! killed, and is started again for the next run.
 
+use super::external_process::Process;
 use super::{Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
+use crate::frame::Frame;
 use crate::rng;
 use crate::robot::{Halt, Phase, Robot};
 use serde_json::{json, Value};
-use std::collections::{HashMap, VecDeque};
-use std::io::{BufRead, BufReader, Read, Write};
-use std::os::unix::process::CommandExt;
-use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
-use std::sync::{Arc, Mutex, OnceLock, RwLock};
+use std::collections::HashMap;
+use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Duration;
 use tactbench_schemas::PlannerSpec;
 
@@ -30,12 +28,6 @@ const PER_MESSAGE: Duration = Duration::from_secs(10);
 
 /// How long a planner may take to describe itself when it is registered.
 const DESCRIBE_WITHIN: Duration = Duration::from_secs(20);
-
-/// Bytes of a planner's stderr kept for error messages.
-const STDERR_TAIL: usize = 600;
-
-/// The longest line a planner may print.
-const MAX_LINE: usize = 64 << 10;
 
 /// A planner registered with `--planner-cmd`.
 #[derive(Debug)]
@@ -99,9 +91,8 @@ pub fn register(flag: &str, memory_mib: u64) -> Result<&'static Description, Ext
         return Err(refuse(format!("{name} is a built-in planner")));
     }
     let mut process = Process::start(command, memory_mib).map_err(|e| refuse(e.0))?;
-    let description = process
-        .describe()
-        .map_err(|e| refuse(format!("{}{}", e.0, process.stderr_tail())))?;
+    let description =
+        describe(&mut process).map_err(|e| refuse(format!("{}{}", e.0, process.stderr_tail())))?;
     if description.name != name {
         return Err(refuse(format!(
             "the program calls itself {:?}, not {name:?}",
@@ -166,172 +157,10 @@ fn description_of(reply: &Value) -> Result<&'static Description, ExternalError> 
     })))
 }
 
-/// A running planner program: its stdin, its stdout lines (read by a thread, so a silent
-/// program never blocks the worker), and the tail of its stderr.
-struct Process {
-    child: Child,
-    input: ChildStdin,
-    lines: Receiver<Result<String, ExternalError>>,
-    stderr: Arc<Mutex<VecDeque<u8>>>,
-}
-
-impl Process {
-    fn start(command: &str, memory_mib: u64) -> Result<Process, ExternalError> {
-        let limited = format!(
-            "ulimit -v {} 2>/dev/null; exec {command}",
-            memory_mib * 1024
-        );
-        let mut child = Command::new("sh")
-            .args(["-c", &limited])
-            // Its own process group, so that whatever it forks dies with it.
-            .process_group(0)
-            .env_clear()
-            .envs(
-                ["PATH", "HOME", "LANG"]
-                    .iter()
-                    .filter_map(|k| Some((k, std::env::var_os(k)?))),
-            )
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|e| ExternalError(format!("cannot start `{command}`: {e}")))?;
-        let input = child.stdin.take().expect("piped");
-        let output = child.stdout.take().expect("piped");
-        let errors = child.stderr.take().expect("piped");
-        let (send, lines) = mpsc::channel();
-        std::thread::spawn(move || read_lines(BufReader::new(output), send));
-        let stderr = Arc::new(Mutex::new(VecDeque::new()));
-        let tail = stderr.clone();
-        std::thread::spawn(move || keep_tail(errors, &tail));
-        Ok(Process {
-            child,
-            input,
-            lines,
-            stderr,
-        })
-    }
-
-    fn send(&mut self, message: &Value) -> Result<(), ExternalError> {
-        let mut line = message.to_string();
-        line.push('\n');
-        (self
-            .input
-            .write_all(line.as_bytes())
-            .and_then(|()| self.input.flush()))
-        .map_err(|e| ExternalError(format!("cannot write to it ({e}): it has exited")))
-    }
-
-    /// The next line, waiting at most `within`, and noticing at once when the program
-    /// has exited (even if something it forked still holds its output open).
-    fn receive(&mut self, within: Duration) -> Result<Value, ExternalError> {
-        let deadline = std::time::Instant::now() + within;
-        loop {
-            let slice = deadline
-                .saturating_duration_since(std::time::Instant::now())
-                .min(Duration::from_millis(20));
-            match self.lines.recv_timeout(slice) {
-                Err(RecvTimeoutError::Timeout) if std::time::Instant::now() < deadline => {
-                    if let Ok(Some(status)) = self.child.try_wait() {
-                        return Err(ExternalError(format!("it has exited ({status})")));
-                    }
-                }
-                other => return self.parse(other, within),
-            }
-        }
-    }
-
-    fn parse(
-        &mut self,
-        line: Result<Result<String, ExternalError>, RecvTimeoutError>,
-        within: Duration,
-    ) -> Result<Value, ExternalError> {
-        match line {
-            Ok(Ok(line)) => serde_json::from_str(&line).map_err(|_| {
-                let shown: String = line.chars().take(80).collect();
-                ExternalError(format!("printed a line that is not JSON: {shown:?}"))
-            }),
-            Ok(Err(reason)) => Err(reason),
-            Err(RecvTimeoutError::Timeout) => Err(ExternalError(format!(
-                "gave no answer within {:.1} s",
-                within.as_secs_f64()
-            ))),
-            Err(RecvTimeoutError::Disconnected) => Err(ExternalError("it has exited".into())),
-        }
-    }
-
-    fn describe(&mut self) -> Result<&'static Description, ExternalError> {
-        self.send(&json!({"type": "describe", "protocol": PROTOCOL}))?;
-        description_of(&self.receive(DESCRIBE_WITHIN)?)
-    }
-
-    fn stderr_tail(&self) -> String {
-        // Give the stderr thread a moment to read what a dying program printed last.
-        std::thread::sleep(Duration::from_millis(20));
-        let tail = self
-            .stderr
-            .lock()
-            .map(|t| t.iter().copied().collect::<Vec<u8>>())
-            .unwrap_or_default();
-        let text = String::from_utf8_lossy(&tail);
-        let text = text.trim();
-        if text.is_empty() {
-            String::new()
-        } else {
-            let printable: String = text
-                .chars()
-                .map(|c| if c.is_control() { ' ' } else { c })
-                .collect();
-            format!("; its stderr ends: {printable}")
-        }
-    }
-}
-
-impl Drop for Process {
-    fn drop(&mut self) {
-        // The whole process group: the program and anything it forked.
-        let group = format!("-{}", self.child.id());
-        let _ = Command::new("kill").args(["-KILL", "--", &group]).status();
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn read_lines(mut output: impl BufRead, send: mpsc::Sender<Result<String, ExternalError>>) {
-    loop {
-        let mut line = Vec::new();
-        let read = (&mut output)
-            .take(MAX_LINE as u64 + 1)
-            .read_until(b'\n', &mut line);
-        let message = match read {
-            Ok(0) => return,
-            Ok(_) if line.len() > MAX_LINE => Err(ExternalError(format!(
-                "printed a line of more than {MAX_LINE} bytes"
-            ))),
-            Ok(_) => String::from_utf8(line)
-                .map_err(|_| ExternalError("printed a line that is not UTF-8".into())),
-            Err(e) => Err(ExternalError(format!("cannot read its output: {e}"))),
-        };
-        let failed = message.is_err();
-        if send.send(message).is_err() || failed {
-            return;
-        }
-    }
-}
-
-fn keep_tail(mut errors: impl Read, tail: &Mutex<VecDeque<u8>>) {
-    let mut buffer = [0u8; 4096];
-    while let Ok(n) = errors.read(&mut buffer) {
-        if n == 0 {
-            return;
-        }
-        if let Ok(mut tail) = tail.lock() {
-            tail.extend(&buffer[..n]);
-            while tail.len() > STDERR_TAIL {
-                tail.pop_front();
-            }
-        }
-    }
+/// Asks a freshly started program to describe itself.
+fn describe(process: &mut Process) -> Result<&'static Description, ExternalError> {
+    process.send(&json!({"type": "describe", "protocol": PROTOCOL}))?;
+    description_of(&process.receive(DESCRIBE_WITHIN)?)
 }
 
 thread_local! {
@@ -402,6 +231,7 @@ impl External {
         run: &mut RunContext<'_, '_>,
     ) -> Result<Result<Finish, Halt>, ExternalError> {
         process.send(&self.episode(run))?;
+        let mut line = String::new();
         loop {
             if run.robot.position() == run.robot.goal() {
                 // The robot senses where it arrives, as every built-in planner's does.
@@ -409,7 +239,8 @@ impl External {
                 process.send(&json!({"type": "end", "status": "reached"}))?;
                 return Ok(Ok(Finish::Reached));
             }
-            process.send(&sensed(run.robot))?;
+            sensed_line(run.robot, &mut line);
+            process.send_line(&line)?;
             let left = run.robot.time_left().min(PER_MESSAGE);
             let reply = match process.receive(left) {
                 // Out of time while the program thinks: the run ends at its time limit,
@@ -478,34 +309,113 @@ fn face_target(robot: &Robot<'_>, reply: &Value) -> Result<usize, ExternalError>
         .ok_or_else(|| ExternalError(format!("moved out of the world to {coords:?}")))
 }
 
-/// What the robot senses, as the protocol's `sensed` message: one character per offset
-/// in lexicographic order (axis 0 most significant).
-fn sensed(robot: &mut Robot<'_>) -> Value {
+/// What the robot senses, as the protocol's `sensed` line: one character per offset in
+/// lexicographic order (axis 0 most significant). Written straight into `line`: at n = 8
+/// it has 6,560 characters, sent after every move.
+fn sensed_line(robot: &mut Robot<'_>, line: &mut String) {
     let frame = robot.frame();
     let position = frame.coords(robot.position());
-    let blocked: HashMap<usize, bool> =
-        robot.sense().iter().map(|s| (s.index, s.blocked)).collect();
-    let dim = position.len();
-    let mut cubes = String::with_capacity(3usize.pow(dim as u32));
-    for code in 0..3usize.pow(dim as u32) {
-        let mut rest = code;
-        let mut offset = vec![0i64; dim];
-        for axis in (0..dim).rev() {
-            offset[axis] = (rest % 3) as i64 - 1;
-            rest /= 3;
+    let centre = robot.position();
+    let sensed = robot.sense();
+    line.clear();
+    line.push_str(r#"{"type":"sensed","position":["#);
+    for (axis, c) in position.iter().enumerate() {
+        if axis > 0 {
+            line.push(',');
         }
-        if offset.iter().all(|&o| o == 0) {
-            continue;
-        }
-        let target: Vec<i64> = position.iter().zip(&offset).map(|(p, o)| p + o).collect();
-        let state = frame.index(&target).and_then(|i| blocked.get(&i));
-        cubes.push(match state {
-            Some(true) => '1',
-            Some(false) => '0',
+        line.push_str(&c.to_string());
+    }
+    line.push_str(r#"],"cubes":""#);
+    let cubes = NeighbourWalk::new(frame, &position);
+    for target in cubes {
+        line.push(match target {
+            Some(index) if index == centre => continue,
+            Some(index) => match sensed.binary_search_by_key(&index, |s| s.index) {
+                Ok(at) if sensed[at].blocked => '1',
+                Ok(_) => '0',
+                Err(_) => 'x',
+            },
             None => 'x',
         });
     }
-    json!({"type": "sensed", "position": position, "cubes": cubes})
+    line.push_str("\"}");
+}
+
+/// The 3^n cubes around (and at) a position in lexicographic order of their offsets,
+/// axis 0 most significant: each its frame index, or `None` outside the frame. An
+/// odometer over the offsets that keeps the index and the count of axes outside the
+/// frame as it turns, so no cube costs more than a few additions.
+struct NeighbourWalk<'f> {
+    frame: &'f Frame,
+    coords: Vec<i64>,
+    delta: Vec<i64>,
+    /// Σ (coordinate + offset)·stride over the axes; the frame index adds `shift`.
+    index: isize,
+    /// Σ stride: the frame's coordinates start at −1.
+    shift: isize,
+    outside: usize,
+    done: bool,
+}
+
+impl<'f> NeighbourWalk<'f> {
+    fn new(frame: &'f Frame, position: &[i64]) -> Self {
+        let delta = vec![-1; position.len()];
+        let (mut index, mut shift) = (0isize, 0isize);
+        let mut outside = 0;
+        for (axis, &c) in position.iter().enumerate() {
+            index += (c - 1) as isize * frame.stride(axis) as isize;
+            shift += frame.stride(axis) as isize;
+            outside += usize::from(!Self::inside(frame, axis, c - 1));
+        }
+        NeighbourWalk {
+            frame,
+            coords: position.to_vec(),
+            delta,
+            index,
+            shift,
+            outside,
+            done: false,
+        }
+    }
+
+    fn inside(frame: &Frame, axis: usize, c: i64) -> bool {
+        (-1..=i64::from(frame.sides()[axis])).contains(&c)
+    }
+
+    /// Moves `axis`'s offset to `to`, keeping the index and the outside count.
+    fn set(&mut self, axis: usize, to: i64) {
+        let from = self.delta[axis];
+        let c = self.coords[axis];
+        self.outside -= usize::from(!Self::inside(self.frame, axis, c + from));
+        self.outside += usize::from(!Self::inside(self.frame, axis, c + to));
+        self.index += (to - from) as isize * self.frame.stride(axis) as isize;
+        self.delta[axis] = to;
+    }
+}
+
+impl Iterator for NeighbourWalk<'_> {
+    type Item = Option<usize>;
+
+    fn next(&mut self) -> Option<Option<usize>> {
+        if self.done {
+            return None;
+        }
+        let here = (self.outside == 0).then(|| (self.index + self.shift) as usize);
+        let mut axis = self.coords.len();
+        loop {
+            if axis == 0 {
+                self.done = true;
+                break;
+            }
+            axis -= 1;
+            if self.delta[axis] < 1 {
+                self.set(axis, self.delta[axis] + 1);
+                break;
+            }
+            self.set(axis, -1);
+        }
+        Some(here)
+    }
 }
 
 impl Planner for External {
@@ -539,5 +449,93 @@ impl Planner for External {
                 process.stderr_tail()
             ))),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Limits;
+    use crate::scene::Scene;
+    use tactbench_schemas::Boundary;
+
+    /// The first implementation, kept as the reference for [`sensed_line`]: a map of
+    /// what the robot sensed, and every offset's cube looked up in it.
+    /// What the robot senses, as the protocol's `sensed` message: one character per offset
+    /// in lexicographic order (axis 0 most significant).
+    fn reference_sensed(robot: &mut Robot<'_>) -> Value {
+        let frame = robot.frame();
+        let position = frame.coords(robot.position());
+        let blocked: HashMap<usize, bool> =
+            robot.sense().iter().map(|s| (s.index, s.blocked)).collect();
+        let dim = position.len();
+        let mut cubes = String::with_capacity(3usize.pow(dim as u32));
+        for code in 0..3usize.pow(dim as u32) {
+            let mut rest = code;
+            let mut offset = vec![0i64; dim];
+            for axis in (0..dim).rev() {
+                offset[axis] = (rest % 3) as i64 - 1;
+                rest /= 3;
+            }
+            if offset.iter().all(|&o| o == 0) {
+                continue;
+            }
+            let target: Vec<i64> = position.iter().zip(&offset).map(|(p, o)| p + o).collect();
+            let state = frame.index(&target).and_then(|i| blocked.get(&i));
+            cubes.push(match state {
+                Some(true) => '1',
+                Some(false) => '0',
+                None => 'x',
+            });
+        }
+        json!({"type": "sensed", "position": position, "cubes": cubes})
+    }
+
+    /// A robot walking through free cubes of a scene with scattered blocked cubes, in
+    /// 1 to 5 dimensions, open and walled: the `sensed` line is the reference's at every
+    /// step, including on the open layer around the box.
+    #[test]
+    fn sensed_lines_equal_the_reference_everywhere() {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut draw = move |below: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % below
+        };
+        let mut compared = 0;
+        for dim in 1..=5usize {
+            for boundary in [Boundary::Open, Boundary::Walled] {
+                let sides: Vec<u32> = (0..dim).map(|a| 3 + (a as u32 % 2)).collect();
+                let start = vec![0u32; dim];
+                let goal: Vec<u32> = sides.iter().map(|s| s - 1).collect();
+                let mut scene = Scene::empty(&sides, boundary, &start, &goal).unwrap();
+                let cubes: Vec<usize> = scene.frame().box_indices().collect();
+                for &cube in &cubes {
+                    if cube != scene.start() && cube != scene.goal() && draw(4) == 0 {
+                        scene.set_blocked(cube, true);
+                    }
+                }
+                let mut robot = Robot::new(&scene, Limits::default(), false);
+                let mut line = String::new();
+                for _ in 0..60 {
+                    let expected = reference_sensed(&mut robot);
+                    sensed_line(&mut robot, &mut line);
+                    let got: Value = serde_json::from_str(&line).unwrap();
+                    assert_eq!(got, expected, "dim {dim}, {boundary:?}");
+                    compared += 1;
+                    let free: Vec<usize> = scene
+                        .face_neighbours(robot.position())
+                        .filter(|&n| !scene.is_blocked(n))
+                        .collect();
+                    if free.is_empty() {
+                        break;
+                    }
+                    let next = free[draw(free.len() as u64) as usize];
+                    robot.step_to(next, Phase::Surface).unwrap();
+                }
+            }
+        }
+        assert!(compared > 300, "{compared} steps compared");
     }
 }

@@ -12,6 +12,7 @@ pub mod dfs;
 pub mod dstar_lite;
 pub mod external;
 pub mod external_args;
+mod external_process;
 pub mod makepath;
 mod memory;
 pub mod registry;
