@@ -68,7 +68,7 @@ const RESTRICTED: &[(&str, &[&str], &[&str])] = &[
 
 /// The folders the codemap gives rules for, and where that folder's code lives.
 const FOLDERS: &[&str] = &[
-    "schemas", "tables", "bus", "worker", "service", "client", "tests",
+    "schemas", "tables", "bus", "worker", "service", "client", "tests", "sdk/rust",
 ];
 
 /// `folder → dependency → the sub-paths it may be named in ("" = anywhere)`, from the
@@ -306,4 +306,21 @@ fn every_declared_dependency_is_used() {
         "declared but never used:\n{}",
         unused.join("\n")
     );
+}
+
+/// The Rust SDK is what an entrant links: it must not bring tactbench's own crates (and
+/// with them the scene) into a planner's process.
+#[test]
+fn the_rust_sdk_depends_on_no_tactbench_crate() {
+    let manifest = read("sdk/rust/Cargo.toml");
+    let dependencies = manifest
+        .split("[dependencies]")
+        .nth(1)
+        .expect("sdk/rust/Cargo.toml has [dependencies]");
+    for line in dependencies.lines().take_while(|l| !l.starts_with('[')) {
+        assert!(
+            !line.trim_start().starts_with("tactbench"),
+            "sdk/rust depends on {line:?}"
+        );
+    }
 }
