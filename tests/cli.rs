@@ -397,6 +397,69 @@ fn results_group_by_any_column_in_every_format_and_refuse_unknown_columns() {
     assert_refused(&["results", &results, "--by", "colour"], "--by colour");
 }
 
+/// `export ompl` writes a database only from what exists, and says what is wrong
+/// otherwise: an unknown sweep, a missing results folder, a Python that is not there.
+/// (The database itself is checked against Planner Arena in tests/python.)
+#[test]
+fn export_ompl_refuses_what_it_cannot_export_and_leaves_no_file() {
+    let dir = TempDir::new("export-ompl");
+    let sweep = dir.file(
+        "small.toml",
+        "name = \"small\"\nseed = 3\ntrials = 2\nplanners = [\"bfs\", \"bug2\"]\n\
+         [[grid]]\ndim = [2, 3]\ncells = 400\ngenerator = \"uniform\"\ndensity = 0.2\n",
+    );
+    let results = dir.path("results");
+    let run = tactbench(&["run", &sweep, "--results", &results, "--threads", "2"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let out = dir.path("small.db");
+    let export = |args: &[&str]| {
+        let mut all = vec!["export", "ompl"];
+        all.extend(args);
+        tactbench(&all)
+    };
+    let refused = export(&[&results, "--sweep", "other", "--out", &out]);
+    assert!(!refused.status.success());
+    assert!(
+        stderr(&refused).contains("sweep other has no runs"),
+        "{}",
+        stderr(&refused)
+    );
+    let missing = dir.path("nowhere");
+    let refused = export(&[&missing, "--sweep", "small", "--out", &out]);
+    assert!(!refused.status.success());
+    assert!(
+        stderr(&refused).contains("has no runs table"),
+        "{}",
+        stderr(&refused)
+    );
+    let refused = export(&[
+        &results,
+        "--sweep",
+        "small",
+        "--out",
+        &out,
+        "--python",
+        "no-such-python",
+    ]);
+    assert!(!refused.status.success());
+    assert!(
+        stderr(&refused).contains("--python"),
+        "{}",
+        stderr(&refused)
+    );
+    assert!(
+        !std::path::Path::new(&out).exists(),
+        "a refused export left a file"
+    );
+    let written = export(&[&results, "--sweep", "small", "--out", &out]);
+    assert!(written.status.success(), "{}", stderr(&written));
+    // bug2 is 2-D only: its 3-D runs are not_applicable and not exported.
+    assert_eq!(
+        stdout(&written).trim(),
+        format!("wrote {out}: 2 experiments (2 grid points), 2 planners, 6 runs")
+    );
+}
+
 /// Width and height of a PNG, from its IHDR chunk.
 fn png_size(bytes: &[u8]) -> (u32, u32) {
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG");

@@ -8,6 +8,7 @@
 
 mod commands;
 mod exit;
+mod export;
 mod render;
 mod scene_args;
 mod summary;
@@ -64,6 +65,53 @@ enum Command {
     Workers(sweeps::WorkersArgs),
     /// Summarise a results folder: per planner and dim, from the runs table.
     Results(ResultsArgs),
+    /// Export a sweep's results for other tools (`export ompl`: Planner Arena).
+    #[command(subcommand)]
+    Export(ExportCommand),
+}
+
+#[derive(Subcommand)]
+enum ExportCommand {
+    /// A sweep as an OMPL benchmark database (SQLite) that Planner Arena and OMPL's
+    /// scripts open: one experiment per dimension ("quick n=2") with a row per grid point
+    /// (its generator, density, ... as problem parameters), one planner config per
+    /// planner, one run per (job, planner) with time, solved, status, moves, excess,
+    /// surface and the other counts as attributes. Written with Python's sqlite3.
+    Ompl(OmplArgs),
+}
+
+#[derive(clap::Args)]
+struct OmplArgs {
+    /// Results folder.
+    #[arg(default_value = "results")]
+    dir: std::path::PathBuf,
+    /// The sweep to export.
+    #[arg(long)]
+    sweep: String,
+    /// The database file to write (replaced when complete).
+    #[arg(long)]
+    out: std::path::PathBuf,
+    /// The Python that writes the file (standard library only).
+    #[arg(long, default_value = "python3")]
+    python: String,
+}
+
+fn export_ompl(args: &OmplArgs) -> anyhow::Result<()> {
+    let exported = export::export_ompl(&export::OmplOptions {
+        results: args.dir.clone(),
+        sweep: args.sweep.clone(),
+        out: args.out.clone(),
+        python: args.python.clone(),
+    })?;
+    println!(
+        "wrote {}: {} experiments ({} grid points), {} planners, {} runs",
+        args.out.display(),
+        exported.experiments,
+        exported.points,
+        exported.planners,
+        exported.runs
+    );
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -119,6 +167,7 @@ fn main() -> ExitCode {
                 format: args.format,
             },
         ),
+        Command::Export(ExportCommand::Ompl(args)) => export_ompl(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
