@@ -511,6 +511,39 @@ fn render_draws_one_path_per_planner_with_a_segment_per_move_in_svg_and_png_the_
         );
     }
     assert_eq!(svg.matches(r#"<g class="path""#).count(), planners.len());
+    // Small multiples: one panel per planner, titled with its spec, each with only that
+    // planner's path (its group comes after its title and before the next one).
+    let titles: Vec<&str> = svg
+        .split(r#"<text class="panel-title""#)
+        .skip(1)
+        .map(|t| &t[t.find('>').unwrap() + 1..t.find("</text>").unwrap()])
+        .collect();
+    assert_eq!(titles, planners, "one titled panel per planner");
+    for (panel, spec) in svg
+        .split(r#"<text class="panel-title""#)
+        .skip(1)
+        .zip(planners)
+    {
+        let paths: Vec<&str> = panel.matches(r#"<g class="path" data-planner=""#).collect();
+        assert_eq!(paths.len(), 1, "{spec}'s panel draws one path");
+        assert!(
+            panel.contains(&format!(r#"data-planner="{spec}""#)),
+            "{spec}"
+        );
+    }
+    // --overlay: every path on one panel, no planner titles.
+    let overlay_path = dir.path("overlay.svg");
+    let mut overlay = args.clone();
+    overlay.extend(["--overlay", "--out", &overlay_path]);
+    let drawn = tactbench(&overlay);
+    assert!(drawn.status.success(), "{}", stderr(&drawn));
+    let overlaid = std::fs::read_to_string(&overlay_path).unwrap();
+    assert_eq!(overlaid.matches(r#"class="panel-title""#).count(), 0);
+    assert_eq!(
+        overlaid.matches(r#"<g class="path""#).count(),
+        planners.len()
+    );
+    assert!(overlaid.len() < svg.len(), "one panel draws the scene once");
     let png_path = dir.path("trap.png");
     let png = draw(&png_path);
     assert_eq!(

@@ -4,12 +4,16 @@
 //! A 2-D scene is drawn whole. Blocked cubes are dark, boundary cubes tinted, and the
 //! digitised line from start to goal is shaded. Start and goal are marked, and each
 //! planner's path is one group with one element per move, coloured by kind: line, search
-//! (into a new cube) or backtrack. The paths are offset a little from each other so
-//! that they stay apart where they overlap. A legend gives each planner's counts.
+//! (into a new cube) or backtrack. By default each planner gets its own panel (small
+//! multiples: same scene, same scale, the planner's spec as the panel's title), so two
+//! planners that take the same route are told apart at a glance; `--overlay` draws every
+//! path on one panel instead, offset a little from each other. A legend gives each
+//! planner's counts.
 //!
 //! A scene of n ≥ 3 dimensions is drawn as slices through the paths: 2-D panels along
 //! `--axes A,B` (default 0,1), one per combination of the other coordinates that a path
-//! visits, at most 12 (those with most path cubes; a note says when some are left out).
+//! visits, at most 12 in all (those with most path cubes; a note says when some are left
+//! out), per planner unless `--overlay`.
 //! This was chosen over isometric voxels because slices show every cube without hiding
 //! any behind others, in any dimension. A move that leaves its panel's slice is drawn as
 //! a dot on the cube it leaves. Big scenes get smaller cells. Above 160 cubes a side the
@@ -43,6 +47,10 @@ pub struct RenderArgs {
     /// For n ≥ 3: the two axes of each slice, e.g. 0,1.
     #[arg(long, value_delimiter = ',', default_value = "0,1")]
     pub axes: Vec<usize>,
+    /// Every path on one panel (offset a little from each other) instead of one panel
+    /// per planner.
+    #[arg(long)]
+    pub overlay: bool,
 }
 
 /// Colours of the move kinds: line, search, backtrack.
@@ -82,7 +90,7 @@ pub fn render(args: &RenderArgs) -> Result<()> {
         true,
         &JobKey::default(),
     );
-    let svg = picture(scene, &run.runs, axes);
+    let svg = picture(scene, &run.runs, axes, args.overlay);
     let bytes = match args.out.rsplit_once('.').map(|(_, e)| e) {
         Some("svg") => svg.into_bytes(),
         Some("png") => png(&svg)?,
@@ -162,11 +170,15 @@ fn slice_of(frame: &Frame, cube: usize, (a, b): (usize, usize)) -> Slice {
         .collect()
 }
 
-/// The picture as SVG text.
-fn picture(scene: &Scene, runs: &[RunOutput], axes: (usize, usize)) -> String {
+/// The slices the paths visit, most visited first, at most `most` (2-D: the one whole
+/// plane), and how many were left out.
+fn visited_slices(
+    scene: &Scene,
+    moves: &[Vec<Move>],
+    axes: (usize, usize),
+    most: usize,
+) -> (Vec<Slice>, usize) {
     let frame = scene.frame();
-    let moves: Vec<Vec<Move>> = runs.iter().map(|r| moves_of(frame, r)).collect();
-    // Panels: slices the paths visit, most visited first (2-D: the one whole plane).
     let mut visits: BTreeMap<Slice, usize> = BTreeMap::new();
     for m in moves.iter().flatten() {
         *visits.entry(slice_of(frame, m.from, axes)).or_default() += 1;
@@ -174,12 +186,23 @@ fn picture(scene: &Scene, runs: &[RunOutput], axes: (usize, usize)) -> String {
     visits
         .entry(slice_of(frame, scene.start(), axes))
         .or_default();
-    let mut panels: Vec<(Slice, usize)> = visits.into_iter().collect();
-    panels.sort_by(|x, y| y.1.cmp(&x.1).then(x.0.cmp(&y.0)));
-    let left_out = panels.len().saturating_sub(MAX_PANELS);
-    panels.truncate(MAX_PANELS);
-    panels.sort();
-    // The region drawn: the whole padded frame, or the paths' box when it is too big.
+    let mut slices: Vec<(Slice, usize)> = visits.into_iter().collect();
+    slices.sort_by(|x, y| y.1.cmp(&x.1).then(x.0.cmp(&y.0)));
+    let left_out = slices.len().saturating_sub(most);
+    slices.truncate(most);
+    let mut slices: Vec<Slice> = slices.into_iter().map(|(s, _)| s).collect();
+    slices.sort();
+    (slices, left_out)
+}
+
+/// The region drawn on every panel: the whole padded frame, or the paths' box when the
+/// frame is too big.
+fn drawn_region(
+    scene: &Scene,
+    moves: &[Vec<Move>],
+    axes: (usize, usize),
+) -> ([(i64, i64); 2], bool) {
+    let frame = scene.frame();
     let side = |axis: usize| i64::from(frame.sides()[axis]);
     let mut region = [(-1, side(axes.0)), (-1, side(axes.1))];
     let cropped = side(axes.0) + 2 > CROP_ABOVE || side(axes.1) + 2 > CROP_ABOVE;
@@ -204,9 +227,49 @@ fn picture(scene: &Scene, runs: &[RunOutput], axes: (usize, usize)) -> String {
             );
         }
     }
+    (region, cropped)
+}
+
+/// One panel: a slice, and the planner whose path it shows (`None`: every path).
+struct Panel {
+    slice: Slice,
+    planner: Option<usize>,
+}
+
+/// The picture as SVG text: one panel per planner and slice, or with `overlay` one per
+/// slice with every path.
+fn picture(scene: &Scene, runs: &[RunOutput], axes: (usize, usize), overlay: bool) -> String {
+    let frame = scene.frame();
+    let moves: Vec<Vec<Move>> = runs.iter().map(|r| moves_of(frame, r)).collect();
+    let per_planner = if overlay { 1 } else { runs.len().max(1) };
+    let (slices, left_out) = visited_slices(scene, &moves, axes, (MAX_PANELS / per_planner).max(1));
+    let panels: Vec<Panel> = if overlay {
+        slices
+            .into_iter()
+            .map(|slice| Panel {
+                slice,
+                planner: None,
+            })
+            .collect()
+    } else {
+        (0..runs.len())
+            .flat_map(|p| {
+                slices.iter().map(move |slice| Panel {
+                    slice: slice.clone(),
+                    planner: Some(p),
+                })
+            })
+            .collect()
+    };
+    let (region, cropped) = drawn_region(scene, &moves, axes);
     let (w, h) = (region[0].1 - region[0].0 + 1, region[1].1 - region[1].0 + 1);
-    let cell = (720 / w.max(h)).clamp(2, 28);
-    let columns = (panels.len() as i64).min(3);
+    let across = if overlay {
+        panels.len()
+    } else {
+        slices_across(&panels)
+    };
+    let columns = (across.max(1) as i64).min(3);
+    let cell = (720 / (w.max(h) * columns.min(2))).clamp(2, 28);
     let rows = (panels.len() as i64 + columns - 1) / columns;
     let (panel_w, panel_h) = (w * cell + 20, h * cell + 40);
     let legend_h = 24 + 18 * runs.len() as i64 + if cropped || left_out > 0 { 18 } else { 0 };
@@ -221,7 +284,7 @@ fn picture(scene: &Scene, runs: &[RunOutput], axes: (usize, usize)) -> String {
         .0
         .into_iter()
         .collect();
-    for (p, (slice, _)) in panels.iter().enumerate() {
+    for (p, panel) in panels.iter().enumerate() {
         let origin = (
             10 + (p as i64 % columns) * panel_w,
             10 + (p as i64 / columns) * panel_h,
@@ -233,31 +296,66 @@ fn picture(scene: &Scene, runs: &[RunOutput], axes: (usize, usize)) -> String {
             h,
             axes,
         };
-        if !slice.is_empty() {
-            let _ = write!(
-                svg,
-                r#"<text x="{}" y="{}">slice {slice:?}</text>"#,
-                origin.0,
-                origin.1 + 12
-            );
-        }
-        draw_cells(&mut svg, scene, &boundary, &line, slice, &place);
+        draw_title(&mut svg, panel, runs, origin);
+        draw_cells(&mut svg, scene, &boundary, &line, &panel.slice, &place);
         for (planner, (run, moves)) in runs.iter().zip(&moves).enumerate() {
+            if panel.planner.is_some_and(|only| only != planner) {
+                continue;
+            }
+            let (index, of) = match panel.planner {
+                Some(_) => (0, 1),
+                None => (planner, runs.len()),
+            };
             draw_path(
                 &mut svg,
                 frame,
                 &run.record.planner_spec,
                 moves,
-                slice,
+                &panel.slice,
                 &place,
-                planner,
-                runs.len(),
+                index,
+                of,
             );
         }
     }
     draw_legend(&mut svg, runs, rows * panel_h + 10, cropped, left_out);
     svg.push_str("</svg>\n");
     svg
+}
+
+/// Slices per planner among small-multiple panels (the width of one planner's row).
+fn slices_across(panels: &[Panel]) -> usize {
+    panels
+        .iter()
+        .take_while(|p| p.planner == panels.first().and_then(|f| f.planner))
+        .count()
+        .max(panels.len().min(3))
+}
+
+/// A panel's title: the planner's spec (small multiples), and the slice (n ≥ 3).
+fn draw_title(svg: &mut String, panel: &Panel, runs: &[RunOutput], origin: (i64, i64)) {
+    let mut title = Vec::new();
+    if let Some(p) = panel.planner {
+        title.push(runs[p].record.planner_spec.clone());
+    }
+    if !panel.slice.is_empty() {
+        title.push(format!("slice {:?}", panel.slice));
+    }
+    if title.is_empty() {
+        return;
+    }
+    let class = if panel.planner.is_some() {
+        "panel-title"
+    } else {
+        "slice-title"
+    };
+    let _ = write!(
+        svg,
+        r#"<text class="{class}" x="{}" y="{}" font-weight="bold">{}</text>"#,
+        origin.0,
+        origin.1 + 12,
+        title.join(" — ")
+    );
 }
 
 /// Where a panel's cubes go on the page.
