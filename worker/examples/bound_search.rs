@@ -12,6 +12,10 @@
 //! largest excess, then the smallest scene over the bound of each variant (fewest cells,
 //! then fewest blocked cubes) as a `tactbench-scene` JSON line, ready to keep as a fixture.
 //!
+//! `--dims 3,4` climbs only in those dimensions (default 2,3,4). Each variant's share
+//! within the bound is also given under the area reading of S (section 2: the obstacles'
+//! exposed faces, `stats::exposed_faces`).
+//!
 //! `cargo run -p tactbench-worker --example bound_search -- --exhaustive 4x5 --random 2000 --climb 200`
 
 use rayon::prelude::*;
@@ -23,7 +27,7 @@ use tactbench_worker::robot::Limits;
 use tactbench_worker::run::run_planner;
 use tactbench_worker::scene::Scene;
 use tactbench_worker::scene_file::SceneFile;
-use tactbench_worker::stats::scene_stats_and_surface;
+use tactbench_worker::stats::{exposed_faces, scene_stats_and_surface};
 
 const VARIANTS: &[&str] = &[
     "makepath",
@@ -32,6 +36,12 @@ const VARIANTS: &[&str] = &[
     "makepath:candidates=maybe",
     "makepath:choice=ordered,candidates=maybe",
     "makepath:backtrack=tree,candidates=maybe",
+    "makepath:tie=first",
+    "makepath:tie=last",
+    "makepath:tie=goal",
+    "makepath:tie=random",
+    "makepath:backtrack=tree,tie=first",
+    "makepath:backtrack=tree,tie=goal",
 ];
 
 /// The tally of one (variant, dim).
@@ -40,15 +50,23 @@ struct Tally {
     runs: u64,
     within: u64,
     max_excess: Option<i64>,
+    /// Runs within 2·S_area + d, S_area the obstacles' exposed faces (section 2's reading).
+    within_area: u64,
+    max_area_excess: Option<i64>,
     /// The smallest scene over the bound: (cells, blocked, excess, scene JSON).
     smallest_over: Option<(u64, u64, i64, String)>,
 }
 
 impl Tally {
-    fn add(&mut self, scene: &Scene, excess: i64) {
+    fn add(&mut self, scene: &Scene, (excess, area_excess): (i64, i64)) {
         self.runs += 1;
         self.within += u64::from(excess <= 0);
         self.max_excess = Some(self.max_excess.map_or(excess, |m| m.max(excess)));
+        self.within_area += u64::from(area_excess <= 0);
+        self.max_area_excess = Some(
+            self.max_area_excess
+                .map_or(area_excess, |m| m.max(area_excess)),
+        );
         if excess > 0 {
             let key = (scene.frame().box_cells(), scene.blocked_cubes());
             let smaller = self
@@ -66,6 +84,11 @@ impl Tally {
         self.runs += other.runs;
         self.within += other.within;
         self.max_excess = match (self.max_excess, other.max_excess) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        };
+        self.within_area += other.within_area;
+        self.max_area_excess = match (self.max_area_excess, other.max_area_excess) {
             (Some(a), Some(b)) => Some(a.max(b)),
             (a, b) => a.or(b),
         };
@@ -92,9 +115,11 @@ fn merge(mut a: Tallies, b: Tallies) -> Tallies {
     a
 }
 
-/// The excess of every variant that finishes on `scene` (`None` where it does not).
-fn excesses(scene: &Scene, planners: &[Box<dyn Planner>]) -> Vec<Option<i64>> {
+/// The excess of every variant that finishes on `scene` (`None` where it does not), over
+/// 2S + d and over 2·S_area + d.
+fn excesses(scene: &Scene, planners: &[Box<dyn Planner>]) -> Vec<Option<(i64, i64)>> {
     let (stats, surface) = scene_stats_and_surface(scene);
+    let area = exposed_faces(scene) as i64;
     let limits = Limits {
         max_moves: 1_000_000,
         max_seconds: 10.0,
@@ -119,7 +144,8 @@ fn excesses(scene: &Scene, planners: &[Box<dyn Planner>]) -> Vec<Option<i64>> {
                 r.planner_spec,
                 SceneFile::from_scene(scene)
             );
-            matches!(r.status, Status::Reached | Status::NoPath).then_some(r.excess)
+            let area_excess = r.excess - 2 * (area - r.surface as i64);
+            matches!(r.status, Status::Reached | Status::NoPath).then_some((r.excess, area_excess))
         })
         .collect()
 }
@@ -187,6 +213,7 @@ fn worst(scene: &Scene, planners: &[Box<dyn Planner>]) -> i64 {
     excesses(scene, planners)
         .into_iter()
         .flatten()
+        .map(|(excess, _)| excess)
         .max()
         .unwrap_or(i64::MIN)
 }
@@ -253,8 +280,13 @@ fn main() {
         .unwrap_or((4, 5));
     let random: u64 = arg(&args, "--random").map_or(500, |n| n.parse().expect("--random N"));
     let climb: u32 = arg(&args, "--climb").map_or(100, |n| n.parse().expect("--climb K"));
+    let dims: Vec<u32> = arg(&args, "--dims").map_or(vec![2, 3, 4], |d| {
+        d.split(',')
+            .map(|n| n.parse().expect("--dims 2,3,4"))
+            .collect()
+    });
     let (mut all, exhaustive_scenes) = exhaustive(w, h);
-    for dim in 2..=4u32 {
+    for &dim in &dims {
         let found = (0..random)
             .into_par_iter()
             .map(|i| climbed(dim, derive(u64::from(dim), i), climb, &planners()))
@@ -266,16 +298,18 @@ fn main() {
          then {random} random scenes per dim (2-D to 4-D), each climbed {climb} flips"
     );
     println!(
-        "{:<42} {:>3} {:>9} {:>9} {:>11}",
-        "variant", "dim", "runs", "within %", "max excess"
+        "{:<42} {:>3} {:>9} {:>9} {:>11} {:>14} {:>16}",
+        "variant", "dim", "runs", "within %", "max excess", "within area %", "max area excess"
     );
     for ((variant, dim), t) in &all {
         println!(
-            "{:<42} {dim:>3} {:>9} {:>9.2} {:>11}",
+            "{:<42} {dim:>3} {:>9} {:>9.2} {:>11} {:>14.2} {:>16}",
             VARIANTS[*variant],
             t.runs,
             100.0 * t.within as f64 / t.runs.max(1) as f64,
-            t.max_excess.map_or("-".into(), |e| e.to_string())
+            t.max_excess.map_or("-".into(), |e| e.to_string()),
+            100.0 * t.within_area as f64 / t.runs.max(1) as f64,
+            t.max_area_excess.map_or("-".into(), |e| e.to_string())
         );
     }
     for ((variant, dim), t) in &all {

@@ -78,6 +78,23 @@ pub fn scene_stats_and_surface(scene: &Scene) -> (SceneStats, Surface) {
     (stats, surface)
 }
 
+/// The obstacles' area as the paper's section 2 reads S ("roughly the area of all of the
+/// C-space obstacles"): the faces between a blocked cube and a free cube the robot may
+/// stand in (walls count in walled mode; in open mode the free layer around the box is
+/// such a cube). Fixture 1 of docs/findings.md has 59 boundary cubes but 116 such faces.
+pub fn exposed_faces(scene: &Scene) -> u64 {
+    let frame = scene.frame();
+    (0..frame.len())
+        .filter(|&cube| !scene.is_blocked(cube))
+        .map(|cube| {
+            scene
+                .face_neighbours(cube)
+                .filter(|&n| scene.is_blocked(n))
+                .count() as u64
+        })
+        .sum()
+}
+
 /// The first, cube-by-cube statistics, kept as the reference for tests and benchmarks.
 pub mod reference {
     use super::Surface;

@@ -2,13 +2,16 @@
 //! `examples/bound_search.rs`, see `docs/findings.md`), with their move counts worked out
 //! from the path, move by move.
 //!
-//! The paper's argument (section 6): line moves ≤ d; search moves enter each boundary cube
-//! at most once, so ≤ S; and "the robot need never backtrack farther than the length of
-//! the path it has generated", hence backtracking ≤ S. The last step bounds *each*
-//! backtrack by the path so far, not their sum. The scenes below keep the first two
+//! The paper's argument (section 8; the claim is in section 2): line moves ≤ d; search
+//! moves enter each boundary cube at most once, so ≤ S; and "the robot need never
+//! backtrack farther than the length of the path it has generated", hence backtracking
+//! ≤ S. The last step bounds *each* backtrack by the path so far, not their sum. The scenes below keep the first two
 //! parts and every single backtrack within the path so far, yet the backtracks add up to
 //! more than S. The third scene goes over the bound for another reason: probes
-//! (`candidates=maybe`), search moves into cubes that are not boundary cubes.
+//! (`candidates=maybe`), search moves into cubes that are not boundary cubes; it says
+//! nothing about the paper's Makepath, which does not probe. Whether a scene goes over
+//! depends on the internal BFS's tie rule (`makepath:tie=...`), and none goes over when
+//! S is read as the obstacles' area (exposed faces, section 2).
 
 use std::collections::HashSet;
 use tactbench_schemas::Status;
@@ -211,4 +214,63 @@ fn probes_take_maybe_over_the_bound_where_known_is_well_within() {
 
 fn run_of(scene: &Scene, spec: &str) -> tactbench_schemas::RunRecord {
     run(scene, spec).record
+}
+
+/// The referee's smaller counterexample (docs/findings.md): 6×7 walled, S = 25, d = 3.
+/// Whether it goes over the bound depends only on where the internal BFS goes among
+/// equally near unentered boundary cubes (`tie`): to the one nearest the goal, 57 moves
+/// (+4); to the last found, 42 (−11); tactbench's default (`tie=frontier`), 51 (−2).
+#[test]
+fn the_referees_6x7_scene_goes_over_the_bound_by_four_when_ties_go_towards_the_goal() {
+    let scene = scene("referee-6x7.json");
+    let goal = run(&scene, "makepath:tie=goal");
+    let r = &goal.record;
+    assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
+    assert_eq!((r.surface, r.manhattan, r.bound, r.moves), (25, 3, 53, 57));
+    let counted = worked_out(&scene, &goal, 4);
+    assert_eq!(
+        (
+            counted.line,
+            counted.search,
+            counted.backtrack,
+            counted.probes
+        ),
+        (0, 23, 34, 0)
+    );
+    assert!(
+        counted.search <= r.surface && counted.backtrack > r.surface,
+        "every backtrack within the path so far, their sum over S: {counted:?}"
+    );
+    let moves = |spec: &str| {
+        let r = run_of(&scene, spec);
+        assert_eq!(
+            (r.status, r.correct),
+            (Status::NoPath, Some(true)),
+            "{spec}"
+        );
+        (r.moves, r.excess)
+    };
+    assert_eq!(moves("makepath:tie=last"), (42, -11));
+    assert_eq!(moves("makepath"), (51, -2));
+    assert_eq!(moves("makepath:tie=first"), (51, -2));
+    assert_eq!(moves("makepath:backtrack=tree"), (46, -7));
+    // Read as the obstacles' area (section 2), S is 48 faces: the bound is 99.
+    assert_eq!(tactbench_worker::stats::exposed_faces(&scene), 48);
+}
+
+/// The two S readings on the first fixtures: 59 boundary cubes against 116 exposed faces
+/// (fixture 1), 68 against 88 (fixture 2). Under the area reading both are far inside.
+#[test]
+fn the_area_reading_of_s_puts_the_fixtures_well_inside_the_bound() {
+    for (name, spec, cubes, faces) in [
+        ("known-gradient-11x9.json", "makepath", 59, 116),
+        ("known-tree-12x10.json", "makepath:backtrack=tree", 68, 88),
+    ] {
+        let scene = scene(name);
+        let r = run_of(&scene, spec);
+        assert_eq!(r.surface, cubes, "{name}");
+        let area = tactbench_worker::stats::exposed_faces(&scene);
+        assert_eq!(area, faces, "{name}");
+        assert!(r.moves < 2 * area + r.manhattan, "{name}: {}", r.moves);
+    }
 }

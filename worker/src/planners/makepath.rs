@@ -42,7 +42,7 @@ use crate::frame::{Frame, Offset};
 use crate::line::line_cubes;
 use crate::rng::{self, Rng};
 use crate::robot::{Halt, Phase, Robot};
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use tactbench_schemas::PlannerSpec;
 
 /// How the robot reaches the next unvisited boundary cube when none is adjacent.
@@ -52,6 +52,26 @@ pub enum Backtrack {
     Nearest,
     /// Back along the DFS stack; when it is empty, as `Nearest`.
     Tree,
+}
+
+/// Where the internal BFS of `backtrack=nearest` (and of `tree` once its stack is empty)
+/// takes the robot when several places are equally near. The paper does not say, and on
+/// single scenes it decides the outcome (docs/findings.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tie {
+    /// To the first visited cube the BFS finds with a candidate next to it; the search
+    /// then picks among its candidates by `choice` (tactbench's first reading).
+    Frontier,
+    /// Among the nearest boundary cubes not yet entered (the paper's Step III: "looking
+    /// for a boundary cube that it has not visited ... backtracks to it"), the first the
+    /// BFS finds (neighbours in axis order: axis 0 down, axis 0 up, ...), entered directly.
+    First,
+    /// As `First`, the last of them the BFS finds.
+    Last,
+    /// As `First`, the one nearest the goal (Euclidean), the first found among equals.
+    Goal,
+    /// As `First`, one of them by the run's seeded RNG.
+    Random,
 }
 
 /// Which neighbours the surface search may enter.
@@ -93,6 +113,11 @@ pub const DESCRIPTION: Description = Description {
             values: &["known", "maybe"],
             meaning: "enter only neighbours proven to be boundary cubes, or also those that may be (probes)",
         },
+        Param {
+            key: "tie",
+            values: &["frontier", "first", "last", "goal", "random"],
+            meaning: "where the internal BFS of backtrack=nearest (and of tree once its stack is empty) goes when several places are equally near: the first visited cube found next to a candidate, then `choice` among its candidates; or, among the nearest boundary cubes not yet entered (the paper's Step III), the first found (neighbours in axis order), the last found, the one nearest the goal, or one by the run's seeded RNG",
+        },
     ],
     knowledge: Knowledge::Tactile,
     dims: Dims::Any,
@@ -103,6 +128,7 @@ pub struct Makepath {
     backtrack: Backtrack,
     choice: Choice,
     candidates: Candidates,
+    tie: Tie,
 }
 
 impl Makepath {
@@ -121,10 +147,18 @@ impl Makepath {
             "maybe" => Candidates::Maybe,
             _ => Candidates::Known,
         };
+        let tie = match DESCRIPTION.param_or_default(spec, "tie") {
+            "first" => Tie::First,
+            "last" => Tie::Last,
+            "goal" => Tie::Goal,
+            "random" => Tie::Random,
+            _ => Tie::Frontier,
+        };
         Makepath {
             backtrack,
             choice,
             candidates,
+            tie,
         }
     }
 }
@@ -148,12 +182,20 @@ impl Planner for Makepath {
             Candidates::Known => "known",
             Candidates::Maybe => "maybe",
         };
+        let tie = match self.tie {
+            Tie::Frontier => "frontier",
+            Tie::First => "first",
+            Tie::Last => "last",
+            Tie::Goal => "goal",
+            Tie::Random => "random",
+        };
         canonical(
             &DESCRIPTION,
             &[
                 ("backtrack", backtrack),
                 ("choice", choice),
                 ("candidates", candidates),
+                ("tie", tie),
             ],
         )
     }
@@ -415,23 +457,53 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             .sum()
     }
 
-    /// Internal BFS over visited cubes from the robot's cube to the nearest visited
-    /// boundary cube that still has a candidate. Returns the path (without the current
-    /// cube), or `None` when there is none.
+    /// Internal BFS over visited cubes from the robot's cube to the nearest place to go
+    /// on from (see [`Tie`]). Returns the path (without the current cube), or `None` when
+    /// there is none.
     fn path_to_nearest_frontier(&mut self) -> Result<Option<Vec<usize>>, Halt> {
         let here = self.robot.position();
         let mut parent: IndexMap<usize> = IndexMap::default();
         parent.insert(here, here);
-        let mut queue = VecDeque::from([here]);
+        let mut layer = vec![here];
         let mut popped = 0u64;
-        while let Some(cube) = queue.pop_front() {
-            popped += 1;
-            if popped.is_multiple_of(1024) {
-                self.robot.check_clock()?;
+        while !layer.is_empty() {
+            // The nearest boundary cubes not yet entered, each with the visited cube it
+            // was found from, in the order the BFS finds them.
+            let mut targets: Vec<(usize, usize)> = Vec::new();
+            for &cube in &layer {
+                popped += 1;
+                if popped.is_multiple_of(1024) {
+                    self.robot.check_clock()?;
+                }
+                let candidates = self.candidates(cube);
+                if candidates.is_empty() {
+                    continue;
+                }
+                if self.planner.tie == Tie::Frontier {
+                    return Ok(Some(unwind(&parent, here, cube)));
+                }
+                for candidate in candidates {
+                    if !targets.iter().any(|&(t, _)| t == candidate) {
+                        targets.push((candidate, cube));
+                    }
+                }
             }
-            if !self.candidates(cube).is_empty() {
-                return Ok(Some(unwind(&parent, here, cube)));
+            if !targets.is_empty() {
+                let (target, from) = self.break_tie(&targets);
+                let mut path = unwind(&parent, here, from);
+                path.push(target);
+                return Ok(Some(path));
             }
+            layer = self.next_layer(&layer, &mut parent);
+        }
+        Ok(None)
+    }
+
+    /// The visited cubes one step beyond `layer` not seen yet, in the order the BFS
+    /// finds them (each cube's neighbours in axis order).
+    fn next_layer(&self, layer: &[usize], parent: &mut IndexMap<usize>) -> Vec<usize> {
+        let mut next_layer = Vec::new();
+        for &cube in layer {
             for axis in 0..self.frame.dim() {
                 for forward in [false, true] {
                     let Some(next) = self.frame.step(cube, axis, forward) else {
@@ -439,12 +511,32 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
                     };
                     if self.visited.contains(next) && !parent.contains_key(&next) {
                         parent.insert(next, cube);
-                        queue.push_back(next);
+                        next_layer.push(next);
                     }
                 }
             }
         }
-        Ok(None)
+        next_layer
+    }
+
+    /// One of several equally near targets (in the order the BFS found them).
+    fn break_tie(&mut self, targets: &[(usize, usize)]) -> (usize, usize) {
+        match self.planner.tie {
+            Tie::Frontier | Tie::First => targets[0],
+            Tie::Last => targets[targets.len() - 1],
+            Tie::Goal => {
+                let mut best = targets[0];
+                let mut best_distance = self.squared_distance_to_goal(best.0);
+                for &target in &targets[1..] {
+                    let distance = self.squared_distance_to_goal(target.0);
+                    if distance < best_distance {
+                        (best, best_distance) = (target, distance);
+                    }
+                }
+                best
+            }
+            Tie::Random => targets[rng::below(self.rng, targets.len() as u64) as usize],
+        }
     }
 }
 
