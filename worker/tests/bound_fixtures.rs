@@ -53,6 +53,13 @@ struct Recount {
     backtracks: Vec<(u64, u64)>,
 }
 
+impl Recount {
+    /// (line, search, backtrack, probes).
+    fn split(&self) -> (u64, u64, u64, u64) {
+        (self.line, self.search, self.backtrack, self.probes)
+    }
+}
+
 fn recount(scene: &Scene, run: &RunOutput) -> Recount {
     let boundary = reference::boundary_cubes(scene).edge_or_face;
     let frame = scene.frame();
@@ -138,15 +145,7 @@ fn nearest_backtracking_without_probes_goes_over_the_bound_by_its_backtracks_alo
     // S = 59, d = 18: bound 136. 139 moves = 3 line + 54 search + 82 backtrack.
     assert_eq!((r.surface, r.manhattan, r.moves), (59, 18, 139));
     let counted = worked_out(&scene, &run, 3);
-    assert_eq!(
-        (
-            counted.line,
-            counted.search,
-            counted.backtrack,
-            counted.probes
-        ),
-        (3, 54, 82, 0)
-    );
+    assert_eq!(counted.split(), (3, 54, 82, 0));
     // The paper's first two parts hold: line ≤ d, search ≤ S (each boundary cube once).
     assert!(counted.line <= r.manhattan && counted.search <= r.surface);
     // Every backtrack is shorter than the path before it, but together they are 82 > S.
@@ -170,15 +169,7 @@ fn tree_backtracking_without_probes_goes_over_the_bound_too() {
     // S = 68, d = 20: bound 156. 157 moves = 18 line + 62 search + 77 backtrack.
     assert_eq!((r.surface, r.manhattan, r.moves), (68, 20, 157));
     let counted = worked_out(&scene, &run, 1);
-    assert_eq!(
-        (
-            counted.line,
-            counted.search,
-            counted.backtrack,
-            counted.probes
-        ),
-        (18, 62, 77, 0)
-    );
+    assert_eq!(counted.split(), (18, 62, 77, 0));
     assert!(
         counted.search <= r.surface && counted.backtrack > r.surface,
         "{counted:?}"
@@ -228,15 +219,7 @@ fn the_referees_6x7_scene_goes_over_the_bound_by_four_when_ties_go_towards_the_g
     assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
     assert_eq!((r.surface, r.manhattan, r.bound, r.moves), (25, 3, 53, 57));
     let counted = worked_out(&scene, &goal, 4);
-    assert_eq!(
-        (
-            counted.line,
-            counted.search,
-            counted.backtrack,
-            counted.probes
-        ),
-        (0, 23, 34, 0)
-    );
+    assert_eq!(counted.split(), (0, 23, 34, 0));
     assert!(
         counted.search <= r.surface && counted.backtrack > r.surface,
         "every backtrack within the path so far, their sum over S: {counted:?}"
