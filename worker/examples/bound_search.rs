@@ -55,6 +55,8 @@ struct Tally {
     max_area_excess: Option<i64>,
     /// The smallest scene over the bound: (cells, blocked, excess, scene JSON).
     smallest_over: Option<(u64, u64, i64, String)>,
+    /// The smallest scene over the area reading's bound, likewise.
+    smallest_over_area: Option<(u64, u64, i64, String)>,
 }
 
 impl Tally {
@@ -67,17 +69,8 @@ impl Tally {
             self.max_area_excess
                 .map_or(area_excess, |m| m.max(area_excess)),
         );
-        if excess > 0 {
-            let key = (scene.frame().box_cells(), scene.blocked_cubes());
-            let smaller = self
-                .smallest_over
-                .as_ref()
-                .is_none_or(|(c, b, _, _)| key < (*c, *b));
-            if smaller {
-                let json = serde_json::to_string(&SceneFile::from_scene(scene)).expect("json");
-                self.smallest_over = Some((key.0, key.1, excess, json));
-            }
-        }
+        keep_if_smaller(&mut self.smallest_over, scene, excess);
+        keep_if_smaller(&mut self.smallest_over_area, scene, area_excess);
     }
 
     fn merge(mut self, other: Tally) -> Tally {
@@ -92,16 +85,31 @@ impl Tally {
             (Some(a), Some(b)) => Some(a.max(b)),
             (a, b) => a.or(b),
         };
-        if let Some(theirs) = other.smallest_over {
-            let better = self
-                .smallest_over
-                .as_ref()
-                .is_none_or(|mine| (theirs.0, theirs.1) < (mine.0, mine.1));
-            if better {
-                self.smallest_over = Some(theirs);
-            }
-        }
+        self.smallest_over = smaller_of(self.smallest_over, other.smallest_over);
+        self.smallest_over_area = smaller_of(self.smallest_over_area, other.smallest_over_area);
         self
+    }
+}
+
+type Smallest = Option<(u64, u64, i64, String)>;
+
+/// Keeps `scene` in `smallest` when it is over (`excess > 0`) and smaller (fewer cells,
+/// then fewer blocked cubes).
+fn keep_if_smaller(smallest: &mut Smallest, scene: &Scene, excess: i64) {
+    if excess <= 0 {
+        return;
+    }
+    let key = (scene.frame().box_cells(), scene.blocked_cubes());
+    if smallest.as_ref().is_none_or(|(c, b, _, _)| key < (*c, *b)) {
+        let json = serde_json::to_string(&SceneFile::from_scene(scene)).expect("json");
+        *smallest = Some((key.0, key.1, excess, json));
+    }
+}
+
+fn smaller_of(mine: Smallest, theirs: Smallest) -> Smallest {
+    match (mine, theirs) {
+        (Some(m), Some(t)) => Some(if (t.0, t.1) < (m.0, m.1) { t } else { m }),
+        (m, t) => m.or(t),
     }
 }
 
@@ -316,6 +324,12 @@ fn main() {
         if let Some((cells, blocked, excess, json)) = &t.smallest_over {
             println!(
                 "smallest over the bound, {} dim {dim}: {cells} cells, {blocked} blocked, excess {excess}\n  {json}",
+                VARIANTS[*variant]
+            );
+        }
+        if let Some((cells, blocked, excess, json)) = &t.smallest_over_area {
+            println!(
+                "smallest over the area bound, {} dim {dim}: {cells} cells, {blocked} blocked, area excess {excess}\n  {json}",
                 VARIANTS[*variant]
             );
         }

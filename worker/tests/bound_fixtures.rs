@@ -257,3 +257,22 @@ fn the_area_reading_of_s_puts_the_fixtures_well_inside_the_bound() {
         assert!(r.moves < 2 * area + r.manhattan, "{name}: {}", r.moves);
     }
 }
+
+/// The area reading fails from three dimensions on: 4×3×3 open, 5 blocked cubes with 28
+/// exposed faces but 59 boundary cubes (edge neighbours count, and the search must walk
+/// them to cross the surface, section 7). `makepath:choice=ordered`, without probes,
+/// needs 71 moves = 3 line + 55 search + 13 backtrack: within 2S + d = 125, over
+/// 2·S_area + d = 63 by 8.
+#[test]
+fn in_3d_the_area_reading_of_s_is_exceeded_without_probes() {
+    let scene = scene("area-ordered-4x3x3.json");
+    let run = run(&scene, "makepath:choice=ordered");
+    let r = &run.record;
+    assert_eq!((r.status, r.correct), (Status::Reached, Some(true)));
+    assert_eq!((r.surface, r.manhattan, r.bound, r.moves), (59, 7, 125, 71));
+    let counted = recount(&scene, &run);
+    assert_eq!(counted.split(), (3, 55, 13, 0));
+    let area = tactbench_worker::stats::exposed_faces(&scene);
+    assert_eq!(area, 28);
+    assert_eq!(r.moves as i64 - (2 * area + r.manhattan) as i64, 8);
+}
