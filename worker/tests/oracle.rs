@@ -180,3 +180,65 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
             .join("\n")
     );
 }
+
+/// `backtrack=stack` never jumps: every backtrack move retraces a search move of the same
+/// surface search, so a finished run has at most 2S + d moves, and it does on every oracle
+/// scene. It is not complete: a later surface search cannot cross cubes an earlier one
+/// entered, and on 33 of the 2,032 scenes (61 with `choice=ordered`), in 2-D to 5-D, it
+/// reports `no_path` where BFS reaches the goal (docs/findings.md). So it is no planner to use, only the bound argument made concrete.
+#[test]
+fn stack_backtracking_keeps_the_bound_on_every_scene_but_loses_some_reachable_goals() {
+    use tactbench_schemas::Status;
+    use tactbench_worker::planners::planner_from_spec;
+    use tactbench_worker::robot::Limits;
+    use tactbench_worker::run::{run_spec, JobKey};
+    let planners = [
+        "makepath:backtrack=stack",
+        "makepath:backtrack=stack,choice=ordered",
+    ]
+    .map(|s| planner_from_spec(s).unwrap());
+    let specs: Vec<SceneSpec> = cases()
+        .into_iter()
+        .filter(|spec| generate(spec).is_ok())
+        .collect();
+    let wrong: Vec<(String, SceneSpec)> = specs
+        .par_iter()
+        .flat_map_iter(|spec| {
+            let run = run_spec(
+                spec,
+                &planners,
+                Limits::default(),
+                false,
+                &JobKey::default(),
+            )
+            .unwrap();
+            run.runs
+                .into_iter()
+                .filter_map(|r| {
+                    let r = r.record;
+                    assert!(
+                        matches!(r.status, Status::Reached | Status::NoPath),
+                        "{spec:?}: {:?}",
+                        r.status
+                    );
+                    assert!(r.excess <= 0, "{spec:?}: {} over 2S + d", r.excess);
+                    (r.correct != Some(true)).then(|| (r.planner_spec, spec.clone()))
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    eprintln!(
+        "backtrack=stack: within 2S + d on all {} scenes; wrong no_path on {}: {wrong:?}",
+        specs.len(),
+        wrong.len()
+    );
+    let of = |spec: &str| wrong.iter().filter(|(s, _)| s == spec).count();
+    assert_eq!(
+        (
+            of("makepath:backtrack=stack"),
+            of("makepath:backtrack=stack,choice=ordered")
+        ),
+        (33, 61),
+        "{wrong:?}"
+    );
+}

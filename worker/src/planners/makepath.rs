@@ -52,6 +52,13 @@ pub enum Backtrack {
     Nearest,
     /// Back along the DFS stack; when it is empty, as `Nearest`.
     Tree,
+    /// Back along the DFS stack only: when it is empty the surface search is over (no
+    /// jumps). Every backtrack move retraces a search move of the same surface search,
+    /// so backtracks ≤ search moves ≤ S, and a finished run has at most 2S + d moves
+    /// (docs/findings.md). Not complete: a later surface search cannot cross cubes an
+    /// earlier one entered, so it can report `no_path` where the goal is reachable (on
+    /// 33 of the oracle's 2,032 scenes). It exists for the bound argument, not for use.
+    Stack,
 }
 
 /// Where the internal BFS of `backtrack=nearest` (and of `tree` once its stack is empty)
@@ -100,8 +107,8 @@ pub const DESCRIPTION: Description = Description {
     params: &[
         Param {
             key: "backtrack",
-            values: &["nearest", "tree"],
-            meaning: "how to reach the next unvisited boundary cube: internal BFS to the nearest one (the paper), or back along the DFS stack",
+            values: &["nearest", "tree", "stack"],
+            meaning: "how to reach the next unvisited boundary cube: internal BFS to the nearest one (the paper), back along the DFS stack (BFS once it is empty), or back along the DFS stack only (the search ends when it is empty: at most 2S + d moves, but it can miss a reachable goal; for the bound argument only)",
         },
         Param {
             key: "choice",
@@ -136,6 +143,7 @@ impl Makepath {
     pub fn from_spec(spec: &PlannerSpec) -> Self {
         let backtrack = match DESCRIPTION.param_or_default(spec, "backtrack") {
             "tree" => Backtrack::Tree,
+            "stack" => Backtrack::Stack,
             _ => Backtrack::Nearest,
         };
         let choice = match DESCRIPTION.param_or_default(spec, "choice") {
@@ -172,6 +180,7 @@ impl Planner for Makepath {
         let backtrack = match self.backtrack {
             Backtrack::Nearest => "nearest",
             Backtrack::Tree => "tree",
+            Backtrack::Stack => "stack",
         };
         let choice = match self.choice {
             Choice::Gradient => "gradient",
@@ -320,14 +329,14 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             if !candidates.is_empty() {
                 let next = self.choose(&candidates);
                 self.enter(next, Phase::Surface)?;
-                if self.planner.backtrack == Backtrack::Tree
+                if self.planner.backtrack != Backtrack::Nearest
                     && self.boundaryness(next) == Boundaryness::Yes
                 {
                     stack.push(next);
                 }
                 continue;
             }
-            if self.planner.backtrack == Backtrack::Tree && !stack.is_empty() {
+            if self.planner.backtrack != Backtrack::Nearest && !stack.is_empty() {
                 if stack.last() == Some(&here) {
                     stack.pop();
                 }
@@ -335,6 +344,9 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
                     self.enter(back, Phase::Surface)?;
                 }
                 continue;
+            }
+            if self.planner.backtrack == Backtrack::Stack {
+                return Ok(None);
             }
             let Some(path) = self.path_to_nearest_frontier()? else {
                 return Ok(None);
