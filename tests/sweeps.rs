@@ -417,17 +417,22 @@ fn cancel_stops_handing_out_jobs_and_workers_lists_live_workers() {
 #[test]
 fn shipped_examples_are_valid_sweeps() {
     use tactbench_schemas::sweep::Sweep;
-    // examples/own-planner.toml names the SDK's Python planner: registered as its
-    // README command registers it, so that its spec is checked too.
+    // examples/own-planner.toml and planner-cost.toml name the SDK's example planners:
+    // registered as their README commands register them, so that their specs are
+    // checked too.
     let sdk = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../sdk/python/examples/tactile_dfs.py"
     );
+    let compiled = binary("tactile-dfs");
     let external = tactbench_worker::planners::external_args::ExternalPlanners {
-        planner_cmd: vec![format!("tdfs=python3 {sdk}")],
+        planner_cmd: vec![
+            format!("tdfs=python3 {sdk}"),
+            format!("tdfs-rs={} tdfs-rs", compiled.display()),
+        ],
         planner_memory_mib: 4096,
     };
-    assert_eq!(external.register().unwrap(), ["tdfs"]);
+    assert_eq!(external.register().unwrap(), ["tdfs", "tdfs-rs"]);
     let check = tactbench_worker::planners::check_spec;
     let examples = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples");
     let mut jobs = BTreeMap::new();
