@@ -70,7 +70,7 @@ pub fn export_ompl(options: &OmplOptions) -> Result<Exported> {
             options.results.display()
         );
     }
-    let sweep = SweepFacts::read(&options.results, &options.sweep)?;
+    let sweep = SweepFacts::read(&options.results, &options.sweep);
     let database = Database::build(&options.sweep, &sweep, &rows);
     let exported = database.exported();
     write_with_python(&options.python, &database.into_json(), &options.out)?;
@@ -86,7 +86,8 @@ struct SweepFacts {
 }
 
 impl SweepFacts {
-    fn read(results: &Path, sweep: &str) -> Result<SweepFacts> {
+    /// What the folder holds; a fact it lacks is left empty (the export goes on).
+    fn read(results: &Path, sweep: &str) -> SweepFacts {
         let text =
             std::fs::read_to_string(layout::sweep_text_path(results, sweep)).unwrap_or_default();
         let parsed = tactbench_schemas::sweep::Sweep::parse(&text, &|_| Ok(())).ok();
@@ -94,12 +95,12 @@ impl SweepFacts {
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
             .unwrap_or(Value::Null);
-        Ok(SweepFacts {
+        SweepFacts {
             seed: parsed.as_ref().map(|s| s.seed),
             seconds: parsed.as_ref().map(|s| s.limits.seconds),
             submitted_unix: manifest["submitted_unix"].as_i64(),
             text,
-        })
+        }
     }
 }
 

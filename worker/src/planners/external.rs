@@ -326,9 +326,10 @@ fn sensed_line(robot: &mut Robot<'_>, line: &mut String) {
         line.push_str(&c.to_string());
     }
     line.push_str(r#"],"cubes":""#);
-    let cubes = NeighbourWalk::new(frame, &position);
-    for target in cubes {
-        line.push(match target {
+    // The robot's report is in frame-index order (`Robot::sense`), so each cube is found
+    // by binary search.
+    for target in NeighbourWalk::new(frame, &position) {
+        let cube = match target {
             Some(index) if index == centre => continue,
             Some(index) => match sensed.binary_search_by_key(&index, |s| s.index) {
                 Ok(at) if sensed[at].blocked => '1',
@@ -336,7 +337,8 @@ fn sensed_line(robot: &mut Robot<'_>, line: &mut String) {
                 Err(_) => 'x',
             },
             None => 'x',
-        });
+        };
+        line.push(cube);
     }
     line.push_str("\"}");
 }
