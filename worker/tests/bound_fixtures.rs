@@ -276,3 +276,18 @@ fn in_3d_the_area_reading_of_s_is_exceeded_without_probes() {
     assert_eq!(area, 28);
     assert_eq!(r.moves as i64 - (2 * area + r.manhattan) as i64, 8);
 }
+
+/// The cube-count bound fails in 4-D too, for the default makepath: found by the 3-D/4-D
+/// bound search at five times the earlier budget (docs/findings.md). 3×3×4×3 walled,
+/// S = 48, d = 9: 106 moves = 1 line + 45 search + 60 backtrack, no probes.
+#[test]
+fn in_4d_the_default_makepath_goes_over_the_bound_by_its_backtracks() {
+    let scene = scene("known-gradient-3x3x4x3.json");
+    let run = run(&scene, "makepath");
+    let r = &run.record;
+    assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
+    assert_eq!((r.surface, r.manhattan, r.bound, r.moves), (48, 9, 105, 106));
+    let counted = worked_out(&scene, &run, 1);
+    assert_eq!(counted.split(), (1, 45, 60, 0));
+    assert!(counted.search <= r.surface && counted.backtrack > r.surface);
+}
