@@ -286,7 +286,10 @@ fn in_4d_the_default_makepath_goes_over_the_bound_by_its_backtracks() {
     let run = run(&scene, "makepath");
     let r = &run.record;
     assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
-    assert_eq!((r.surface, r.manhattan, r.bound, r.moves), (48, 9, 105, 106));
+    assert_eq!(
+        (r.surface, r.manhattan, r.bound, r.moves),
+        (48, 9, 105, 106)
+    );
     let counted = worked_out(&scene, &run, 1);
     assert_eq!(counted.split(), (1, 45, 60, 0));
     assert!(counted.search <= r.surface && counted.backtrack > r.surface);

@@ -73,12 +73,17 @@ fn cases() -> Vec<SceneSpec> {
     out
 }
 
-#[test]
-fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
-    let specs: Vec<SceneSpec> = cases()
+/// The cases whose scene can be built (some placements do not fit).
+fn usable_cases() -> Vec<SceneSpec> {
+    cases()
         .into_iter()
         .filter(|spec| generate(spec).is_ok())
-        .collect();
+        .collect()
+}
+
+#[test]
+fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
+    let specs = usable_cases();
     assert!(specs.len() >= 2000, "only {} usable scenes", specs.len());
     let results: Vec<_> = specs
         .par_iter()
@@ -197,10 +202,7 @@ fn stack_backtracking_keeps_the_bound_on_every_scene_but_loses_some_reachable_go
         "makepath:backtrack=stack,choice=ordered",
     ]
     .map(|s| planner_from_spec(s).unwrap());
-    let specs: Vec<SceneSpec> = cases()
-        .into_iter()
-        .filter(|spec| generate(spec).is_ok())
-        .collect();
+    let specs = usable_cases();
     let wrong: Vec<(String, SceneSpec)> = specs
         .par_iter()
         .flat_map_iter(|spec| {
