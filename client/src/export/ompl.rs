@@ -163,111 +163,116 @@ fn cell(column: &dyn Array, i: usize) -> Result<Value> {
 }
 
 /// A run attribute: its column name (Planner Arena shows `_` as a space), SQL type and
-/// how a runs-table row gives it.
+/// how a runs-table row gives it (`None`: the runs column of the same name).
 struct Attribute {
     name: &'static str,
     kind: &'static str,
-    value: fn(&Row) -> Value,
+    value: Option<fn(&Row) -> Value>,
 }
 
-fn column(name: &'static str) -> impl Fn(&Row) -> Value {
-    move |row| row.get(name).cloned().unwrap_or(Value::Null)
+impl Attribute {
+    fn of(&self, row: &Row) -> Value {
+        match self.value {
+            Some(compute) => compute(row),
+            None => row.get(self.name).cloned().unwrap_or(Value::Null),
+        }
+    }
 }
 
 const ATTRIBUTES: &[Attribute] = &[
     Attribute {
         name: "time",
         kind: "REAL",
-        value: |r| json!(r["wall_ns"].as_f64().unwrap_or(0.0) / 1e9),
+        value: Some(|r| json!(r["wall_ns"].as_f64().unwrap_or(0.0) / 1e9)),
     },
     Attribute {
         name: "solved",
         kind: "BOOLEAN",
-        value: |r| {
+        value: Some(|r| {
             let finished = r["status"] == "reached" || r["status"] == "no_path";
             json!(finished && r["correct"] == true)
-        },
+        }),
     },
     Attribute {
         name: "status",
         kind: "ENUM",
-        value: |r| {
+        value: Some(|r| {
             let at = STATUSES.iter().position(|s| r["status"] == s.as_str());
             at.map_or(Value::Null, |v| json!(v))
-        },
+        }),
     },
     Attribute {
         name: "moves",
         kind: "INTEGER",
-        value: |r| column("moves")(r),
+        value: None,
     },
     Attribute {
         name: "moves_over_shortest",
         kind: "REAL",
-        value: |r| match (r["moves"].as_f64(), r["shortest"].as_f64()) {
+        value: Some(|r| match (r["moves"].as_f64(), r["shortest"].as_f64()) {
             (Some(m), Some(s)) if s > 0.0 && r["status"] == "reached" => json!(m / s),
             _ => Value::Null,
-        },
+        }),
     },
     Attribute {
         name: "excess",
         kind: "INTEGER",
-        value: |r| column("excess")(r),
+        value: None,
     },
     Attribute {
         name: "within_bound",
         kind: "BOOLEAN",
-        value: |r| column("within_bound")(r),
+        value: None,
     },
     Attribute {
         name: "bound",
         kind: "INTEGER",
-        value: |r| column("bound")(r),
+        value: None,
     },
     Attribute {
         name: "surface",
         kind: "INTEGER",
-        value: |r| column("surface")(r),
+        value: None,
     },
     Attribute {
         name: "shortest",
         kind: "INTEGER",
-        value: |r| column("shortest")(r),
+        value: None,
     },
     Attribute {
         name: "manhattan",
         kind: "INTEGER",
-        value: |r| column("manhattan")(r),
+        value: None,
     },
     Attribute {
         name: "line_moves",
         kind: "INTEGER",
-        value: |r| column("line_moves")(r),
+        value: None,
     },
     Attribute {
         name: "search_moves",
         kind: "INTEGER",
-        value: |r| column("search_moves")(r),
+        value: None,
     },
     Attribute {
         name: "backtrack_moves",
         kind: "INTEGER",
-        value: |r| column("backtrack_moves")(r),
+        value: None,
     },
     Attribute {
         name: "probe_moves",
         kind: "INTEGER",
-        value: |r| column("probe_moves")(r),
+        value: None,
     },
     Attribute {
         name: "sensed_cubes",
         kind: "INTEGER",
-        value: |r| column("sensed_cubes")(r),
+        value: None,
     },
     Attribute {
         name: "memory_cubes",
         kind: "INTEGER",
-        value: |r| column("memory_cubes")(r),
+        value: None,
     },
 ];
 
@@ -407,7 +412,7 @@ impl Database {
     fn add_run(&mut self, experiment: u64, planner: u64, row: &Row) {
         let id = self.runs.rows.len() as u64 + 1;
         let mut values = vec![json!(id), json!(experiment), json!(planner)];
-        values.extend(ATTRIBUTES.iter().map(|a| (a.value)(row)));
+        values.extend(ATTRIBUTES.iter().map(|a| a.of(row)));
         self.runs.rows.push(values);
     }
 
