@@ -321,8 +321,10 @@ fn a_planner_trying_every_way_out_gets_error_runs_and_the_worker_keeps_serving()
     let sweep = dir.file("escape.toml", ESCAPE);
     let results = dir.join("results");
     let flag = format!("escape=python3 {}", test_planner("escape"));
+    // Found (and, when stale, rebuilt) before the clock starts.
+    let tactbench = binary("tactbench");
     let started = std::time::Instant::now();
-    let out = std::process::Command::new(binary("tactbench"))
+    let out = std::process::Command::new(tactbench)
         .args([
             "run",
             &sweep,

@@ -294,6 +294,9 @@ fn every_declared_dependency_is_used() {
             .map(|f| read(&f))
             .collect();
         for dependency in declared_dependencies(&read(&format!("{folder}/Cargo.toml"))) {
+            if *folder == "client" && FEATURE_UNIFIERS.contains(&dependency.as_str()) {
+                continue;
+            }
             let in_code = dependency.replace('-', "_");
             if !code.contains(&format!("{in_code}::")) && !code.contains(&format!("use {in_code}"))
             {
@@ -323,4 +326,44 @@ fn the_rust_sdk_depends_on_no_tactbench_crate() {
             "sdk/rust depends on {line:?}"
         );
     }
+}
+
+/// Dependencies the client declares only for their features (client/Cargo.toml says why).
+const FEATURE_UNIFIERS: &[&str] = &["getrandom", "regex-automata", "regex-syntax"];
+
+/// `cargo tree` lines `name version features` of a build, without the `(*)` marks.
+fn resolved_features(args: &[&str]) -> std::collections::BTreeSet<String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let output = std::process::Command::new(cargo)
+        .args(["tree", "--offline", "--prefix", "none", "-f", "{p} {f}"])
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("cargo tree runs");
+    assert!(
+        output.status.success(),
+        "cargo tree {args:?}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .map(|line| line.trim_end_matches(" (*)").to_string())
+        .filter(|line| !line.is_empty())
+        .collect()
+}
+
+/// The README's first command builds `tactbench`, its second `cargo test --workspace`.
+/// When a crate of the first build gets other features in the second (a dev-dependency
+/// asking for more), cargo compiles it and everything above it again: before the client
+/// asked for its [`FEATURE_UNIFIERS`], that was arrow, parquet and zenoh, minutes on a
+/// fresh machine.
+#[test]
+fn the_first_run_and_the_tests_build_shared_crates_with_the_same_features() {
+    let run = resolved_features(&["-p", "tactbench", "-e", "normal,build"]);
+    let test = resolved_features(&["--workspace", "-e", "normal,build,dev"]);
+    let differing: Vec<&String> = run.difference(&test).collect();
+    assert!(
+        differing.is_empty(),
+        "built with other features by `cargo test --workspace` than by `cargo run -p tactbench`: {differing:?}"
+    );
 }

@@ -142,14 +142,16 @@ fn write_table(out: &mut impl Write, run: &SceneRun) -> Result<()> {
         .map_or("unreachable".to_string(), |v| v.to_string());
     writeln!(
         out,
-        "start {:?} goal {:?}: manhattan d = {}, shortest = {shortest}, surface S = {} (faces only {}, start's component {}), bound 2S+d = {}",
+        "start {:?} goal {:?}: manhattan d = {}, shortest = {shortest}, surface S = {} (faces only {}, start's component {}), bound 2S+d = {}; exposed faces {} (2·faces+d = {})",
         s.start,
         s.goal,
         s.manhattan,
         s.surface,
         s.surface_face,
         s.surface_start,
-        2 * s.surface + s.manhattan
+        2 * s.surface + s.manhattan,
+        s.surface_faces,
+        2 * s.surface_faces + s.manhattan
     )?;
     writeln!(out)?;
     writeln!(

@@ -60,6 +60,9 @@ pub struct SceneStats {
     pub surface_face: u64,
     /// Boundary cubes (edge-or-face) within the start's free component.
     pub surface_start: u64,
+    /// Exposed obstacle faces: faces between a blocked cube and a free cube the robot may
+    /// stand in (section 2's "area" reading of S).
+    pub surface_faces: u64,
 }
 
 /// One row of the scenes table.
@@ -78,6 +81,7 @@ pub struct SceneRecord {
     pub surface: u64,
     pub surface_face: u64,
     pub surface_start: u64,
+    pub surface_faces: u64,
     pub gen_ns: u64,
 }
 
@@ -106,6 +110,7 @@ pub struct RunRecord {
     pub surface: u64,
     pub surface_face: u64,
     pub surface_start: u64,
+    pub surface_faces: u64,
     pub bound: u64,
     /// `moves − bound` (negative: under the bound).
     pub excess: i64,
@@ -155,6 +160,7 @@ pub const RUN_COLUMNS: &[&str] = &[
     "surface",
     "surface_face",
     "surface_start",
+    "surface_faces",
     "bound",
     "excess",
     "within_bound",
@@ -220,6 +226,7 @@ mod tests {
             surface: 0,
             surface_face: 0,
             surface_start: 0,
+            surface_faces: 0,
             bound: 4,
             excess: -4,
             within_bound: None,

@@ -221,6 +221,7 @@ fn audit_row(
         ("surface", Some(built.surface)),
         ("surface_face", Some(built.surface_face)),
         ("surface_start", Some(built.surface_start)),
+        ("surface_faces", Some(built.surface_faces)),
     ];
     let differs = if fingerprint != built.scene.fingerprint {
         Some("fingerprint")

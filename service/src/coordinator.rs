@@ -475,6 +475,7 @@ impl Coordinator {
                 .map_err(|e| StoreError::damaged(&path, e))?;
             maps::attach_all(&settings.results, &mut sweep, &[])
                 .map_err(|e| StoreError::damaged(&path, e))?;
+            store::check_schema_version(&settings.results, &stored.manifest)?;
             let mut active = Active::new(sweep, stored.toml, stored.manifest, settings.verify);
             let failed: Vec<String> = (active.manifest.failed_jobs.keys())
                 .chain(active.manifest.disputed_jobs.keys())

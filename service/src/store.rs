@@ -138,6 +138,23 @@ pub fn load_manifest(results: &Path, name: &str) -> Result<Manifest, StoreError>
         .map_err(|e| StoreError::damaged(&path, format!("not a tactbench manifest: {e}")))
 }
 
+/// A sweep still running when its folder was closed is resumed only by a service that
+/// writes the same table schema: its new part files must have the columns of its old ones.
+/// A finished sweep of an older schema stays readable (readers see the newer columns as
+/// missing in its files).
+pub fn check_schema_version(results: &Path, manifest: &Manifest) -> Result<(), StoreError> {
+    if manifest.finished_unix.is_some() || manifest.schema_version == SCHEMA_VERSION {
+        return Ok(());
+    }
+    Err(StoreError::damaged(
+        &layout::manifest_path(results, &manifest.name),
+        format!(
+            "sweep {:?} is unfinished and its tables have schema version {}, this service writes {SCHEMA_VERSION}: finish it with tactbench {} or move it out of the results folder",
+            manifest.name, manifest.schema_version, manifest.tactbench_version
+        ),
+    ))
+}
+
 /// Every sweep in the results folder, after removing uncommitted and superseded files.
 pub fn load_all(results: &Path) -> Result<Vec<Stored>, StoreError> {
     let folder = layout::sweeps_folder(results);
@@ -246,4 +263,27 @@ pub fn committed_job_ids(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_unfinished_sweep_of_another_table_schema_is_not_resumed() {
+        let results = Path::new("/results");
+        let mut manifest = Manifest::new("old", 10);
+        assert!(check_schema_version(results, &manifest).is_ok());
+        manifest.schema_version = SCHEMA_VERSION - 1;
+        let refused = check_schema_version(results, &manifest)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            refused.contains("sweep \"old\" is unfinished")
+                && refused.contains(&format!("schema version {}", SCHEMA_VERSION - 1)),
+            "{refused}"
+        );
+        manifest.finished_unix = Some(1);
+        assert!(check_schema_version(results, &manifest).is_ok());
+    }
 }

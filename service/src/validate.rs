@@ -436,6 +436,7 @@ struct SceneFacts {
     surface: u64,
     surface_face: u64,
     surface_start: u64,
+    surface_faces: u64,
 }
 
 fn check_scenes(
@@ -455,6 +456,7 @@ fn check_scenes(
     let surface: &UInt64Array = column(table, batch, "surface")?;
     let surface_face: &UInt64Array = column(table, batch, "surface_face")?;
     let surface_start: &UInt64Array = column(table, batch, "surface_start")?;
+    let surface_faces: &UInt64Array = column(table, batch, "surface_faces")?;
     for row in 0..batch.num_rows() {
         let id = scene.job_id.value(row);
         let (offset, job) = expected.of_row(table, row, id)?;
@@ -483,6 +485,7 @@ fn check_scenes(
             surface: surface.value(row),
             surface_face: surface_face.value(row),
             surface_start: surface_start.value(row),
+            surface_faces: surface_faces.value(row),
         };
         let cells = scene.cells.value(row);
         let possible = [
@@ -509,6 +512,15 @@ fn check_scenes(
             (
                 "surface_start is more than surface",
                 fact.surface_start <= fact.surface,
+            ),
+            // Every cube sharing a face with a blocked cube has at least one exposed face.
+            (
+                "surface_face is more than surface_faces",
+                fact.surface_face <= fact.surface_faces,
+            ),
+            (
+                "surface_faces is zero but surface_face is not, or the other way round",
+                (fact.surface_faces == 0) == (fact.surface_face == 0),
             ),
         ];
         if let Some((what, _)) = possible.iter().find(|(_, ok)| !ok) {
@@ -544,6 +556,7 @@ struct RunColumnsOf<'b> {
     surface: &'b UInt64Array,
     surface_face: &'b UInt64Array,
     surface_start: &'b UInt64Array,
+    surface_faces: &'b UInt64Array,
     bound: &'b UInt64Array,
     excess: &'b Int64Array,
     within: &'b BooleanArray,
@@ -569,6 +582,7 @@ impl<'b> RunColumnsOf<'b> {
             surface: column(t, batch, "surface")?,
             surface_face: column(t, batch, "surface_face")?,
             surface_start: column(t, batch, "surface_start")?,
+            surface_faces: column(t, batch, "surface_faces")?,
             bound: column(t, batch, "bound")?,
             excess: column(t, batch, "excess")?,
             within: column(t, batch, "within_bound")?,
@@ -758,6 +772,10 @@ fn check_run<'b>(
         (
             "surface_start is not the scene's",
             run.surface_start.value(row) == scene.surface_start,
+        ),
+        (
+            "surface_faces is not the scene's",
+            run.surface_faces.value(row) == scene.surface_faces,
         ),
         (
             "correct does not follow from the status and the scene",

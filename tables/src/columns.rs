@@ -143,6 +143,7 @@ pub fn run_batch(rows: &[&RunRecord]) -> Result<RecordBatch, TableError> {
         ("surface", u64s(rows.iter().map(|r| r.surface))),
         ("surface_face", u64s(rows.iter().map(|r| r.surface_face))),
         ("surface_start", u64s(rows.iter().map(|r| r.surface_start))),
+        ("surface_faces", u64s(rows.iter().map(|r| r.surface_faces))),
         ("bound", u64s(rows.iter().map(|r| r.bound))),
         (
             "excess",
@@ -183,6 +184,7 @@ pub fn scene_batch(rows: &[&SceneRecord]) -> Result<RecordBatch, TableError> {
         ("surface", u64s(rows.iter().map(|r| r.surface))),
         ("surface_face", u64s(rows.iter().map(|r| r.surface_face))),
         ("surface_start", u64s(rows.iter().map(|r| r.surface_start))),
+        ("surface_faces", u64s(rows.iter().map(|r| r.surface_faces))),
         ("gen_ns", u64s(rows.iter().map(|r| r.gen_ns))),
     ]);
     batch(columns)
@@ -255,6 +257,7 @@ pub(crate) fn sample_run(job_id: &str) -> RunRecord {
         surface: 0,
         surface_face: 0,
         surface_start: 0,
+        surface_faces: 0,
         bound: 0,
         excess: 0,
         within_bound: None,

@@ -309,18 +309,31 @@ mod tests {
 
     /// The case that turned a fresh machine's first `cargo test` red: LZ4, one byte set
     /// to 1, which made the batch message's header `NONE`; the in-place decoder skipped
-    /// it and returned no rows where the reference refuses the stream.
+    /// it and returned no rows where the reference refuses the stream. (The proptest case
+    /// was byte `15717998989617477514 % len`; which byte that is moves with the schema,
+    /// so every byte is tried here and each one that gives the reference's `NONE` refusal
+    /// must be refused by ours too.)
     #[test]
     fn a_batch_message_without_a_header_is_refused_as_the_reference_refuses_it() {
         let records = rows(4);
         let batch = run_batch(&records.iter().collect::<Vec<_>>()).unwrap();
-        let mut bytes = encode(&run_schema(), &[batch], Compression::Lz4).unwrap();
-        let at = (15717998989617477514u64 % bytes.len() as u64) as usize;
-        bytes[at] = 1;
-        let reference = reference_decode(&bytes, &run_schema());
-        assert!(reference.is_err(), "{reference:?}");
-        let ours = decode("runs", &bytes, &run_schema());
-        assert!(ours.is_err(), "{ours:?}");
+        let clean = encode(&run_schema(), &[batch], Compression::Lz4).unwrap();
+        let mut headerless = 0;
+        for at in 0..clean.len() {
+            let mut bytes = clean.clone();
+            bytes[at] = 1;
+            let reference = reference_decode(&bytes, &run_schema());
+            let none = reference.as_ref().is_err_and(|e| {
+                e.to_string()
+                    .contains("message header type in IPC stream: 'NONE'")
+            });
+            if none {
+                headerless += 1;
+                let ours = decode("runs", &bytes, &run_schema());
+                assert!(ours.is_err(), "byte {at}: {ours:?}");
+            }
+        }
+        assert!(headerless > 0, "no byte made a header NONE");
     }
 
     proptest::proptest! {

@@ -58,7 +58,12 @@ pub fn fabricate(output: &mut JobOutput) {
     scene.scene.fingerprint = "00000000deadbeef".into();
     (scene.blocked_cubes, scene.reachable) = (0, true);
     scene.shortest = Some(scene.manhattan);
-    (scene.surface, scene.surface_face, scene.surface_start) = (0, 0, 0);
+    (
+        scene.surface,
+        scene.surface_face,
+        scene.surface_start,
+        scene.surface_faces,
+    ) = (0, 0, 0, 0);
     let (columns, manhattan) = (scene.scene.clone(), scene.manhattan);
     for run in &mut output.runs {
         run.scene = columns.clone();
@@ -67,7 +72,8 @@ pub fn fabricate(output: &mut JobOutput) {
             run.surface,
             run.surface_face,
             run.surface_start,
-        ) = (Some(manhattan), 0, 0, 0);
+            run.surface_faces,
+        ) = (Some(manhattan), 0, 0, 0, 0);
         run.bound = manhattan;
         if run.status != Status::NotApplicable {
             (run.status, run.correct, run.error, run.moves) =

@@ -37,10 +37,20 @@ fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// The newest modification time of the `.rs` and `Cargo.toml` files below `folders`.
+/// The newest modification time of the crates' `Cargo.toml` and of the `.rs` files in
+/// their `src` folders (what a binary is built from: an edited test, bench or example
+/// does not make it stale).
 fn newest_source(folders: &[&str]) -> std::time::SystemTime {
     let mut newest = std::time::UNIX_EPOCH;
-    let mut stack: Vec<PathBuf> = folders.iter().map(|f| workspace().join(f)).collect();
+    let mut stack: Vec<PathBuf> = folders
+        .iter()
+        .flat_map(|f| {
+            [
+                workspace().join(f).join("src"),
+                workspace().join(f).join("Cargo.toml"),
+            ]
+        })
+        .collect();
     while let Some(path) = stack.pop() {
         if path.is_dir() {
             if let Ok(entries) = std::fs::read_dir(&path) {

@@ -14,9 +14,20 @@
 //!
 //! `--dims 3,4` climbs only in those dimensions (default 2,3,4). Each variant's share
 //! within the bound is also given under the area reading of S (section 2: the obstacles'
-//! exposed faces, `stats::exposed_faces`).
+//! exposed faces, `stats::exposed_faces`), and its largest excess over 2S + 2d.
+//!
+//! `--variant SPEC` (repeatable) searches with those planner specs instead of the twelve
+//! below. `--every` tallies every scene a climb tries, not only the flips it keeps (the
+//! climb itself is the same). `--check` makes the search a property test of the two
+//! variants whose bounds are theorems (docs/findings.md; both need `candidates=known`):
+//! it exits non-zero when a `backtrack=stack` run goes over 2S + d, a `backtrack=walk` run
+//! over 2S + 2d or, where it reached the goal, over 2S + d, or a run of any other variant
+//! is wrong (a reached goal BFS cannot reach, or `no_path` where it can);
+//! `backtrack=stack` is not complete, so its wrong runs are only counted.
 //!
 //! `cargo run -p tactbench-worker --example bound_search -- --exhaustive 4x5 --random 2000 --climb 200`
+//!
+//! `cargo run --release -p tactbench-worker --example bound_search -- --exhaustive 3x3 --dims 2 --random 5000 --climb 199 --every --check --variant makepath:backtrack=stack --variant makepath:backtrack=walk`
 
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -48,8 +59,14 @@ const VARIANTS: &[&str] = &[
 #[derive(Clone, Default)]
 struct Tally {
     runs: u64,
+    /// Finished runs whose outcome BFS contradicts.
+    wrong: u64,
     within: u64,
     max_excess: Option<i64>,
+    /// The largest `moves − (2S + 2d)`.
+    max_two_d_excess: Option<i64>,
+    /// The largest excess over 2S + d of the runs that reached the goal.
+    max_reached_excess: Option<i64>,
     /// Runs within 2·S_area + d, S_area the obstacles' exposed faces (section 2's reading).
     within_area: u64,
     max_area_excess: Option<i64>,
@@ -60,10 +77,25 @@ struct Tally {
 }
 
 impl Tally {
-    fn add(&mut self, scene: &Scene, (excess, area_excess): (i64, i64)) {
+    fn add(&mut self, scene: &Scene, run: Finished) {
+        let Finished {
+            excess,
+            area_excess,
+            two_d_excess,
+            correct,
+            reached,
+        } = run;
         self.runs += 1;
+        self.wrong += u64::from(!correct);
         self.within += u64::from(excess <= 0);
         self.max_excess = Some(self.max_excess.map_or(excess, |m| m.max(excess)));
+        self.max_two_d_excess = Some(
+            self.max_two_d_excess
+                .map_or(two_d_excess, |m| m.max(two_d_excess)),
+        );
+        if reached {
+            self.max_reached_excess = larger(self.max_reached_excess, Some(excess));
+        }
         self.within_area += u64::from(area_excess <= 0);
         self.max_area_excess = Some(
             self.max_area_excess
@@ -75,20 +107,39 @@ impl Tally {
 
     fn merge(mut self, other: Tally) -> Tally {
         self.runs += other.runs;
+        self.wrong += other.wrong;
         self.within += other.within;
-        self.max_excess = match (self.max_excess, other.max_excess) {
-            (Some(a), Some(b)) => Some(a.max(b)),
-            (a, b) => a.or(b),
-        };
+        self.max_excess = larger(self.max_excess, other.max_excess);
+        self.max_two_d_excess = larger(self.max_two_d_excess, other.max_two_d_excess);
+        self.max_reached_excess = larger(self.max_reached_excess, other.max_reached_excess);
         self.within_area += other.within_area;
-        self.max_area_excess = match (self.max_area_excess, other.max_area_excess) {
-            (Some(a), Some(b)) => Some(a.max(b)),
-            (a, b) => a.or(b),
-        };
+        self.max_area_excess = larger(self.max_area_excess, other.max_area_excess);
         self.smallest_over = smaller_of(self.smallest_over, other.smallest_over);
         self.smallest_over_area = smaller_of(self.smallest_over_area, other.smallest_over_area);
         self
     }
+}
+
+fn larger(a: Option<i64>, b: Option<i64>) -> Option<i64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// What a finished run (`reached` or `no_path`) says about the bounds.
+#[derive(Clone, Copy)]
+struct Finished {
+    /// `moves − (2S + d)`.
+    excess: i64,
+    /// `moves − (2·S_area + d)`.
+    area_excess: i64,
+    /// `moves − (2S + 2d)`.
+    two_d_excess: i64,
+    /// Whether BFS agrees with the outcome.
+    correct: bool,
+    /// Whether the run reached the goal.
+    reached: bool,
 }
 
 type Smallest = Option<(u64, u64, i64, String)>;
@@ -123,9 +174,8 @@ fn merge(mut a: Tallies, b: Tallies) -> Tallies {
     a
 }
 
-/// The excess of every variant that finishes on `scene` (`None` where it does not), over
-/// 2S + d and over 2·S_area + d.
-fn excesses(scene: &Scene, planners: &[Box<dyn Planner>]) -> Vec<Option<(i64, i64)>> {
+/// The excesses of every variant that finishes on `scene` (`None` where it does not).
+fn excesses(scene: &Scene, planners: &[Box<dyn Planner>]) -> Vec<Option<Finished>> {
     let (stats, surface) = scene_stats_and_surface(scene);
     let area = exposed_faces(scene) as i64;
     let limits = Limits {
@@ -145,39 +195,45 @@ fn excesses(scene: &Scene, planners: &[Box<dyn Planner>]) -> Vec<Option<(i64, i6
                 1,
             );
             let r = run.record;
-            assert_eq!(
-                r.correct,
-                Some(true),
-                "{}: {:?}",
-                r.planner_spec,
-                SceneFile::from_scene(scene)
-            );
-            let area_excess = r.excess - 2 * (area - r.surface as i64);
-            matches!(r.status, Status::Reached | Status::NoPath).then_some((r.excess, area_excess))
+            matches!(r.status, Status::Reached | Status::NoPath).then_some(Finished {
+                excess: r.excess,
+                area_excess: r.excess - 2 * (area - r.surface as i64),
+                two_d_excess: r.excess - r.manhattan as i64,
+                correct: r.correct == Some(true),
+                reached: r.status == Status::Reached,
+            })
         })
         .collect()
 }
 
-fn tally(scene: &Scene, planners: &[Box<dyn Planner>]) -> Tallies {
+/// Tallies the runs of `scene`; returns the largest excess over 2S + d among them.
+fn tally_runs(scene: &Scene, runs: &[Option<Finished>], into: &mut Tallies) -> i64 {
     let dim = scene.dim() as u32;
-    let mut out = Tallies::new();
-    for (variant, excess) in excesses(scene, planners).into_iter().enumerate() {
-        if let Some(excess) = excess {
-            out.entry((variant, dim)).or_default().add(scene, excess);
+    let mut worst = i64::MIN;
+    for (variant, run) in runs.iter().enumerate() {
+        if let Some(run) = *run {
+            into.entry((variant, dim)).or_default().add(scene, run);
+            worst = worst.max(run.excess);
         }
     }
+    worst
+}
+
+fn tally(scene: &Scene, planners: &[Box<dyn Planner>]) -> Tallies {
+    let mut out = Tallies::new();
+    tally_runs(scene, &excesses(scene, planners), &mut out);
     out
 }
 
-fn planners() -> Vec<Box<dyn Planner>> {
-    VARIANTS
+fn planners(variants: &[String]) -> Vec<Box<dyn Planner>> {
+    variants
         .iter()
-        .map(|s| planner_from_spec(s).unwrap())
+        .map(|s| planner_from_spec(s).unwrap_or_else(|e| panic!("--variant {s}: {e}")))
         .collect()
 }
 
 /// Every obstacle set of every box up to `w`×`h`, start (0,0), goal at the far corner.
-fn exhaustive(w: u32, h: u32) -> (Tallies, u64) {
+fn exhaustive(w: u32, h: u32, variants: &[String]) -> (Tallies, u64) {
     let mut all = Tallies::new();
     let mut scenes = 0;
     for width in 2..=w {
@@ -195,7 +251,7 @@ fn exhaustive(w: u32, h: u32) -> (Tallies, u64) {
                 let found = (0..count)
                     .into_par_iter()
                     .fold(
-                        || (planners(), Tallies::new()),
+                        || (planners(variants), Tallies::new()),
                         |(planners, acc), mask| {
                             let mut scene = base.clone();
                             for (bit, &cube) in free.iter().enumerate() {
@@ -216,18 +272,9 @@ fn exhaustive(w: u32, h: u32) -> (Tallies, u64) {
     (all, scenes)
 }
 
-/// The largest excess over the variants (finished runs only).
-fn worst(scene: &Scene, planners: &[Box<dyn Planner>]) -> i64 {
-    excesses(scene, planners)
-        .into_iter()
-        .flatten()
-        .map(|(excess, _)| excess)
-        .max()
-        .unwrap_or(i64::MIN)
-}
-
-/// One random scene, climbed for `steps` flips.
-fn climbed(dim: u32, seed: u64, steps: u32, planners: &[Box<dyn Planner>]) -> Tallies {
+/// One random scene, climbed for `steps` flips; with `every`, every scene tried is
+/// tallied, else the first and the kept ones.
+fn climbed(dim: u32, seed: u64, steps: u32, every: bool, planners: &[Box<dyn Planner>]) -> Tallies {
     let mut rng = rng::seeded(seed);
     let (low, high) = match dim {
         2 => (6, 12),
@@ -255,16 +302,26 @@ fn climbed(dim: u32, seed: u64, steps: u32, planners: &[Box<dyn Planner>]) -> Ta
             scene.set_blocked(cube, true);
         }
     }
-    let mut out = tally(&scene, planners);
-    let mut best = worst(&scene, planners);
+    let mut out = Tallies::new();
+    let mut best = tally_runs(&scene, &excesses(&scene, planners), &mut out);
     for _ in 0..steps {
         let cube = cubes[rng::below(&mut rng, cubes.len() as u64) as usize];
         let blocked = scene.is_blocked(cube);
         scene.set_blocked(cube, !blocked);
-        let now = worst(&scene, planners);
+        let runs = excesses(&scene, planners);
+        let now = runs
+            .iter()
+            .flatten()
+            .map(|r| r.excess)
+            .max()
+            .unwrap_or(i64::MIN);
+        if now >= best || every {
+            let mut found = Tallies::new();
+            tally_runs(&scene, &runs, &mut found);
+            out = merge(out, found);
+        }
         if now >= best {
             best = now;
-            out = merge(out, tally(&scene, planners));
         } else {
             scene.set_blocked(cube, blocked);
         }
@@ -293,45 +350,112 @@ fn main() {
             .map(|n| n.parse().expect("--dims 2,3,4"))
             .collect()
     });
-    let (mut all, exhaustive_scenes) = exhaustive(w, h);
+    let mut variants: Vec<String> = args
+        .windows(2)
+        .filter(|pair| pair[0] == "--variant")
+        .map(|pair| pair[1].clone())
+        .collect();
+    if variants.is_empty() {
+        variants = VARIANTS.iter().map(|v| v.to_string()).collect();
+    }
+    let every = args.iter().any(|a| a == "--every");
+    let (mut all, exhaustive_scenes) = exhaustive(w, h, &variants);
     for &dim in &dims {
         let found = (0..random)
             .into_par_iter()
-            .map(|i| climbed(dim, derive(u64::from(dim), i), climb, &planners()))
+            .map(|i| {
+                let seed = derive(u64::from(dim), i);
+                climbed(dim, seed, climb, every, &planners(&variants))
+            })
             .reduce(Tallies::new, merge);
         all = merge(all, found);
     }
+    let tried = if every {
+        "every scene tried tallied"
+    } else {
+        "the kept flips tallied"
+    };
     println!(
         "exhaustive: all {exhaustive_scenes} obstacle sets of 2-D boxes up to {w}x{h} (both boundaries); \
-         then {random} random scenes per dim (2-D to 4-D), each climbed {climb} flips"
+         then {random} random scenes per dim ({dims:?}), each climbed {climb} flips ({tried})"
     );
     println!(
-        "{:<42} {:>3} {:>9} {:>9} {:>11} {:>14} {:>16}",
-        "variant", "dim", "runs", "within %", "max excess", "within area %", "max area excess"
+        "{:<42} {:>3} {:>9} {:>6} {:>9} {:>11} {:>13} {:>14} {:>16} {:>13}",
+        "variant",
+        "dim",
+        "runs",
+        "wrong",
+        "within %",
+        "max excess",
+        "(of reached)",
+        "within area %",
+        "max area excess",
+        "max over 2d"
     );
+    let shown = |e: Option<i64>| e.map_or("-".into(), |e| e.to_string());
     for ((variant, dim), t) in &all {
         println!(
-            "{:<42} {dim:>3} {:>9} {:>9.2} {:>11} {:>14.2} {:>16}",
-            VARIANTS[*variant],
+            "{:<42} {dim:>3} {:>9} {:>6} {:>9.2} {:>11} {:>13} {:>14.2} {:>16} {:>13}",
+            variants[*variant],
             t.runs,
+            t.wrong,
             100.0 * t.within as f64 / t.runs.max(1) as f64,
-            t.max_excess.map_or("-".into(), |e| e.to_string()),
+            shown(t.max_excess),
+            shown(t.max_reached_excess),
             100.0 * t.within_area as f64 / t.runs.max(1) as f64,
-            t.max_area_excess.map_or("-".into(), |e| e.to_string())
+            shown(t.max_area_excess),
+            shown(t.max_two_d_excess)
         );
     }
     for ((variant, dim), t) in &all {
         if let Some((cells, blocked, excess, json)) = &t.smallest_over {
             println!(
                 "smallest over the bound, {} dim {dim}: {cells} cells, {blocked} blocked, excess {excess}\n  {json}",
-                VARIANTS[*variant]
+                variants[*variant]
             );
         }
         if let Some((cells, blocked, excess, json)) = &t.smallest_over_area {
             println!(
                 "smallest over the area bound, {} dim {dim}: {cells} cells, {blocked} blocked, area excess {excess}\n  {json}",
-                VARIANTS[*variant]
+                variants[*variant]
             );
         }
     }
+    if args.iter().any(|a| a == "--check") {
+        let broken = broken_theorems(&all, &variants);
+        if !broken.is_empty() {
+            eprintln!("check failed:\n  {}", broken.join("\n  "));
+            std::process::exit(1);
+        }
+        println!("check passed: backtrack=stack within 2S + d; backtrack=walk within 2S + 2d, and within 2S + d where it reached the goal; no wrong run of a complete variant");
+    }
+}
+
+/// What `--check` refuses (see the module doc).
+fn broken_theorems(all: &Tallies, variants: &[String]) -> Vec<String> {
+    let mut broken = Vec::new();
+    for ((variant, dim), t) in all {
+        let spec = &variants[*variant];
+        let stack = spec.contains("backtrack=stack");
+        if stack && t.max_excess.is_some_and(|e| e > 0) {
+            broken.push(format!("{spec} dim {dim}: {:?} over 2S + d", t.max_excess));
+        }
+        let walk = spec.contains("backtrack=walk") && !spec.contains("candidates=maybe");
+        if walk && t.max_two_d_excess.is_some_and(|e| e > 0) {
+            broken.push(format!(
+                "{spec} dim {dim}: {:?} over 2S + 2d",
+                t.max_two_d_excess
+            ));
+        }
+        if walk && t.max_reached_excess.is_some_and(|e| e > 0) {
+            broken.push(format!(
+                "{spec} dim {dim}: a reached run {:?} over 2S + d",
+                t.max_reached_excess
+            ));
+        }
+        if !stack && t.wrong > 0 {
+            broken.push(format!("{spec} dim {dim}: {} wrong runs", t.wrong));
+        }
+    }
+    broken
 }

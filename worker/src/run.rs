@@ -163,6 +163,7 @@ pub fn run_scene(
         surface: stats.surface,
         surface_face: stats.surface_face,
         surface_start: stats.surface_start,
+        surface_faces: stats.surface_faces,
         gen_ns,
         scene: columns,
     };
@@ -233,6 +234,7 @@ pub fn run_planner(
         surface: stats.surface,
         surface_face: stats.surface_face,
         surface_start: stats.surface_start,
+        surface_faces: stats.surface_faces,
         bound,
         excess: excess(odometer.moves, bound),
         within_bound: within_bound(tactile, status, odometer.moves, bound),

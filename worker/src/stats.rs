@@ -74,6 +74,7 @@ pub fn scene_stats_and_surface(scene: &Scene) -> (SceneStats, Surface) {
         surface: surface.edge_or_face.count_ones(),
         surface_face: surface.face.count_ones(),
         surface_start: surface.edge_or_face.count_and(&component.reached),
+        surface_faces: exposed_faces(scene),
     };
     (stats, surface)
 }
@@ -82,17 +83,30 @@ pub fn scene_stats_and_surface(scene: &Scene) -> (SceneStats, Surface) {
 /// C-space obstacles"): the faces between a blocked cube and a free cube the robot may
 /// stand in (walls count in walled mode; in open mode the free layer around the box is
 /// such a cube). Fixture 1 of docs/findings.md has 59 boundary cubes but 116 such faces.
+///
+/// Counted from the blocked side: for each of the 2n face directions, the blocked cubes
+/// shifted one step that land on a free cube. A shift never wraps onto a free cube (see
+/// the module doc), and one that leaves the frame leaves it. [`reference::exposed_faces`]
+/// keeps the cube-by-cube count.
 pub fn exposed_faces(scene: &Scene) -> u64 {
     let frame = scene.frame();
-    (0..frame.len())
-        .filter(|&cube| !scene.is_blocked(cube))
-        .map(|cube| {
-            scene
-                .face_neighbours(cube)
-                .filter(|&n| scene.is_blocked(n))
-                .count() as u64
-        })
-        .sum()
+    let blocked = scene.blocked();
+    let mut moved = BitSet::new(blocked.len());
+    let mut faces = 0;
+    for axis in 0..frame.dim() {
+        let stride = frame.stride(axis) as isize;
+        for shift in [stride, -stride] {
+            moved.words_mut().fill(0);
+            moved.or_shifted(blocked, shift);
+            faces += moved
+                .words()
+                .iter()
+                .zip(blocked.words())
+                .map(|(m, b)| u64::from((m & !b).count_ones()))
+                .sum::<u64>();
+        }
+    }
+    faces
 }
 
 /// The first, cube-by-cube statistics, kept as the reference for tests and benchmarks.
@@ -180,7 +194,23 @@ pub mod reference {
             surface: surface.edge_or_face.count_ones(),
             surface_face: surface.face.count_ones(),
             surface_start,
+            surface_faces: exposed_faces(scene),
         }
+    }
+
+    /// The exposed faces, free cube by free cube (the first count of
+    /// [`super::exposed_faces`]).
+    pub fn exposed_faces(scene: &Scene) -> u64 {
+        let frame = scene.frame();
+        (0..frame.len())
+            .filter(|&cube| !scene.is_blocked(cube))
+            .map(|cube| {
+                scene
+                    .face_neighbours(cube)
+                    .filter(|&n| scene.is_blocked(n))
+                    .count() as u64
+            })
+            .sum()
     }
 }
 

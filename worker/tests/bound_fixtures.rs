@@ -294,3 +294,28 @@ fn in_4d_the_default_makepath_goes_over_the_bound_by_its_backtracks() {
     assert_eq!(counted.split(), (1, 45, 60, 0));
     assert!(counted.search <= r.surface && counted.backtrack > r.surface);
 }
+
+/// `backtrack=walk` keeps 2S + d on every run that reaches the goal (a theorem,
+/// docs/findings.md), but not on a `no_path` run: here a lone blocked cube A sits on the
+/// line near the start and a ring B of eight blocked cubes closes the goal in, 21 free
+/// line cubes further on. The robot passes A along one side, walks the 21 cubes, goes
+/// round B (15 search moves) and back (15), and then, with no candidate left near B, walks
+/// the 21 line cubes back to A's other side, which it must still search: 2 + 21 line, 4 +
+/// 15 + 3 search, 15 + 21 backtrack. The walk back over line cubes that are not boundary
+/// cubes is what S does not pay for. The paper's backtracking goes back the same way but
+/// does not retrace B's ring, and stays within the bound.
+#[test]
+fn walk_backtracking_goes_over_the_bound_on_a_no_path_run_by_retracing_the_line() {
+    let scene = scene("walk-no-path-30x7.json");
+    let run = run(&scene, "makepath:backtrack=walk");
+    let r = &run.record;
+    assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
+    // S = 25 (8 round A, 16 round B, the goal), d = 27: bound 77.
+    assert_eq!((r.surface, r.manhattan, r.bound, r.moves), (25, 27, 77, 81));
+    let counted = worked_out(&scene, &run, 4);
+    assert_eq!(counted.split(), (23, 22, 36, 0));
+    // Within 2S + 2d = 104, as every walk run is.
+    assert!(r.moves <= r.bound + r.manhattan);
+    assert_eq!(run_of(&scene, "makepath").moves, 67);
+    assert_eq!(run_of(&scene, "makepath:backtrack=tree").moves, 84);
+}

@@ -244,3 +244,100 @@ fn stack_backtracking_keeps_the_bound_on_every_scene_but_loses_some_reachable_go
         "{wrong:?}"
     );
 }
+
+/// `backtrack=walk` walks back along the run's whole first-entry tree: each tree edge is
+/// walked forward once (a line or search move) and back at most once, and the edges of
+/// the tree path to where the run ends never, so moves = 2·|tree| − |that path|. The tree
+/// has at most S boundary cubes and d line cubes that are not boundary cubes, so every
+/// run is within 2S + 2d, and one that reaches the goal (its path at least d long) within
+/// 2S + d (docs/findings.md); both are asserted on every oracle scene.
+/// It misses no reachable goal here, and no run goes over 2S + d either (before the walk
+/// stopped as soon as the record showed no candidate left on the trail, 56 `no_path` runs
+/// did, by up to 21 moves: the walk back to the start); printed and pinned
+/// (docs/findings.md).
+#[test]
+fn walk_backtracking_keeps_two_s_plus_two_d_on_every_scene() {
+    use tactbench_schemas::Status;
+    use tactbench_worker::planners::planner_from_spec;
+    use tactbench_worker::robot::Limits;
+    use tactbench_worker::run::{run_spec, JobKey};
+    let planners = [
+        "makepath:backtrack=walk",
+        "makepath:backtrack=walk,choice=ordered",
+    ]
+    .map(|s| planner_from_spec(s).unwrap());
+    let specs = usable_cases();
+    let rows: Vec<(String, bool, i64, u64, bool)> = specs
+        .par_iter()
+        .flat_map_iter(|spec| {
+            let run = run_spec(
+                spec,
+                &planners,
+                Limits::default(),
+                false,
+                &JobKey::default(),
+            )
+            .unwrap();
+            run.runs
+                .into_iter()
+                .map(|r| {
+                    let r = r.record;
+                    assert!(
+                        matches!(r.status, Status::Reached | Status::NoPath),
+                        "{spec:?}: {:?}",
+                        r.status
+                    );
+                    assert!(
+                        r.moves <= r.bound + r.manhattan,
+                        "{spec:?}: {} moves over 2S + 2d = {}",
+                        r.moves,
+                        r.bound + r.manhattan
+                    );
+                    assert!(
+                        r.status != Status::Reached || r.excess <= 0,
+                        "{spec:?}: reached {} over 2S + d",
+                        r.excess
+                    );
+                    let no_path = r.status == Status::NoPath;
+                    (
+                        r.planner_spec,
+                        r.correct == Some(true),
+                        r.excess,
+                        r.moves,
+                        no_path,
+                    )
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let count = |spec: &str, pick: &dyn Fn(bool, i64) -> bool| {
+        rows.iter()
+            .filter(|(s, correct, excess, ..)| s == spec && pick(*correct, *excess))
+            .count()
+    };
+    let figures: Vec<(usize, usize, usize, i64, u64)> = [
+        "makepath:backtrack=walk",
+        "makepath:backtrack=walk,choice=ordered",
+    ]
+    .iter()
+    .map(|spec| {
+        let of_spec = || rows.iter().filter(|(s, ..)| s == spec);
+        let worst = of_spec().map(|(_, _, e, ..)| *e).max().unwrap_or(i64::MIN);
+        (
+            count(spec, &|correct, _| !correct),
+            count(spec, &|_, excess| excess > 0),
+            of_spec()
+                .filter(|(_, _, e, _, no_path)| *e > 0 && *no_path)
+                .count(),
+            worst,
+            of_spec().map(|(_, _, _, moves, _)| moves).sum(),
+        )
+    })
+    .collect();
+    eprintln!(
+        "backtrack=walk on {} scenes: (wrong, over 2S + d, of those no_path, largest excess, total moves) = {figures:?} (default choice, choice=ordered)",
+        specs.len()
+    );
+    let pinned: Vec<(usize, usize, i64)> = figures.iter().map(|f| (f.0, f.1, f.3)).collect();
+    assert_eq!(pinned, [(0, 0, 0), (0, 0, 0)], "{figures:?}");
+}

@@ -235,6 +235,11 @@ const ATTRIBUTES: &[Attribute] = &[
         value: None,
     },
     Attribute {
+        name: "surface_faces",
+        kind: "INTEGER",
+        value: None,
+    },
+    Attribute {
         name: "shortest",
         kind: "INTEGER",
         value: None,

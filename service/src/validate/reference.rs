@@ -162,6 +162,7 @@ fn check_scenes(
     let surface: &UInt64Array = column(table, batch, "surface")?;
     let surface_face: &UInt64Array = column(table, batch, "surface_face")?;
     let surface_start: &UInt64Array = column(table, batch, "surface_start")?;
+    let surface_faces: &UInt64Array = column(table, batch, "surface_faces")?;
     for row in 0..batch.num_rows() {
         let id = scene.job_id.value(row);
         let (offset, job) = expected.of_row(table, row, id)?;
@@ -190,6 +191,7 @@ fn check_scenes(
             surface: surface.value(row),
             surface_face: surface_face.value(row),
             surface_start: surface_start.value(row),
+            surface_faces: surface_faces.value(row),
         };
         let cells = scene.cells.value(row);
         let possible = [
@@ -216,6 +218,14 @@ fn check_scenes(
             (
                 "surface_start is more than surface",
                 fact.surface_start <= fact.surface,
+            ),
+            (
+                "surface_face is more than surface_faces",
+                fact.surface_face <= fact.surface_faces,
+            ),
+            (
+                "surface_faces is zero but surface_face is not, or the other way round",
+                (fact.surface_faces == 0) == (fact.surface_face == 0),
             ),
         ];
         if let Some((what, _)) = possible.iter().find(|(_, ok)| !ok) {

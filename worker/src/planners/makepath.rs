@@ -59,6 +59,15 @@ pub enum Backtrack {
     /// earlier one entered, so it can report `no_path` where the goal is reachable (on
     /// 33 of the oracle's 2,032 scenes). It exists for the bound argument, not for use.
     Stack,
+    /// Back along the whole first-entry tree of the run (the referee's second tree
+    /// reading): the robot keeps one trail from the start through every cube it entered
+    /// for the first time, line cubes included, and a backtrack steps back to the cube the
+    /// current one was first entered from. When no cube left on the trail has a
+    /// candidate (the record tells, without a move), the goal is unreachable and the
+    /// robot stops where it is. Each trail edge is walked forward once (a line or search move) and
+    /// back at most once, so a finished run has at most 2·(line + search) ≤ 2S + 2d moves
+    /// (docs/findings.md): a bound by construction, but on 2S + 2d, not 2S + d.
+    Walk,
 }
 
 /// Where the internal BFS of `backtrack=nearest` (and of `tree` once its stack is empty)
@@ -107,8 +116,8 @@ pub const DESCRIPTION: Description = Description {
     params: &[
         Param {
             key: "backtrack",
-            values: &["nearest", "tree", "stack"],
-            meaning: "how to reach the next unvisited boundary cube: internal BFS to the nearest one (the paper), back along the DFS stack (BFS once it is empty), or back along the DFS stack only (the search ends when it is empty: at most 2S + d moves, but it can miss a reachable goal; for the bound argument only)",
+            values: &["nearest", "tree", "stack", "walk"],
+            meaning: "how to reach the next unvisited boundary cube: internal BFS to the nearest one (the paper), back along the DFS stack (BFS once it is empty), back along the DFS stack only (the search ends when it is empty: at most 2S + d moves, but it can miss a reachable goal; for the bound argument only), or back along the run's whole first-entry tree, line cubes included (at most 2S + 2d moves by construction)",
         },
         Param {
             key: "choice",
@@ -144,6 +153,7 @@ impl Makepath {
         let backtrack = match DESCRIPTION.param_or_default(spec, "backtrack") {
             "tree" => Backtrack::Tree,
             "stack" => Backtrack::Stack,
+            "walk" => Backtrack::Walk,
             _ => Backtrack::Nearest,
         };
         let choice = match DESCRIPTION.param_or_default(spec, "choice") {
@@ -181,6 +191,7 @@ impl Planner for Makepath {
             Backtrack::Nearest => "nearest",
             Backtrack::Tree => "tree",
             Backtrack::Stack => "stack",
+            Backtrack::Walk => "walk",
         };
         let choice = match self.choice {
             Choice::Gradient => "gradient",
@@ -236,6 +247,8 @@ struct Search<'p, 'r, 's> {
     visited: CubeSet,
     line: Vec<usize>,
     line_index: HashMap<usize, usize>,
+    /// `backtrack=walk`: the path in the first-entry tree from the start to the robot.
+    trail: Vec<usize>,
     near: Vec<Witness>,
     /// Cubes whose boundaryness the record has settled (`Yes` or `No` never change: the
     /// record only grows).
@@ -271,6 +284,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             frame,
             line,
             line_index,
+            trail: Vec::new(),
             goal,
             surface_searches: 0,
         }
@@ -279,6 +293,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     fn run(&mut self) -> Result<Finish, Halt> {
         let start = self.robot.position();
         self.visited.insert(start);
+        self.trail.push(start);
         let sensed = self.robot.sense_new();
         self.record.absorb(sensed);
         let last = self.line.len() - 1;
@@ -317,6 +332,9 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     /// `entry_at`). Returns the line index of the exit, or `None` when every boundary cube
     /// reachable through the record has been visited.
     fn surface_search(&mut self, entry_at: usize) -> Result<Option<usize>, Halt> {
+        if self.planner.backtrack == Backtrack::Walk {
+            return self.walk_search(entry_at);
+        }
         let mut stack = vec![self.robot.position()];
         loop {
             let here = self.robot.position();
@@ -358,12 +376,62 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         }
     }
 
-    /// Moves into a neighbour; a never-entered cube is sensed and added to the record.
+    /// Step III under `backtrack=walk`: the DFS goes on over the run's first-entry tree.
+    /// A cube with no candidate left is stepped back from to the cube it was first
+    /// entered from, whether that is a boundary cube of this search, a line cube, or a
+    /// cube of an earlier search; when the start has none left, `None`.
+    fn walk_search(&mut self, entry_at: usize) -> Result<Option<usize>, Halt> {
+        loop {
+            let here = self.robot.position();
+            if let Some(&index) = self.line_index.get(&here) {
+                if index > entry_at {
+                    return Ok(Some(index));
+                }
+            }
+            let candidates = self.candidates(here);
+            if !candidates.is_empty() {
+                let next = self.choose(&candidates);
+                self.enter(next, Phase::Surface)?;
+                continue;
+            }
+            if self.trail.last() == Some(&here) {
+                self.trail.pop();
+            }
+            // Stepping back enters only entered cubes, so the record stays as it is and
+            // tells now where the walk back will stop: at the nearest trail cube with a
+            // candidate. Without one the goal is unreachable, and the robot says so here
+            // instead of walking back to the start.
+            let Some(depth) = self.nearest_trail_cube_with_candidates() else {
+                return Ok(None);
+            };
+            loop {
+                let back = *self.trail.last().expect("the trail holds `depth`");
+                self.enter(back, Phase::Surface)?;
+                if self.trail.len() == depth + 1 {
+                    break;
+                }
+                self.trail.pop();
+            }
+        }
+    }
+
+    /// The index of the trail's last cube that has a candidate, if any.
+    fn nearest_trail_cube_with_candidates(&mut self) -> Option<usize> {
+        (0..self.trail.len())
+            .rev()
+            .find(|&i| !self.candidates(self.trail[i]).is_empty())
+    }
+
+    /// Moves into a neighbour; a never-entered cube is sensed and added to the record
+    /// (and, under `backtrack=walk`, to the trail).
     fn enter(&mut self, cube: usize, phase: Phase) -> Result<(), Halt> {
         self.robot.step_to(cube, phase)?;
         if self.visited.insert(cube) {
             let sensed = self.robot.sense_new();
             self.record.absorb(sensed);
+            if self.planner.backtrack == Backtrack::Walk {
+                self.trail.push(cube);
+            }
         }
         Ok(())
     }

@@ -21,6 +21,8 @@ pub const ALL_SPECS: &[&str] = &[
     "makepath:candidates=maybe",
     "makepath:candidates=maybe,choice=ordered",
     "makepath:backtrack=tree,candidates=maybe",
+    "makepath:backtrack=walk",
+    "makepath:backtrack=walk,choice=random,candidates=maybe",
     "makepath:tie=first",
     "makepath:tie=last",
     "makepath:tie=goal",
