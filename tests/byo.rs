@@ -370,14 +370,29 @@ fn a_planner_trying_every_way_out_gets_error_runs_and_the_worker_keeps_serving()
         "{:?}",
         reason("env")
     );
+    // The worker kills each planner's process group with SIGKILL; a killed process is
+    // gone once the kernel has run it to its end, which on a loaded machine can take a
+    // moment after `tactbench run` has exited (run 11 of a test loop saw the forked child
+    // still there). So the check waits, boundedly, for them to go.
     let escape = test_planner("escape");
-    let left: Vec<String> = std::fs::read_dir("/proc")
-        .unwrap()
-        .filter_map(|e| std::fs::read(e.ok()?.path().join("cmdline")).ok())
-        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
-        .filter(|c| c.contains(&escape))
-        .collect();
-    assert!(left.is_empty(), "planner processes left: {left:?}");
+    let running = || -> Vec<String> {
+        std::fs::read_dir("/proc")
+            .unwrap()
+            .filter_map(|e| std::fs::read(e.ok()?.path().join("cmdline")).ok())
+            .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+            .filter(|c| c.contains(&escape))
+            .collect()
+    };
+    let until = std::time::Instant::now() + Duration::from_secs(10);
+    let mut left = running();
+    while !left.is_empty() && std::time::Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(50));
+        left = running();
+    }
+    assert!(
+        left.is_empty(),
+        "planner processes left after 10 s: {left:?}"
+    );
 }
 
 const VERIFIED: &str = r#"
