@@ -186,24 +186,18 @@ fn every_planner_agrees_with_bfs_on_thousands_of_scenes() {
     );
 }
 
-/// `backtrack=stack` never jumps: every backtrack move retraces a search move of the same
-/// surface search, so a finished run has at most 2S + d moves, and it does on every oracle
-/// scene. It is not complete: a later surface search cannot cross cubes an earlier one
-/// entered, and on 33 of the 2,032 scenes (61 with `choice=ordered`), in 2-D to 5-D, it
-/// reports `no_path` where BFS reaches the goal (docs/findings.md). So it is no planner to use, only the bound argument made concrete.
-#[test]
-fn stack_backtracking_keeps_the_bound_on_every_scene_but_loses_some_reachable_goals() {
+/// Every run of `specs` on every usable oracle scene, with its scene; each one must have
+/// finished (`reached` or `no_path`) within the default limits.
+fn finished_runs(specs: &[&str]) -> Vec<(SceneSpec, tactbench_schemas::RunRecord)> {
     use tactbench_schemas::Status;
     use tactbench_worker::planners::planner_from_spec;
     use tactbench_worker::robot::Limits;
     use tactbench_worker::run::{run_spec, JobKey};
-    let planners = [
-        "makepath:backtrack=stack",
-        "makepath:backtrack=stack,choice=ordered",
-    ]
-    .map(|s| planner_from_spec(s).unwrap());
-    let specs = usable_cases();
-    let wrong: Vec<(String, SceneSpec)> = specs
+    let planners: Vec<_> = specs
+        .iter()
+        .map(|s| planner_from_spec(s).unwrap())
+        .collect();
+    usable_cases()
         .par_iter()
         .flat_map_iter(|spec| {
             let run = run_spec(
@@ -214,35 +208,46 @@ fn stack_backtracking_keeps_the_bound_on_every_scene_but_loses_some_reachable_go
                 &JobKey::default(),
             )
             .unwrap();
-            run.runs
-                .into_iter()
-                .filter_map(|r| {
-                    let r = r.record;
-                    assert!(
-                        matches!(r.status, Status::Reached | Status::NoPath),
-                        "{spec:?}: {:?}",
-                        r.status
-                    );
-                    assert!(r.excess <= 0, "{spec:?}: {} over 2S + d", r.excess);
-                    (r.correct != Some(true)).then(|| (r.planner_spec, spec.clone()))
-                })
-                .collect::<Vec<_>>()
+            run.runs.into_iter().map(move |r| {
+                let r = r.record;
+                assert!(
+                    matches!(r.status, Status::Reached | Status::NoPath),
+                    "{spec:?}: {:?}",
+                    r.status
+                );
+                (spec.clone(), r)
+            })
         })
+        .collect()
+}
+
+/// `backtrack=stack` never jumps: every backtrack move retraces a search move of the same
+/// surface search, so a finished run has at most 2S + d moves, and it does on every oracle
+/// scene. It is not complete: a later surface search cannot cross cubes an earlier one
+/// entered, and on 33 of the 2,032 scenes (61 with `choice=ordered`), in 2-D to 5-D, it
+/// reports `no_path` where BFS reaches the goal (docs/findings.md). So it is no planner to use, only the bound argument made concrete.
+#[test]
+fn stack_backtracking_keeps_the_bound_on_every_scene_but_loses_some_reachable_goals() {
+    const STACK: [&str; 2] = [
+        "makepath:backtrack=stack",
+        "makepath:backtrack=stack,choice=ordered",
+    ];
+    let runs = finished_runs(&STACK);
+    for (spec, r) in &runs {
+        assert!(r.excess <= 0, "{spec:?}: {} over 2S + d", r.excess);
+    }
+    let wrong: Vec<(&str, &SceneSpec)> = runs
+        .iter()
+        .filter(|(_, r)| r.correct != Some(true))
+        .map(|(spec, r)| (r.planner_spec.as_str(), spec))
         .collect();
     eprintln!(
-        "backtrack=stack: within 2S + d on all {} scenes; wrong no_path on {}: {wrong:?}",
-        specs.len(),
+        "backtrack=stack: within 2S + d on all {} runs; wrong no_path on {}: {wrong:?}",
+        runs.len(),
         wrong.len()
     );
-    let of = |spec: &str| wrong.iter().filter(|(s, _)| s == spec).count();
-    assert_eq!(
-        (
-            of("makepath:backtrack=stack"),
-            of("makepath:backtrack=stack,choice=ordered")
-        ),
-        (33, 61),
-        "{wrong:?}"
-    );
+    let of = |spec: &str| wrong.iter().filter(|(s, _)| *s == spec).count();
+    assert_eq!((of(STACK[0]), of(STACK[1])), (33, 61), "{wrong:?}");
 }
 
 /// `backtrack=walk` walks back along the run's whole first-entry tree: each tree edge is
@@ -258,85 +263,46 @@ fn stack_backtracking_keeps_the_bound_on_every_scene_but_loses_some_reachable_go
 #[test]
 fn walk_backtracking_keeps_two_s_plus_two_d_on_every_scene() {
     use tactbench_schemas::Status;
-    use tactbench_worker::planners::planner_from_spec;
-    use tactbench_worker::robot::Limits;
-    use tactbench_worker::run::{run_spec, JobKey};
-    let planners = [
+    const WALK: [&str; 2] = [
         "makepath:backtrack=walk",
         "makepath:backtrack=walk,choice=ordered",
-    ]
-    .map(|s| planner_from_spec(s).unwrap());
-    let specs = usable_cases();
-    let rows: Vec<(String, bool, i64, u64, bool)> = specs
-        .par_iter()
-        .flat_map_iter(|spec| {
-            let run = run_spec(
-                spec,
-                &planners,
-                Limits::default(),
-                false,
-                &JobKey::default(),
+    ];
+    let runs = finished_runs(&WALK);
+    for (spec, r) in &runs {
+        assert!(
+            r.moves <= r.bound + r.manhattan,
+            "{spec:?}: {} moves over 2S + 2d = {}",
+            r.moves,
+            r.bound + r.manhattan
+        );
+        assert!(
+            r.status != Status::Reached || r.excess <= 0,
+            "{spec:?}: reached {} over 2S + d",
+            r.excess
+        );
+    }
+    // Per spec: (wrong runs, runs over 2S + d, of those no_path, largest excess, moves).
+    let figures: Vec<(usize, usize, usize, i64, u64)> = WALK
+        .iter()
+        .map(|&wanted| {
+            let of_spec: Vec<_> = runs
+                .iter()
+                .map(|(_, r)| r)
+                .filter(|r| r.planner_spec == wanted)
+                .collect();
+            let over: Vec<_> = of_spec.iter().filter(|r| r.excess > 0).collect();
+            (
+                of_spec.iter().filter(|r| r.correct != Some(true)).count(),
+                over.len(),
+                over.iter().filter(|r| r.status == Status::NoPath).count(),
+                of_spec.iter().map(|r| r.excess).max().unwrap_or(i64::MIN),
+                of_spec.iter().map(|r| r.moves).sum(),
             )
-            .unwrap();
-            run.runs
-                .into_iter()
-                .map(|r| {
-                    let r = r.record;
-                    assert!(
-                        matches!(r.status, Status::Reached | Status::NoPath),
-                        "{spec:?}: {:?}",
-                        r.status
-                    );
-                    assert!(
-                        r.moves <= r.bound + r.manhattan,
-                        "{spec:?}: {} moves over 2S + 2d = {}",
-                        r.moves,
-                        r.bound + r.manhattan
-                    );
-                    assert!(
-                        r.status != Status::Reached || r.excess <= 0,
-                        "{spec:?}: reached {} over 2S + d",
-                        r.excess
-                    );
-                    let no_path = r.status == Status::NoPath;
-                    (
-                        r.planner_spec,
-                        r.correct == Some(true),
-                        r.excess,
-                        r.moves,
-                        no_path,
-                    )
-                })
-                .collect::<Vec<_>>()
         })
         .collect();
-    let count = |spec: &str, pick: &dyn Fn(bool, i64) -> bool| {
-        rows.iter()
-            .filter(|(s, correct, excess, ..)| s == spec && pick(*correct, *excess))
-            .count()
-    };
-    let figures: Vec<(usize, usize, usize, i64, u64)> = [
-        "makepath:backtrack=walk",
-        "makepath:backtrack=walk,choice=ordered",
-    ]
-    .iter()
-    .map(|spec| {
-        let of_spec = || rows.iter().filter(|(s, ..)| s == spec);
-        let worst = of_spec().map(|(_, _, e, ..)| *e).max().unwrap_or(i64::MIN);
-        (
-            count(spec, &|correct, _| !correct),
-            count(spec, &|_, excess| excess > 0),
-            of_spec()
-                .filter(|(_, _, e, _, no_path)| *e > 0 && *no_path)
-                .count(),
-            worst,
-            of_spec().map(|(_, _, _, moves, _)| moves).sum(),
-        )
-    })
-    .collect();
     eprintln!(
-        "backtrack=walk on {} scenes: (wrong, over 2S + d, of those no_path, largest excess, total moves) = {figures:?} (default choice, choice=ordered)",
-        specs.len()
+        "backtrack=walk on {} runs: (wrong, over 2S + d, of those no_path, largest excess, total moves) = {figures:?} (default choice, choice=ordered)",
+        runs.len()
     );
     let pinned: Vec<(usize, usize, i64)> = figures.iter().map(|f| (f.0, f.1, f.3)).collect();
     assert_eq!(pinned, [(0, 0, 0), (0, 0, 0)], "{figures:?}");

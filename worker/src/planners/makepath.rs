@@ -338,10 +338,8 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         let mut stack = vec![self.robot.position()];
         loop {
             let here = self.robot.position();
-            if let Some(&index) = self.line_index.get(&here) {
-                if index > entry_at {
-                    return Ok(Some(index));
-                }
+            if let Some(exit) = self.exit_at(here, entry_at) {
+                return Ok(Some(exit));
             }
             let candidates = self.candidates(here);
             if !candidates.is_empty() {
@@ -383,10 +381,8 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     fn walk_search(&mut self, entry_at: usize) -> Result<Option<usize>, Halt> {
         loop {
             let here = self.robot.position();
-            if let Some(&index) = self.line_index.get(&here) {
-                if index > entry_at {
-                    return Ok(Some(index));
-                }
+            if let Some(exit) = self.exit_at(here, entry_at) {
+                return Ok(Some(exit));
             }
             let candidates = self.candidates(here);
             if !candidates.is_empty() {
@@ -420,6 +416,14 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         (0..self.trail.len())
             .rev()
             .find(|&i| !self.candidates(self.trail[i]).is_empty())
+    }
+
+    /// The line index of `cube` when it is an exit: a cube of `l` beyond the entry.
+    fn exit_at(&self, cube: usize, entry_at: usize) -> Option<usize> {
+        self.line_index
+            .get(&cube)
+            .copied()
+            .filter(|&index| index > entry_at)
     }
 
     /// Moves into a neighbour; a never-entered cube is sensed and added to the record
