@@ -377,7 +377,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
     /// Step III under `backtrack=walk`: the DFS goes on over the run's first-entry tree.
     /// A cube with no candidate left is stepped back from to the cube it was first
     /// entered from, whether that is a boundary cube of this search, a line cube, or a
-    /// cube of an earlier search; when the start has none left, `None`.
+    /// cube of an earlier search; when no cube on the trail has one, `None`.
     fn walk_search(&mut self, entry_at: usize) -> Result<Option<usize>, Halt> {
         loop {
             let here = self.robot.position();
