@@ -341,10 +341,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             if let Some(exit) = self.exit_at(here, entry_at) {
                 return Ok(Some(exit));
             }
-            let candidates = self.candidates(here);
-            if !candidates.is_empty() {
-                let next = self.choose(&candidates);
-                self.enter(next, Phase::Surface)?;
+            if let Some(next) = self.enter_a_candidate(here)? {
                 if self.planner.backtrack != Backtrack::Nearest
                     && self.boundaryness(next) == Boundaryness::Yes
                 {
@@ -384,10 +381,7 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
             if let Some(exit) = self.exit_at(here, entry_at) {
                 return Ok(Some(exit));
             }
-            let candidates = self.candidates(here);
-            if !candidates.is_empty() {
-                let next = self.choose(&candidates);
-                self.enter(next, Phase::Surface)?;
+            if self.enter_a_candidate(here)?.is_some() {
                 continue;
             }
             if self.trail.last() == Some(&here) {
@@ -416,6 +410,18 @@ impl<'p, 'r, 's> Search<'p, 'r, 's> {
         (0..self.trail.len())
             .rev()
             .find(|&i| !self.candidates(self.trail[i]).is_empty())
+    }
+
+    /// A search move from `here` into the candidate `choice` picks; the cube entered, or
+    /// `None` when `here` has no candidate.
+    fn enter_a_candidate(&mut self, here: usize) -> Result<Option<usize>, Halt> {
+        let candidates = self.candidates(here);
+        if candidates.is_empty() {
+            return Ok(None);
+        }
+        let next = self.choose(&candidates);
+        self.enter(next, Phase::Surface)?;
+        Ok(Some(next))
     }
 
     /// The line index of `cube` when it is an exit: a cube of `l` beyond the entry.
