@@ -63,6 +63,25 @@ fn sides_for(dim: u32, pick: u64, i: usize) -> Vec<u32> {
         .collect()
 }
 
+/// The generator kind of case `i`. Traps and shells do not fit the small 7- and 8-D boxes,
+/// so `build` makes their boxes side 5 (78k and 390k cubes, most of this test's time):
+/// there only every third (n = 7) or tenth (n = 8) of them is kept, the others use the
+/// four generators that fit as drawn.
+fn kind_for(dim: u32, i: usize) -> usize {
+    let kind = i % 7;
+    let keep_every = match dim {
+        7 => 3,
+        8 => 10,
+        _ => 1,
+    };
+    let enlarged = kind == 4 || kind == 5;
+    if enlarged && (i / 7) % keep_every != 0 {
+        i % 4
+    } else {
+        kind
+    }
+}
+
 fn cases() -> Vec<SceneSpec> {
     let densities = [0.05, 0.2, 0.35, 0.5, 0.65];
     let mut out = Vec::new();
@@ -72,7 +91,7 @@ fn cases() -> Vec<SceneSpec> {
             seed += 1;
             let pick = tactbench_worker::rng::derive(seed, 91);
             let sides = sides_for(dim, pick, i);
-            let kind = i % 7;
+            let kind = kind_for(dim, i);
             out.push(SceneSpec {
                 dim,
                 generator: generator_for(kind, densities[(i / 7) % densities.len()], &sides),
