@@ -211,6 +211,46 @@ fn a_2d_scene_exports_as_a_movingai_map_and_plans_the_same() {
     assert_eq!(from_map[1]["moves"], generated[1]["moves"]);
 }
 
+/// `--generator climb` climbs from the `uniform` scene of the same seed and density, so
+/// its planner's excess is at least the uniform scene's, and the other planners run on
+/// the climbed scene; bad climbs are refused naming the value.
+#[test]
+fn a_climb_scene_keeps_at_least_the_excess_of_its_uniform_start_and_bad_climbs_are_refused() {
+    let excess_of = |generator: &[&str], seed: &str| -> (i64, String) {
+        let mut args = vec!["plan", "--dim", "2", "--side", "7", "--density", "0.3"];
+        args.extend(["--seed", seed, "--json", "--planner", "makepath"]);
+        args.extend(generator);
+        let runs = json_lines(&tactbench(&args));
+        let run = &runs[0];
+        (
+            run["excess"].as_i64().unwrap(),
+            run["fingerprint"].to_string(),
+        )
+    };
+    let mut rose = 0;
+    for seed in ["1", "2", "3", "4", "5", "6"] {
+        let (uniform, _) = excess_of(&[], seed);
+        let climb = ["--generator", "climb", "--climb-steps", "60"];
+        let (climbed, scene) = excess_of(&climb, seed);
+        assert!(climbed >= uniform, "seed {seed}: {climbed} < {uniform}");
+        rose += usize::from(climbed > uniform);
+        assert_eq!(
+            excess_of(&climb, seed).1,
+            scene,
+            "the same climb every time"
+        );
+    }
+    assert!(rose >= 1, "no climb raised the excess");
+    let climb = ["plan", "--dim", "2", "--generator", "climb"];
+    let with = |extra: &[&'static str]| [&climb[..], extra].concat();
+    assert_refused(&with(&["--climb-steps", "0"]), "climb_steps = 0");
+    assert_refused(
+        &with(&["--climb-planner", "greedy"]),
+        "not a built-in planner",
+    );
+    assert_refused(&with(&["--side", "65"]), "at most 4096 cubes");
+}
+
 #[test]
 fn dimension_out_of_range_is_refused() {
     assert_refused(&["plan", "--dim", "0"], "dim = 0");

@@ -1034,3 +1034,64 @@ fn verification_catches_every_corruption_among_verified_jobs_and_stores_none() {
         "each mismatch is between the forger and one honest worker: {listed}"
     );
 }
+
+/// The bound search as a service sweep (`generator = "climb"`): two workers share the
+/// climbs, the coordinator audits every climbed scene it can afford by climbing again, and
+/// the study equals `tactbench run` row for row. The walk variant's theorem (2S + d on
+/// every reached goal, docs/findings.md) holds on every climbed scene.
+#[test]
+fn a_climb_sweep_spreads_over_two_workers_is_audited_and_equals_tactbench_run() {
+    const CLIMB: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/climb.toml");
+    let dir = TempDir::new("climb");
+    let mut deployment = Deployment::new("climb", dir.join("results"));
+    let address = format!("127.0.0.1:{}", free_port());
+    let flags = ["--metrics", &address, "--audit-share", "1"];
+    (deployment.service_flags).extend(flags.iter().map(|s| s.to_string()));
+    let _service = deployment.service();
+    let _workers = [deployment.worker("w1"), deployment.worker("w2")];
+    let submit = deployment.client(&["submit", CLIMB, "--wait"]);
+    let stderr = String::from_utf8_lossy(&submit.stderr);
+    assert!(submit.status.success(), "{stderr}");
+    assert_exact_of(&deployment.results, "climb", 64, 3);
+    assert_equals_tactbench_run(&deployment.results, CLIMB, "climb", &dir.join("local"));
+
+    let metrics = scrape(&address);
+    let audited = metrics.get("tactbench_scenes_audited_total").copied();
+    assert!(audited.unwrap_or(0.0) >= 1.0, "{metrics:?}");
+    let caught = metrics.get("tactbench_fabrications_caught_total").copied();
+    assert_eq!(caught.unwrap_or(0.0), 0.0, "{metrics:?}");
+    let scenes = read_table(&deployment.results, "scenes", "climb");
+    assert!(
+        scenes.iter().all(|s| s["generator"] == "climb"),
+        "{scenes:?}"
+    );
+    let params: BTreeSet<&str> = scenes
+        .iter()
+        .map(|s| s["generator_params"].as_str())
+        .collect();
+    assert_eq!(
+        params.len(),
+        4,
+        "2 densities x 2 climb planners: {params:?}"
+    );
+    assert!(
+        params.iter().all(|p| p.contains("\"steps\":30")),
+        "{params:?}"
+    );
+    let runs = read_table(&deployment.results, "runs", "climb");
+    let walks: Vec<_> = runs
+        .iter()
+        .filter(|r| r["planner_spec"] == "makepath:backtrack=walk" && r["status"] == "reached")
+        .collect();
+    assert!(walks.len() >= 32, "{} reached walk runs", walks.len());
+    let reached = walks.len();
+    for run in walks {
+        let excess: i64 = run["excess"].parse().unwrap();
+        assert!(excess <= 0, "walk over 2S + d on a climbed scene: {run:?}");
+    }
+    eprintln!(
+        "climb sweep: {} scenes audited by climbing again, {reached} reached walk runs \
+         within 2S + d",
+        audited.unwrap_or(0.0)
+    );
+}

@@ -23,10 +23,11 @@ pub struct SceneArgs {
     /// Sides per axis, comma-separated (e.g. 64,32).
     #[arg(long, value_delimiter = ',')]
     pub sides: Option<Vec<u32>>,
-    /// Obstacle generator: empty, uniform, boxes, balls, maze, trap, shell.
+    /// Obstacle generator: empty, uniform, boxes, balls, maze, trap, shell, climb (a
+    /// uniform scene hill-climbed for the largest excess of --climb-planner).
     #[arg(long, default_value = "uniform")]
     pub generator: String,
-    /// Target share of blocked cubes (uniform, boxes, balls), in [0, 1].
+    /// Target share of blocked cubes (uniform, boxes, balls; climb's first scene), in [0, 1].
     #[arg(long, default_value_t = 0.2)]
     pub density: f64,
     /// Largest box side (boxes) [default: side / 4, at least 1].
@@ -38,6 +39,12 @@ pub struct SceneArgs {
     /// Inner radius of the trap or shell around the goal (shrinks to fit) [default: side / 4].
     #[arg(long)]
     pub radius: Option<u32>,
+    /// Flips a climb scene takes, each kept when the excess does not drop [default: 100].
+    #[arg(long)]
+    pub climb_steps: Option<u32>,
+    /// The built-in planner spec a climb scene maximises the excess of [default: makepath].
+    #[arg(long)]
+    pub climb_planner: Option<String>,
     /// What lies outside the box: open (free) or walled (blocked).
     #[arg(long, default_value = "open")]
     pub boundary: String,
@@ -162,6 +169,8 @@ impl SceneArgs {
             max_side: self.max_side,
             max_radius: self.max_radius,
             radius: self.radius,
+            climb_steps: self.climb_steps,
+            climb_planner: self.climb_planner.clone(),
             ..GeneratorParams::default()
         };
         Generator::from_name(&self.generator, &params, sides).ok_or_else(|| {

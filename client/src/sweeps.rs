@@ -26,7 +26,7 @@ use tactbench_worker::job::{host_name, pool_executor, Compression, Packing};
 use tactbench_worker::maps::read_file;
 use tactbench_worker::memory::{default_budget, MemoryGate};
 use tactbench_worker::planners::external_args::ExternalPlanners;
-use tactbench_worker::planners::{check_spec, is_built_in};
+use tactbench_worker::planners::{check_built_in_spec, check_spec, is_built_in};
 
 /// Where the coordinator is.
 #[derive(Args, Debug, Clone)]
@@ -124,6 +124,10 @@ pub fn load_sweep(path: &PathBuf, strict: bool) -> Result<(String, Sweep)> {
         &check_known_spec
     };
     let sweep = Sweep::parse(&text, check).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    for spec in sweep.climb_planners() {
+        check_built_in_spec(&spec)
+            .map_err(|e| anyhow!("{}: climb_planner {spec:?}: {}", path.display(), e.reason))?;
+    }
     for name in external_names(&sweep) {
         eprintln!(
             "planner {name} is not built in: its jobs wait for a worker that offers it \

@@ -15,6 +15,13 @@ pub const MAX_DIM: u32 = 8;
 /// planner works in). Checked before allocating anything.
 pub const MAX_FRAME_CELLS: u64 = 120_000_000;
 
+/// The most flips a `climb` scene may take (each flip is one run of its planner).
+pub const MAX_CLIMB_STEPS: u32 = 100_000;
+
+/// The largest box a `climb` scene may have: the climb is a search for small
+/// counterexamples, and every flip runs a planner and counts the surface.
+pub const MAX_CLIMB_CELLS: u64 = 4_096;
+
 /// What lies outside the box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -100,6 +107,15 @@ pub enum Generator {
         #[serde(skip)]
         content: Option<Arc<str>>,
     },
+    /// The bound search as a generator: a `uniform` scene of `density`, then hill-climbed
+    /// for `steps` flips of one random box cube (never start or goal), each kept when the
+    /// `planner`'s excess (moves − 2S − d, on a run that ends `reached` or `no_path`)
+    /// does not drop. `planner` is a built-in planner spec.
+    Climb {
+        density: f64,
+        steps: u32,
+        planner: String,
+    },
 }
 
 impl Generator {
@@ -113,6 +129,7 @@ impl Generator {
             Generator::Trap { .. } => "trap",
             Generator::Shell { .. } => "shell",
             Generator::Map { .. } => "map",
+            Generator::Climb { .. } => "climb",
         }
     }
 
@@ -121,7 +138,8 @@ impl Generator {
         match self {
             Generator::Uniform { density }
             | Generator::Boxes { density, .. }
-            | Generator::Balls { density, .. } => Some(*density),
+            | Generator::Balls { density, .. }
+            | Generator::Climb { density, .. } => Some(*density),
             _ => None,
         }
     }
@@ -151,6 +169,16 @@ impl Generator {
             Generator::Map { path, .. } if path.is_empty() => {
                 Err(SpecError::new("map", "", "a map file path is required"))
             }
+            Generator::Climb { steps, .. } if !(1..=MAX_CLIMB_STEPS).contains(steps) => {
+                Err(SpecError::new(
+                    "climb_steps",
+                    steps,
+                    &format!("must be from 1 to {MAX_CLIMB_STEPS}"),
+                ))
+            }
+            Generator::Climb { planner, .. } => crate::PlannerSpec::parse(planner)
+                .map(|_| ())
+                .map_err(|e| SpecError::new("climb_planner", planner, &e.reason)),
             _ => Ok(()),
         }
     }
@@ -168,17 +196,26 @@ pub struct GeneratorParams {
     pub map_sha256: Option<String>,
     /// The map's text, when it is at hand.
     pub map_content: Option<Arc<str>>,
+    pub climb_steps: Option<u32>,
+    pub climb_planner: Option<String>,
 }
+
+/// Flips a `climb` scene takes when none are given.
+pub const DEFAULT_CLIMB_STEPS: u32 = 100;
+
+/// The planner a `climb` scene climbs against when none is given.
+pub const DEFAULT_CLIMB_PLANNER: &str = "makepath";
 
 /// Every generator name.
 pub const GENERATOR_NAMES: &[&str] = &[
-    "empty", "uniform", "boxes", "balls", "maze", "trap", "shell", "map",
+    "empty", "uniform", "boxes", "balls", "maze", "trap", "shell", "map", "climb",
 ];
 
 impl Generator {
     /// The generator called `name`, or `None` for an unknown name (or `map` without a
     /// path). Defaults, from the smallest side `s`: `max_side = s/4`, `max_radius = s/6`
-    /// (both at least 1), `radius = s/4`.
+    /// (both at least 1), `radius = s/4`; a `climb` takes [`DEFAULT_CLIMB_STEPS`] flips
+    /// against [`DEFAULT_CLIMB_PLANNER`].
     pub fn from_name(name: &str, params: &GeneratorParams, sides: &[u32]) -> Option<Generator> {
         let small = sides.iter().copied().min().unwrap_or(1);
         let density = params.density;
@@ -201,6 +238,14 @@ impl Generator {
                 path: params.map.clone()?,
                 sha256: params.map_sha256.clone(),
                 content: params.map_content.clone(),
+            },
+            "climb" => Generator::Climb {
+                density,
+                steps: params.climb_steps.unwrap_or(DEFAULT_CLIMB_STEPS),
+                planner: params
+                    .climb_planner
+                    .clone()
+                    .unwrap_or_else(|| DEFAULT_CLIMB_PLANNER.to_string()),
             },
             _ => return None,
         })
@@ -249,11 +294,32 @@ impl SceneSpec {
         }
         check_dim(self.dim)?;
         check_sides(self.dim, &self.sides)?;
+        if matches!(self.generator, Generator::Climb { .. }) {
+            check_climb_box(&self.sides)?;
+        }
         if let Placement::Fixed { start, goal } = &self.placement {
             check_point("start", start, &self.sides)?;
             check_point("goal", goal, &self.sides)?;
         }
         Ok(())
+    }
+}
+
+/// Rejects a `climb` box of more than [`MAX_CLIMB_CELLS`] cubes.
+pub fn check_climb_box(sides: &[u32]) -> Result<(), SpecError> {
+    let cells = sides
+        .iter()
+        .try_fold(1u64, |acc, &side| acc.checked_mul(u64::from(side)));
+    match cells {
+        Some(cells) if cells <= MAX_CLIMB_CELLS => Ok(()),
+        _ => Err(SpecError::new(
+            "sides",
+            format_list(sides),
+            &format!(
+                "a climb scene's box may have at most {MAX_CLIMB_CELLS} cubes (every flip runs \
+                 its planner)"
+            ),
+        )),
     }
 }
 

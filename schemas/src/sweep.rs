@@ -28,7 +28,10 @@
 
 use crate::map_content::{is_sha256_hex, map_sha256, MAX_MAPS_PER_SWEEP};
 use crate::planner_spec::{PlannerSpec, PlannerSpecError};
-use crate::scene::{check_dim, check_sides, GeneratorParams, SpecError, GENERATOR_NAMES};
+use crate::scene::{
+    check_climb_box, check_dim, check_sides, GeneratorParams, SpecError, DEFAULT_CLIMB_PLANNER,
+    GENERATOR_NAMES, MAX_CLIMB_STEPS,
+};
 use crate::{Boundary, Generator, Placement, SceneSpec};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -101,6 +104,8 @@ struct RawGrid {
     placement: Axis<String>,
     min_distance: Axis<u64>,
     map: Axis<String>,
+    climb_steps: Axis<u32>,
+    climb_planner: Axis<String>,
 }
 
 /// Per-run limits of a sweep.
@@ -146,6 +151,8 @@ struct Grid {
     placements: Vec<String>,
     min_distances: Vec<Option<u64>>,
     maps: Vec<String>,
+    climb_steps: Vec<Option<u32>>,
+    climb_planners: Vec<Option<String>>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -172,7 +179,7 @@ impl Size {
 
 impl Grid {
     /// Lengths of the axes, in the order points are enumerated (last axis fastest).
-    fn radix(&self) -> [usize; 11] {
+    fn radix(&self) -> [usize; 13] {
         [
             self.dims.len(),
             self.size.len(),
@@ -185,6 +192,8 @@ impl Grid {
             self.placements.len(),
             self.min_distances.len(),
             self.maps.len(),
+            self.climb_steps.len(),
+            self.climb_planners.len(),
         ]
     }
 
@@ -373,7 +382,8 @@ impl Sweep {
         }
         let mut grids = Vec::new();
         for (i, raw_grid) in raw.grid.get_ref().iter().enumerate() {
-            grids.push(parse_grid(raw_grid.get_ref(), raw_grid.span(), i, &at)?);
+            let grid = parse_grid(raw_grid.get_ref(), raw_grid.span(), i, &at, check_planner)?;
+            grids.push(grid);
         }
         let points = grids
             .iter()
@@ -402,6 +412,23 @@ impl Sweep {
             map_sha256,
             map_texts: BTreeMap::new(),
         })
+    }
+
+    /// The planner specs the sweep's `climb` grids climb against (the default where a
+    /// climb grid names none). They run while scenes are built, so they must be built-in
+    /// planners: the coordinator and the client check that with the worker's registry.
+    pub fn climb_planners(&self) -> BTreeSet<String> {
+        let climbs = self
+            .grids
+            .iter()
+            .filter(|g| g.generators.iter().any(|n| n == "climb"));
+        climbs
+            .flat_map(|g| g.climb_planners.iter())
+            .map(|p| {
+                p.clone()
+                    .unwrap_or_else(|| DEFAULT_CLIMB_PLANNER.to_string())
+            })
+            .collect()
     }
 
     /// The map names the sweep's grids use.
@@ -502,7 +529,7 @@ impl Sweep {
 fn grid_point(grid: &Grid, mut index: u64, seed: u64, maps: &MapTable<'_>) -> SceneSpec {
     let (hashes, texts) = *maps;
     let radix = grid.radix();
-    let mut digit = [0usize; 11];
+    let mut digit = [0usize; 13];
     for axis in (0..radix.len()).rev() {
         digit[axis] = (index % radix[axis] as u64) as usize;
         index /= radix[axis] as u64;
@@ -519,6 +546,8 @@ fn grid_point(grid: &Grid, mut index: u64, seed: u64, maps: &MapTable<'_>) -> Sc
         map: Some(map.clone()),
         map_sha256: map_hash.cloned(),
         map_content: map_hash.and_then(|h| texts.get(h)).cloned(),
+        climb_steps: grid.climb_steps[digit[11]],
+        climb_planner: grid.climb_planners[digit[12]].clone(),
     };
     let generator = Generator::from_name(&grid.generators[digit[2]], &params, &sides)
         .expect("generator names are validated when the sweep is parsed");
@@ -647,6 +676,7 @@ fn parse_grid(
     block: std::ops::Range<usize>,
     i: usize,
     at: &At<'_>,
+    check_planner: &dyn Fn(&str) -> Result<(), PlannerSpecError>,
 ) -> Result<Grid, SweepError> {
     let f = |name: &str| format!("grid[{i}].{name}");
     let (dims, dims_span) = axis(&raw.dim, &f("dim"), at, vec![])?;
@@ -743,6 +773,11 @@ fn parse_grid(
             "only used with generator = \"map\"".into(),
         ));
     }
+    let climbs = generators.iter().any(|g| g == "climb");
+    let (climb_steps, climb_planners) = parse_climb(raw, climbs, &f, at, check_planner)?;
+    if climbs {
+        check_climb_sizes(&size, &dims, gen_span, &f, at)?;
+    }
     Ok(Grid {
         dims,
         size,
@@ -763,7 +798,72 @@ fn parse_grid(
         } else {
             maps
         },
+        climb_steps,
+        climb_planners,
     })
+}
+
+/// The `climb_steps` and `climb_planner` axes: only with generator `climb`, steps from 1
+/// to [`MAX_CLIMB_STEPS`], planners that `check_planner` knows.
+fn parse_climb(
+    raw: &RawGrid,
+    climbs: bool,
+    f: &dyn Fn(&str) -> String,
+    at: &At<'_>,
+    check_planner: &dyn Fn(&str) -> Result<(), PlannerSpecError>,
+) -> Result<ClimbAxes, SweepError> {
+    let (steps, steps_span) = axis(&raw.climb_steps, &f("climb_steps"), at, vec![])?;
+    let (planners, planners_span) = axis(&raw.climb_planner, &f("climb_planner"), at, vec![])?;
+    for (given, span, name) in [
+        (!steps.is_empty(), &steps_span, "climb_steps"),
+        (!planners.is_empty(), &planners_span, "climb_planner"),
+    ] {
+        if given && !climbs {
+            let reason = "only used with generator = \"climb\"".into();
+            return Err(at(span.clone(), &f(name), reason));
+        }
+    }
+    if let Some(bad) = steps.iter().find(|&&s| s == 0 || s > MAX_CLIMB_STEPS) {
+        let reason = format!("{bad}: must be from 1 to {MAX_CLIMB_STEPS}");
+        return Err(at(steps_span, &f("climb_steps"), reason));
+    }
+    for planner in &planners {
+        PlannerSpec::parse(planner)
+            .and_then(|_| check_planner(planner))
+            .map_err(|e| at(planners_span.clone(), &f("climb_planner"), e.reason))?;
+    }
+    Ok((or_none(steps), or_none(planners)))
+}
+
+/// The values of an optional axis, or one `None` when it is not given.
+fn or_none<T>(values: Vec<T>) -> Vec<Option<T>> {
+    if values.is_empty() {
+        vec![None]
+    } else {
+        values.into_iter().map(Some).collect()
+    }
+}
+
+type ClimbAxes = (Vec<Option<u32>>, Vec<Option<String>>);
+
+/// Refuses a grid with generator `climb` whose boxes are larger than
+/// [`MAX_CLIMB_CELLS`] in some dimension.
+fn check_climb_sizes(
+    size: &[Size],
+    dims: &[u32],
+    span: std::ops::Range<usize>,
+    f: &dyn Fn(&str) -> String,
+    at: &At<'_>,
+) -> Result<(), SweepError> {
+    for s in size {
+        for &dim in dims {
+            check_climb_box(&s.sides(dim)).map_err(|e| {
+                let reason = format!("{} (dim {dim}): {}", e.value, e.reason);
+                at(span.clone(), &f("generator"), reason)
+            })?;
+        }
+    }
+    Ok(())
 }
 
 fn parse_size(
@@ -942,6 +1042,39 @@ boundary = ["open", "walled"]
         let e = error(&GOOD.replace("trials = 2", "trials = 4000000"));
         assert_eq!(e.field, "grid", "{e}");
         assert!(e.reason.contains("more than the limit"), "{e}");
+    }
+
+    #[test]
+    fn climb_keys_are_checked_and_only_taken_with_the_climb_generator() {
+        let climb = GOOD.replace("[\"uniform\", \"boxes\"]", "\"climb\"");
+        assert!(climb.contains("climb"), "GOOD names uniform and boxes");
+        let sweep = Sweep::parse(&climb, &known).unwrap();
+        assert_eq!(sweep.climb_planners(), ["makepath".to_string()].into());
+        let SceneSpec { generator, .. } = sweep.job(0).unwrap().scene;
+        assert_eq!(
+            generator,
+            Generator::Climb {
+                density: 0.1,
+                steps: crate::scene::DEFAULT_CLIMB_STEPS,
+                planner: "makepath".into()
+            }
+        );
+        let with = |extra: &str| climb.replacen("[[grid]]\n", &format!("[[grid]]\n{extra}\n"), 1);
+        let e = error(&with("climb_steps = 0"));
+        assert_eq!(e.field, "grid[0].climb_steps", "{e}");
+        let e = error(&with("climb_steps = 100001"));
+        assert!(e.reason.contains("from 1 to 100000"), "{e}");
+        let e = error(&with("climb_planner = \"nonsense\""));
+        assert_eq!(e.field, "grid[0].climb_planner", "{e}");
+        let e = error(&with("side = 65").replace("cells = 4096\n", ""));
+        assert!(e.reason.contains("at most 4096 cubes"), "{e}");
+        let e = error(&GOOD.replacen("[[grid]]\n", "[[grid]]\nclimb_steps = 5\n", 1));
+        assert!(
+            e.reason.contains("only used with generator = \"climb\""),
+            "{e}"
+        );
+        let two = Sweep::parse(&with("climb_planner = [\"bfs\", \"makepath\"]"), &known);
+        assert_eq!(two.unwrap().climb_planners().len(), 2);
     }
 
     #[test]

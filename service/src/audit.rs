@@ -9,8 +9,10 @@
 //! share of one core, measured since the coordinator started, plus a small allowance);
 //! over budget, sampled scenes are skipped and counted. Audits run on the coordinator's
 //! loop, so one audit may hold it at most [`MAX_PAUSE`]: a scene whose rebuild is
-//! expected to take longer (its cells times the slowest rebuild per cell seen) is skipped
-//! and counted too. A worker that fabricates `k` scenes within budget escapes with
+//! expected to take longer (its work times the slowest rebuild per unit of work seen) is
+//! skipped and counted too. A scene's work is its cells; a `climb` scene's is its cells
+//! times one more than its flips (each flip runs a planner), and climbs keep their own
+//! slowest rate so that they neither hide nor crowd out the other scenes' audits. A worker that fabricates `k` scenes within budget escapes with
 //! probability `(1 − share)^k`.
 //!
 //! Map scenes are not audited (their file is on the worker's machine).
@@ -49,8 +51,9 @@ pub struct Auditor {
     pub skipped: u64,
     /// The draws of each sweep seen, by sweep name and text hash.
     draws: BTreeMap<(String, String), AuditDraws>,
-    /// The slowest rebuild seen, per cell (what a scene's audit is expected to cost).
-    ns_per_cell: f64,
+    /// The slowest rebuild seen per unit of work, for other scenes and for climbs (what
+    /// a scene's audit is expected to cost).
+    ns_per_unit: [f64; 2],
 }
 
 /// A scene row that is not the scene its job builds.
@@ -82,7 +85,7 @@ impl Auditor {
             audited: 0,
             skipped: 0,
             draws: BTreeMap::new(),
-            ns_per_cell: FIRST_NS_PER_CELL,
+            ns_per_unit: [FIRST_NS_PER_CELL; 2],
         }
     }
 
@@ -91,10 +94,11 @@ impl Auditor {
         self.spent
     }
 
-    /// Whether a rebuild of a scene of `cells` cells fits: expected to take at most
-    /// [`MAX_PAUSE`] and what is left of the budget.
-    fn affordable(&self, cells: u64) -> bool {
-        let expected = Duration::from_nanos((cells as f64 * self.ns_per_cell) as u64);
+    /// Whether a rebuild of `work` fits: expected to take at most [`MAX_PAUSE`] and what
+    /// is left of the budget.
+    fn affordable(&self, work: Work) -> bool {
+        let rate = self.ns_per_unit[work.kind];
+        let expected = Duration::from_nanos((work.units as f64 * rate) as u64);
         let allowed = self.started.elapsed().mul_f64(self.budget) + ALLOWANCE;
         expected <= MAX_PAUSE && self.spent + expected <= allowed
     }
@@ -147,8 +151,8 @@ impl Auditor {
             if !draws.audits(index, self.share) {
                 continue;
             }
-            let size = cells.value(row).max(1);
-            if !self.affordable(size) {
+            let work = Work::of(sweep, index, cells.value(row));
+            if !self.affordable(work) {
                 self.skipped += 1;
                 continue;
             }
@@ -156,7 +160,8 @@ impl Auditor {
             let verdict = audit_row(sweep, index, batch, row);
             let took = started.elapsed();
             self.spent += took;
-            self.ns_per_cell = self.ns_per_cell.max(took.as_nanos() as f64 / size as f64);
+            let rate = &mut self.ns_per_unit[work.kind];
+            *rate = rate.max(took.as_nanos() as f64 / work.units as f64);
             self.audited += u64::from(verdict.is_some());
             if let Some(Some(field)) = verdict {
                 return Err(Fabricated {
@@ -166,6 +171,32 @@ impl Auditor {
             }
         }
         Ok(())
+    }
+}
+
+/// What rebuilding one scene costs, in units of one rate class.
+#[derive(Clone, Copy)]
+struct Work {
+    /// 0: one cell of a scene; 1: one cell of one planner run of a climb.
+    kind: usize,
+    units: u64,
+}
+
+impl Work {
+    /// The work of job `index`'s scene of `cells` cells (the row's, checked against the
+    /// job before audits run).
+    fn of(sweep: &Sweep, index: u64, cells: u64) -> Work {
+        let cells = cells.max(1);
+        match sweep.job(index).map(|job| job.scene.generator) {
+            Some(Generator::Climb { steps, .. }) => Work {
+                kind: 1,
+                units: cells.saturating_mul(u64::from(steps) + 1),
+            },
+            _ => Work {
+                kind: 0,
+                units: cells,
+            },
+        }
     }
 }
 

@@ -464,6 +464,16 @@ fn any_planner(_: &str) -> Result<(), PlannerSpecError> {
     Ok(())
 }
 
+/// Refuses a sweep whose `climb` grids name a planner that is not built in: workers run
+/// it while they build scenes, where no external program may take part.
+fn check_climb_planners(sweep: &Sweep) -> Result<(), Refusal> {
+    for spec in sweep.climb_planners() {
+        tactbench_worker::planners::check_built_in_spec(&spec)
+            .map_err(|e| Refusal::Invalid(format!("climb_planner {spec:?}: {}", e.reason)))?;
+    }
+    Ok(())
+}
+
 impl Coordinator {
     /// Opens the results folder and resumes every sweep found there.
     pub fn open(settings: Settings) -> Result<Self, StoreError> {
@@ -553,6 +563,7 @@ impl Coordinator {
     ) -> Result<SweepStatus, Refusal> {
         let mut sweep =
             Sweep::parse(toml, &any_planner).map_err(|e| Refusal::Invalid(e.to_string()))?;
+        check_climb_planners(&sweep)?;
         maps::attach_all(&self.settings.results, &mut sweep, sent)?;
         if let Some(existing) = self.sweeps.get(&sweep.name) {
             return if existing.sweep == sweep {
@@ -2164,6 +2175,24 @@ generator = ["empty", "uniform"]
             matches!(&err, Refusal::Invalid(e) if e.contains("already exists")),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_climb_against_a_planner_that_is_not_built_in_is_refused() {
+        let mut f = fixture("climbs", Duration::from_secs(60));
+        let climb = SWEEP.replace(
+            "generator = [\"empty\", \"uniform\"]",
+            "generator = \"climb\"\nclimb_planner = \"greedy\"",
+        );
+        let err = f.c.submit(&climb).unwrap_err();
+        assert!(
+            matches!(&err, Refusal::Invalid(e) if e.contains("climb_planner \"greedy\"")
+                && e.contains("not a built-in planner")),
+            "{err}"
+        );
+        assert!(f.c.status(Some("unit")).unwrap_or_default().is_empty());
+        let built_in = climb.replace("\"greedy\"", "\"makepath:tie=goal\"");
+        f.c.submit(&built_in).unwrap();
     }
 
     /// Part files of a table, by name.

@@ -32,6 +32,7 @@
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use tactbench_schemas::{Boundary, Status};
+use tactbench_worker::generate::climb::hill_climb;
 use tactbench_worker::planners::{planner_from_spec, Planner};
 use tactbench_worker::rng::{self, derive};
 use tactbench_worker::robot::Limits;
@@ -303,29 +304,17 @@ fn climbed(dim: u32, seed: u64, steps: u32, every: bool, planners: &[Box<dyn Pla
         }
     }
     let mut out = Tallies::new();
-    let mut best = tally_runs(&scene, &excesses(&scene, planners), &mut out);
-    for _ in 0..steps {
-        let cube = cubes[rng::below(&mut rng, cubes.len() as u64) as usize];
-        let blocked = scene.is_blocked(cube);
-        scene.set_blocked(cube, !blocked);
-        let runs = excesses(&scene, planners);
-        let now = runs
-            .iter()
-            .flatten()
-            .map(|r| r.excess)
-            .max()
-            .unwrap_or(i64::MIN);
-        if now >= best || every {
-            let mut found = Tallies::new();
-            tally_runs(&scene, &runs, &mut found);
-            out = merge(out, found);
+    let score = |scene: &Scene| {
+        let runs = excesses(scene, planners);
+        let worst = runs.iter().flatten().map(|r| r.excess).max();
+        (worst.unwrap_or(i64::MIN), runs)
+    };
+    let tally_seen = |scene: &Scene, runs: Vec<Option<Finished>>, kept: bool| {
+        if kept || every {
+            tally_runs(scene, &runs, &mut out);
         }
-        if now >= best {
-            best = now;
-        } else {
-            scene.set_blocked(cube, blocked);
-        }
-    }
+    };
+    hill_climb(&mut scene, steps, &mut rng, score, tally_seen);
     out
 }
 

@@ -75,7 +75,7 @@ fn kind_for(dim: u32, i: usize) -> usize {
         _ => 1,
     };
     let enlarged = kind == 4 || kind == 5;
-    if enlarged && (i / 7) % keep_every != 0 {
+    if enlarged && !(i / 7).is_multiple_of(keep_every) {
         i % 4
     } else {
         kind

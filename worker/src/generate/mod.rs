@@ -3,7 +3,9 @@
 //! Order of work, fixed so that scenes are reproducible: choose start and goal (the
 //! placement draws first from the seed's ChaCha stream), draw the obstacles, then free
 //! start and goal. `trap` and `shell` build around the goal, so they need it first.
+//! `climb` draws a `uniform` scene, frees start and goal, then climbs (see [`climb`]).
 
+pub mod climb;
 mod shapes;
 
 use crate::maps;
@@ -63,6 +65,9 @@ pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
     let (s, g) = (scene.start(), scene.goal());
     scene.set_blocked(s, false);
     scene.set_blocked(g, false);
+    if let Generator::Climb { steps, planner, .. } = &spec.generator {
+        climb::climb_excess(&mut scene, *steps, planner, spec.seed, &mut rng)?;
+    }
     Ok(scene)
 }
 
@@ -75,7 +80,7 @@ fn draw_obstacles(
 ) -> Result<(), SpecError> {
     match *generator {
         Generator::Empty | Generator::Map { .. } => {}
-        Generator::Uniform { density } => {
+        Generator::Uniform { density } | Generator::Climb { density, .. } => {
             let cubes: Vec<usize> = scene.frame().box_indices().collect();
             for cube in cubes {
                 if rng::chance(rng, density) {

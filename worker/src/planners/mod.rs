@@ -22,7 +22,9 @@ use crate::robot::{Halt, Robot};
 use crate::scene::Scene;
 use tactbench_schemas::PlannerSpec;
 
-pub use registry::{check_spec, is_built_in, planner_from_spec, CATALOGUE};
+pub use registry::{
+    built_in_from_spec, check_built_in_spec, check_spec, is_built_in, planner_from_spec, CATALOGUE,
+};
 
 /// What a planner may know of the world.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

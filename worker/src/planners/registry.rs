@@ -105,6 +105,29 @@ pub fn is_built_in(name: &str) -> bool {
     CATALOGUE.iter().any(|e| e.description.name == name)
 }
 
+/// [`planner_from_spec`] for built-in planners only: what the `climb` generator runs
+/// while a scene is built, where no external program may take part.
+pub fn built_in_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecError> {
+    let name = PlannerSpec::parse(text)?.name;
+    if !is_built_in(&name) {
+        let known: Vec<&str> = CATALOGUE.iter().map(|e| e.description.name).collect();
+        return Err(PlannerSpecError {
+            spec: text.to_string(),
+            reason: format!(
+                "`{name}` is not a built-in planner (known: {}); a climb runs its planner \
+                 while the scene is built, which only built-in planners can do",
+                known.join(", ")
+            ),
+        });
+    }
+    planner_from_spec(text)
+}
+
+/// Whether a spec names a built-in planner with known parameters (a `climb_planner`).
+pub fn check_built_in_spec(text: &str) -> Result<(), PlannerSpecError> {
+    built_in_from_spec(text).map(|_| ())
+}
+
 /// Whether a spec names a known planner with known parameters: the check
 /// [`tactbench_schemas::sweep::Sweep::parse`] takes.
 pub fn check_spec(text: &str) -> Result<(), PlannerSpecError> {

@@ -1,0 +1,167 @@
+//! The `climb` generator: the bound search's hill climb (`examples/bound_search.rs`) as a
+//! scene generator, so that a sweep spreads the search over workers and stores every
+//! climbed scene's runs as rows (docs/findings.md, "The bound search as a sweep").
+//!
+//! A climb flips one random box cube at a time (never start or goal) and keeps the flip
+//! when the score does not drop; the generator's score is one planner's excess
+//! (moves − 2S − d) on a run that ends `reached` or `no_path`. Everything is drawn from
+//! the scene's seed, and runs have a move limit and no time limit, so a climbed scene is
+//! the same on every machine.
+
+use crate::planners::{built_in_from_spec, Planner};
+use crate::rng::{self, Rng};
+use crate::robot::Limits;
+use crate::run::run_planner;
+use crate::scene::Scene;
+use crate::stats::scene_stats_and_surface;
+use std::time::Duration;
+use tactbench_schemas::{SpecError, Status};
+
+/// Moves a climb's planner run may take before it counts as unfinished (as in the
+/// bound search).
+pub const CLIMB_MOVES: u64 = 1_000_000;
+
+/// Hill-climbs `scene` for `steps` flips of one cube drawn from `rng` among the box cubes
+/// other than start and goal. `score` rates a scene; a flip is kept when the score does
+/// not drop, and undone otherwise. `seen` is told of the first scene (as kept) and of
+/// every scene tried, with what `score` gave beside the rating and whether it was kept,
+/// before an undo.
+pub fn hill_climb<T>(
+    scene: &mut Scene,
+    steps: u32,
+    rng: &mut Rng,
+    mut score: impl FnMut(&Scene) -> (i64, T),
+    mut seen: impl FnMut(&Scene, T, bool),
+) {
+    let cubes: Vec<usize> = scene
+        .frame()
+        .box_indices()
+        .filter(|&c| c != scene.start() && c != scene.goal())
+        .collect();
+    let (mut best, first) = score(scene);
+    seen(scene, first, true);
+    if cubes.is_empty() {
+        return;
+    }
+    for _ in 0..steps {
+        let cube = cubes[rng::below(rng, cubes.len() as u64) as usize];
+        let blocked = scene.is_blocked(cube);
+        scene.set_blocked(cube, !blocked);
+        let (now, found) = score(scene);
+        let kept = now >= best;
+        seen(scene, found, kept);
+        if kept {
+            best = now;
+        } else {
+            scene.set_blocked(cube, blocked);
+        }
+    }
+}
+
+/// The excess of `planner` on `scene`, or `i64::MIN` when the run does not finish
+/// (`reached` or `no_path`) within [`CLIMB_MOVES`]. `seed` seeds the planner's choices.
+pub fn excess_of(scene: &Scene, planner: &dyn Planner, seed: u64) -> i64 {
+    let (stats, surface) = scene_stats_and_surface(scene);
+    let limits = Limits {
+        max_moves: CLIMB_MOVES,
+        max_seconds: f64::INFINITY,
+        spent_before: Duration::ZERO,
+    };
+    let boundary = (&stats, &surface.edge_or_face);
+    let record = run_planner(scene, boundary, planner, limits, false, seed).record;
+    match record.status {
+        Status::Reached | Status::NoPath => record.excess,
+        _ => i64::MIN,
+    }
+}
+
+/// Climbs `scene` for `steps` flips towards the largest excess of the built-in planner
+/// `spec` (the `climb` generator, after its uniform scene is drawn).
+pub(super) fn climb_excess(
+    scene: &mut Scene,
+    steps: u32,
+    spec: &str,
+    seed: u64,
+    rng: &mut Rng,
+) -> Result<(), SpecError> {
+    let planner =
+        built_in_from_spec(spec).map_err(|e| SpecError::new("climb_planner", spec, &e.reason))?;
+    let score = |scene: &Scene| (excess_of(scene, planner.as_ref(), seed), ());
+    hill_climb(scene, steps, rng, score, |_, (), _| {});
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::generate;
+    use crate::planners::planner_from_spec;
+    use crate::scene_file::fingerprint;
+    use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
+
+    fn spec(dim: u32, side: u32, generator: Generator, seed: u64) -> SceneSpec {
+        SceneSpec {
+            dim,
+            sides: vec![side; dim as usize],
+            boundary: if seed.is_multiple_of(2) {
+                Boundary::Open
+            } else {
+                Boundary::Walled
+            },
+            placement: Placement::Corners,
+            generator,
+            seed,
+        }
+    }
+
+    fn climb(steps: u32, planner: &str) -> Generator {
+        Generator::Climb {
+            density: 0.3,
+            steps,
+            planner: planner.into(),
+        }
+    }
+
+    /// The climb starts from the `uniform` scene of the same seed, a longer climb with
+    /// the same seed continues a shorter one, and a kept flip never lowers the excess:
+    /// so the excess never drops below the uniform scene's as the steps grow.
+    #[test]
+    fn a_climb_starts_from_the_uniform_scene_and_its_excess_never_drops_with_more_steps() {
+        for planner in ["makepath", "makepath:backtrack=walk", "bug2"] {
+            let p = planner_from_spec(planner).unwrap();
+            let mut rose = false;
+            for seed in 0..12u64 {
+                let (dim, side) = if seed < 8 { (2, 7) } else { (3, 4) };
+                let uniform = Generator::Uniform { density: 0.3 };
+                let scene = generate(&spec(dim, side, uniform, seed)).unwrap();
+                let mut last = excess_of(&scene, p.as_ref(), seed);
+                for steps in [5, 20, 60] {
+                    let climbed = generate(&spec(dim, side, climb(steps, planner), seed)).unwrap();
+                    let again = generate(&spec(dim, side, climb(steps, planner), seed)).unwrap();
+                    assert_eq!(fingerprint(&climbed), fingerprint(&again), "deterministic");
+                    assert_eq!(
+                        (climbed.start(), climbed.goal()),
+                        (scene.start(), scene.goal())
+                    );
+                    let excess = excess_of(&climbed, p.as_ref(), seed);
+                    assert!(excess >= last, "{planner} seed {seed}: {excess} < {last}");
+                    rose |= excess > last;
+                    last = excess;
+                }
+            }
+            assert!(rose, "{planner}: no climb raised the excess");
+        }
+    }
+
+    #[test]
+    fn a_climb_against_an_unknown_or_external_planner_names_the_field() {
+        for planner in ["nonsense", "greedy", "makepath:tie=never"] {
+            let e = generate(&spec(2, 5, climb(3, planner), 1)).unwrap_err();
+            assert_eq!(e.field, "climb_planner", "{planner}: {e}");
+        }
+        let big = spec(2, 65, climb(3, "makepath"), 1);
+        assert_eq!(generate(&big).unwrap_err().field, "sides");
+        let none = spec(2, 5, climb(0, "makepath"), 1);
+        assert_eq!(generate(&none).unwrap_err().field, "climb_steps");
+    }
+}
