@@ -4,7 +4,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use tactbench_schemas::record::SceneColumns;
 use tactbench_schemas::scene::format_list;
-use tactbench_schemas::scene::{GeneratorParams, GENERATOR_NAMES};
+use tactbench_schemas::scene::{ClimbScore, GeneratorParams, GENERATOR_NAMES};
 use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
 use tactbench_worker::generate::generate;
 use tactbench_worker::run::{scene_columns, JobKey};
@@ -45,6 +45,10 @@ pub struct SceneArgs {
     /// The built-in planner spec a climb scene maximises the excess of [default: makepath].
     #[arg(long)]
     pub climb_planner: Option<String>,
+    /// Which runs a climb's score counts: finished (reached or no_path) or reached only
+    /// [default: finished].
+    #[arg(long)]
+    pub climb_score: Option<String>,
     /// What lies outside the box: open (free) or walled (blocked).
     #[arg(long, default_value = "open")]
     pub boundary: String,
@@ -171,6 +175,10 @@ impl SceneArgs {
             radius: self.radius,
             climb_steps: self.climb_steps,
             climb_planner: self.climb_planner.clone(),
+            climb_score: (self.climb_score.as_deref())
+                .map(ClimbScore::parse)
+                .transpose()
+                .map_err(|e| anyhow!("{e}"))?,
             ..GeneratorParams::default()
         };
         Generator::from_name(&self.generator, &params, sides).ok_or_else(|| {

@@ -109,13 +109,40 @@ pub enum Generator {
     },
     /// The bound search as a generator: a `uniform` scene of `density`, then hill-climbed
     /// for `steps` flips of one random box cube (never start or goal), each kept when the
-    /// `planner`'s excess (moves − 2S − d, on a run that ends `reached` or `no_path`)
-    /// does not drop. `planner` is a built-in planner spec.
+    /// `planner`'s excess (moves − 2S − d, on a run that `score` counts) does not drop.
+    /// `planner` is a built-in planner spec.
     Climb {
         density: f64,
         steps: u32,
         planner: String,
+        score: ClimbScore,
     },
+}
+
+/// Which runs a climb's score counts; any other run scores −∞.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClimbScore {
+    /// Runs that end `reached` or `no_path`.
+    #[default]
+    Finished,
+    /// Runs that reach the goal (the reading of the bound as one on generated paths).
+    Reached,
+}
+
+impl ClimbScore {
+    /// The score called `name` (`finished` or `reached`).
+    pub fn parse(name: &str) -> Result<ClimbScore, SpecError> {
+        match name {
+            "finished" => Ok(ClimbScore::Finished),
+            "reached" => Ok(ClimbScore::Reached),
+            other => Err(SpecError::new(
+                "climb_score",
+                other,
+                "expected `finished` or `reached`",
+            )),
+        }
+    }
 }
 
 impl Generator {
@@ -198,6 +225,7 @@ pub struct GeneratorParams {
     pub map_content: Option<Arc<str>>,
     pub climb_steps: Option<u32>,
     pub climb_planner: Option<String>,
+    pub climb_score: Option<ClimbScore>,
 }
 
 /// Flips a `climb` scene takes when none are given.
@@ -246,6 +274,7 @@ impl Generator {
                     .climb_planner
                     .clone()
                     .unwrap_or_else(|| DEFAULT_CLIMB_PLANNER.to_string()),
+                score: params.climb_score.unwrap_or_default(),
             },
             _ => return None,
         })

@@ -29,8 +29,8 @@
 use crate::map_content::{is_sha256_hex, map_sha256, MAX_MAPS_PER_SWEEP};
 use crate::planner_spec::{PlannerSpec, PlannerSpecError};
 use crate::scene::{
-    check_climb_box, check_dim, check_sides, GeneratorParams, SpecError, DEFAULT_CLIMB_PLANNER,
-    GENERATOR_NAMES, MAX_CLIMB_STEPS,
+    check_climb_box, check_dim, check_sides, ClimbScore, GeneratorParams, SpecError,
+    DEFAULT_CLIMB_PLANNER, GENERATOR_NAMES, MAX_CLIMB_STEPS,
 };
 use crate::{Boundary, Generator, Placement, SceneSpec};
 use serde::{Deserialize, Serialize};
@@ -106,6 +106,7 @@ struct RawGrid {
     map: Axis<String>,
     climb_steps: Axis<u32>,
     climb_planner: Axis<String>,
+    climb_score: Axis<String>,
 }
 
 /// Per-run limits of a sweep.
@@ -153,6 +154,7 @@ struct Grid {
     maps: Vec<String>,
     climb_steps: Vec<Option<u32>>,
     climb_planners: Vec<Option<String>>,
+    climb_scores: Vec<Option<ClimbScore>>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -179,7 +181,7 @@ impl Size {
 
 impl Grid {
     /// Lengths of the axes, in the order points are enumerated (last axis fastest).
-    fn radix(&self) -> [usize; 13] {
+    fn radix(&self) -> [usize; 14] {
         [
             self.dims.len(),
             self.size.len(),
@@ -194,6 +196,7 @@ impl Grid {
             self.maps.len(),
             self.climb_steps.len(),
             self.climb_planners.len(),
+            self.climb_scores.len(),
         ]
     }
 
@@ -529,7 +532,7 @@ impl Sweep {
 fn grid_point(grid: &Grid, mut index: u64, seed: u64, maps: &MapTable<'_>) -> SceneSpec {
     let (hashes, texts) = *maps;
     let radix = grid.radix();
-    let mut digit = [0usize; 13];
+    let mut digit = [0usize; 14];
     for axis in (0..radix.len()).rev() {
         digit[axis] = (index % radix[axis] as u64) as usize;
         index /= radix[axis] as u64;
@@ -548,6 +551,7 @@ fn grid_point(grid: &Grid, mut index: u64, seed: u64, maps: &MapTable<'_>) -> Sc
         map_content: map_hash.and_then(|h| texts.get(h)).cloned(),
         climb_steps: grid.climb_steps[digit[11]],
         climb_planner: grid.climb_planners[digit[12]].clone(),
+        climb_score: grid.climb_scores[digit[13]],
     };
     let generator = Generator::from_name(&grid.generators[digit[2]], &params, &sides)
         .expect("generator names are validated when the sweep is parsed");
@@ -774,7 +778,8 @@ fn parse_grid(
         ));
     }
     let climbs = generators.iter().any(|g| g == "climb");
-    let (climb_steps, climb_planners) = parse_climb(raw, climbs, &f, at, check_planner)?;
+    let (climb_steps, climb_planners, climb_scores) =
+        parse_climb(raw, climbs, &f, at, check_planner)?;
     if climbs {
         check_climb_sizes(&size, &dims, gen_span, &f, at)?;
     }
@@ -800,11 +805,13 @@ fn parse_grid(
         },
         climb_steps,
         climb_planners,
+        climb_scores,
     })
 }
 
-/// The `climb_steps` and `climb_planner` axes: only with generator `climb`, steps from 1
-/// to [`MAX_CLIMB_STEPS`], planners that `check_planner` knows.
+/// The `climb_steps`, `climb_planner` and `climb_score` axes: only with generator
+/// `climb`, steps from 1 to [`MAX_CLIMB_STEPS`], planners that `check_planner` knows,
+/// scores `finished` or `reached`.
 fn parse_climb(
     raw: &RawGrid,
     climbs: bool,
@@ -814,9 +821,11 @@ fn parse_climb(
 ) -> Result<ClimbAxes, SweepError> {
     let (steps, steps_span) = axis(&raw.climb_steps, &f("climb_steps"), at, vec![])?;
     let (planners, planners_span) = axis(&raw.climb_planner, &f("climb_planner"), at, vec![])?;
+    let (scores, scores_span) = axis(&raw.climb_score, &f("climb_score"), at, vec![])?;
     for (given, span, name) in [
         (!steps.is_empty(), &steps_span, "climb_steps"),
         (!planners.is_empty(), &planners_span, "climb_planner"),
+        (!scores.is_empty(), &scores_span, "climb_score"),
     ] {
         if given && !climbs {
             let reason = "only used with generator = \"climb\"".into();
@@ -832,7 +841,15 @@ fn parse_climb(
             .and_then(|_| check_planner(planner))
             .map_err(|e| at(planners_span.clone(), &f("climb_planner"), e.reason))?;
     }
-    Ok((or_none(steps), or_none(planners)))
+    let scores = scores
+        .iter()
+        .map(|s| ClimbScore::parse(s))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| {
+            let reason = format!("{:?}: {}", e.value, e.reason);
+            at(scores_span, &f("climb_score"), reason)
+        })?;
+    Ok((or_none(steps), or_none(planners), or_none(scores)))
 }
 
 /// The values of an optional axis, or one `None` when it is not given.
@@ -844,7 +861,11 @@ fn or_none<T>(values: Vec<T>) -> Vec<Option<T>> {
     }
 }
 
-type ClimbAxes = (Vec<Option<u32>>, Vec<Option<String>>);
+type ClimbAxes = (
+    Vec<Option<u32>>,
+    Vec<Option<String>>,
+    Vec<Option<ClimbScore>>,
+);
 
 /// Refuses a grid with generator `climb` whose boxes are larger than
 /// [`MAX_CLIMB_CELLS`] in some dimension.
@@ -1056,7 +1077,8 @@ boundary = ["open", "walled"]
             Generator::Climb {
                 density: 0.1,
                 steps: crate::scene::DEFAULT_CLIMB_STEPS,
-                planner: "makepath".into()
+                planner: "makepath".into(),
+                score: ClimbScore::Finished,
             }
         );
         let with = |extra: &str| climb.replacen("[[grid]]\n", &format!("[[grid]]\n{extra}\n"), 1);
@@ -1073,6 +1095,17 @@ boundary = ["open", "walled"]
             e.reason.contains("only used with generator = \"climb\""),
             "{e}"
         );
+        let e = error(&with("climb_score = \"best\""));
+        assert_eq!(e.field, "grid[0].climb_score", "{e}");
+        let reached = Sweep::parse(&with("climb_score = \"reached\""), &known).unwrap();
+        let scene = reached.job(0).unwrap().scene;
+        assert!(matches!(
+            scene.generator,
+            Generator::Climb {
+                score: ClimbScore::Reached,
+                ..
+            }
+        ));
         let two = Sweep::parse(&with("climb_planner = [\"bfs\", \"makepath\"]"), &known);
         assert_eq!(two.unwrap().climb_planners().len(), 2);
     }

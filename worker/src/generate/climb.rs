@@ -15,6 +15,7 @@ use crate::run::run_planner;
 use crate::scene::Scene;
 use crate::stats::scene_stats_and_surface;
 use std::time::Duration;
+use tactbench_schemas::scene::ClimbScore;
 use tactbench_schemas::{SpecError, Status};
 
 /// Moves a climb's planner run may take before it counts as unfinished (as in the
@@ -58,9 +59,10 @@ pub fn hill_climb<T>(
     }
 }
 
-/// The excess of `planner` on `scene`, or `i64::MIN` when the run does not finish
-/// (`reached` or `no_path`) within [`CLIMB_MOVES`]. `seed` seeds the planner's choices.
-pub fn excess_of(scene: &Scene, planner: &dyn Planner, seed: u64) -> i64 {
+/// The excess of `planner` on `scene`, or `i64::MIN` when the run ends other than
+/// `score` counts (`reached` or `no_path`, or `reached` only) within [`CLIMB_MOVES`].
+/// `seed` seeds the planner's choices.
+pub fn excess_of(scene: &Scene, planner: &dyn Planner, seed: u64, score: ClimbScore) -> i64 {
     let (stats, surface) = scene_stats_and_surface(scene);
     let limits = Limits {
         max_moves: CLIMB_MOVES,
@@ -69,25 +71,33 @@ pub fn excess_of(scene: &Scene, planner: &dyn Planner, seed: u64) -> i64 {
     };
     let boundary = (&stats, &surface.edge_or_face);
     let record = run_planner(scene, boundary, planner, limits, false, seed).record;
-    match record.status {
-        Status::Reached | Status::NoPath => record.excess,
+    match (record.status, score) {
+        (Status::Reached, _) | (Status::NoPath, ClimbScore::Finished) => record.excess,
         _ => i64::MIN,
     }
 }
 
-/// Climbs `scene` for `steps` flips towards the largest excess of the built-in planner
-/// `spec` (the `climb` generator, after its uniform scene is drawn).
+/// What a climb climbs towards: the largest excess of a built-in planner on the runs a
+/// score counts.
+pub(super) struct Target<'a> {
+    pub steps: u32,
+    pub planner: &'a str,
+    pub score: ClimbScore,
+}
+
+/// Climbs `scene` towards `target` (the `climb` generator, after its uniform scene is
+/// drawn); `seed` seeds the planner.
 pub(super) fn climb_excess(
     scene: &mut Scene,
-    steps: u32,
-    spec: &str,
+    target: Target<'_>,
     seed: u64,
     rng: &mut Rng,
 ) -> Result<(), SpecError> {
+    let spec = target.planner;
     let planner =
         built_in_from_spec(spec).map_err(|e| SpecError::new("climb_planner", spec, &e.reason))?;
-    let score = |scene: &Scene| (excess_of(scene, planner.as_ref(), seed), ());
-    hill_climb(scene, steps, rng, score, |_, (), _| {});
+    let rate = |scene: &Scene| (excess_of(scene, planner.as_ref(), seed, target.score), ());
+    hill_climb(scene, target.steps, rng, rate, |_, (), _| {});
     Ok(())
 }
 
@@ -115,10 +125,15 @@ mod tests {
     }
 
     fn climb(steps: u32, planner: &str) -> Generator {
+        climb_scoring(steps, planner, ClimbScore::Finished)
+    }
+
+    fn climb_scoring(steps: u32, planner: &str, score: ClimbScore) -> Generator {
         Generator::Climb {
             density: 0.3,
             steps,
             planner: planner.into(),
+            score,
         }
     }
 
@@ -134,7 +149,7 @@ mod tests {
                 let (dim, side) = if seed < 8 { (2, 7) } else { (3, 4) };
                 let uniform = Generator::Uniform { density: 0.3 };
                 let scene = generate(&spec(dim, side, uniform, seed)).unwrap();
-                let mut last = excess_of(&scene, p.as_ref(), seed);
+                let mut last = excess_of(&scene, p.as_ref(), seed, ClimbScore::Finished);
                 for steps in [5, 20, 60] {
                     let climbed = generate(&spec(dim, side, climb(steps, planner), seed)).unwrap();
                     let again = generate(&spec(dim, side, climb(steps, planner), seed)).unwrap();
@@ -143,7 +158,7 @@ mod tests {
                         (climbed.start(), climbed.goal()),
                         (scene.start(), scene.goal())
                     );
-                    let excess = excess_of(&climbed, p.as_ref(), seed);
+                    let excess = excess_of(&climbed, p.as_ref(), seed, ClimbScore::Finished);
                     assert!(excess >= last, "{planner} seed {seed}: {excess} < {last}");
                     rose |= excess > last;
                     last = excess;
@@ -151,6 +166,32 @@ mod tests {
             }
             assert!(rose, "{planner}: no climb raised the excess");
         }
+    }
+
+    /// Scored on reached runs only, a climb that starts on a scene whose run reaches the
+    /// goal ends on one (a flip that makes the run end `no_path` scores −∞ and is undone),
+    /// with at least the first scene's excess.
+    #[test]
+    fn a_climb_scored_on_reached_runs_keeps_the_goal_reached() {
+        let p = planner_from_spec("makepath").unwrap();
+        let mut started_reached = 0;
+        for seed in 0..16u64 {
+            let uniform = Generator::Uniform { density: 0.3 };
+            let first = generate(&spec(2, 7, uniform, seed)).unwrap();
+            let before = excess_of(&first, p.as_ref(), seed, ClimbScore::Reached);
+            let reached = climb_scoring(80, "makepath", ClimbScore::Reached);
+            let climbed = generate(&spec(2, 7, reached, seed)).unwrap();
+            let after = excess_of(&climbed, p.as_ref(), seed, ClimbScore::Reached);
+            assert!(after >= before, "seed {seed}: {after} < {before}");
+            if before > i64::MIN {
+                started_reached += 1;
+                assert!(after > i64::MIN, "seed {seed}: the climb lost the goal");
+            }
+        }
+        assert!(
+            started_reached >= 4,
+            "{started_reached} scenes started reachable"
+        );
     }
 
     #[test]

@@ -65,8 +65,19 @@ pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
     let (s, g) = (scene.start(), scene.goal());
     scene.set_blocked(s, false);
     scene.set_blocked(g, false);
-    if let Generator::Climb { steps, planner, .. } = &spec.generator {
-        climb::climb_excess(&mut scene, *steps, planner, spec.seed, &mut rng)?;
+    if let Generator::Climb {
+        steps,
+        planner,
+        score,
+        ..
+    } = &spec.generator
+    {
+        let target = climb::Target {
+            steps: *steps,
+            planner,
+            score: *score,
+        };
+        climb::climb_excess(&mut scene, target, spec.seed, &mut rng)?;
     }
     Ok(scene)
 }

@@ -1,0 +1,82 @@
+"""The bound table of a climb sweep (docs/findings.md, "The bound search as a sweep").
+
+    python analysis/bound_table.py RESULTS SWEEP
+
+Prints, as Markdown, per planner spec and dimension: the finished runs (`reached` or
+`no_path`), the share within 2S + d, the largest excess over 2S + d (S = boundary cubes),
+over 2·S_area + d (S_area = exposed faces, the `surface_faces` column) and, on reached runs
+only, over 2S + d. A second table gives the largest excess over 2S + d per climbed planner
+(the `planner` of each scene's `generator_params`) and planner spec.
+"""
+
+import json
+import sys
+
+import pandas as pd
+
+from tactbench_analysis import table
+
+FINISHED = ("reached", "no_path")
+
+
+def finished_runs(results, sweep):
+    """The finished runs of a sweep with `area_excess` and the climbed planner."""
+    runs = table(results, "runs", sweep)
+    runs = runs[runs["status"].isin(FINISHED)].copy()
+    moves, faces, d = (runs[c].astype("int64") for c in ("moves", "surface_faces", "manhattan"))
+    runs["area_excess"] = moves - 2 * faces - d
+    params = runs["generator_params"].map(json.loads)
+    runs["climbed"] = params.map(lambda p: p.get("planner", "-"))
+    return runs
+
+
+def largest(series):
+    return int(series.max()) if len(series) else None
+
+
+def bound_table(runs):
+    """One row per (planner spec, dim)."""
+    rows = []
+    for (spec, dim), group in runs.groupby(["planner_spec", "dim"], sort=True):
+        reached = group[group["status"] == "reached"]
+        rows.append(
+            {
+                "planner": spec,
+                "dim": dim,
+                "finished runs": len(group),
+                "within 2S + d %": round(100.0 * (group["excess"] <= 0).mean(), 3),
+                "max excess": largest(group["excess"]),
+                "max area excess": largest(group["area_excess"]),
+                "max excess, reached": largest(reached["excess"]),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def by_climbed(runs):
+    """The largest excess per (climbed planner, planner spec), dimensions as columns."""
+    grouped = runs.groupby(["climbed", "planner_spec", "dim"])["excess"].max()
+    return grouped.unstack("dim").reset_index()
+
+
+def markdown(frame):
+    """A DataFrame as a Markdown table (no extra dependency)."""
+    cells = lambda values: "| " + " | ".join("" if pd.isna(v) else str(v) for v in values) + " |"
+    lines = [cells(frame.columns), "|" + "---|" * len(frame.columns)]
+    lines += [cells(row) for row in frame.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def main(argv):
+    if len(argv) != 3:
+        sys.exit("usage: python analysis/bound_table.py RESULTS SWEEP")
+    runs = finished_runs(argv[1], argv[2])
+    climbs = runs.drop_duplicates("job_id").groupby("dim").size()
+    print(f"climbed scenes per dimension: {climbs.to_dict()}\n")
+    print(markdown(bound_table(runs)))
+    print()
+    print(markdown(by_climbed(runs)))
+
+
+if __name__ == "__main__":
+    main(sys.argv)
