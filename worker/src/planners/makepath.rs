@@ -66,7 +66,9 @@ pub enum Backtrack {
     /// candidate (the record tells, without a move), the goal is unreachable and the
     /// robot stops where it is. Each trail edge is walked forward once (a line or search move) and
     /// back at most once, so a finished run has at most 2·(line + search) ≤ 2S + 2d moves
-    /// (docs/findings.md): a bound by construction, but on 2S + 2d, not 2S + d.
+    /// (docs/findings.md), and one that reaches the goal at most 2S + d, because the
+    /// trail to the goal (at least d edges) is never walked back: 2S + d by construction
+    /// on every generated path, 2S + 2d on a `no_path` run.
     Walk,
 }
 
