@@ -28,6 +28,12 @@ fn scene(name: &str) -> Scene {
 }
 
 fn run(scene: &Scene, spec: &str) -> RunOutput {
+    run_seeded(scene, spec, 1)
+}
+
+/// A run whose planner is seeded as in job scene seed `seed` (the default's choice among
+/// equally good candidates is drawn from it).
+fn run_seeded(scene: &Scene, spec: &str, seed: u64) -> RunOutput {
     let (stats, surface) = scene_stats_and_surface(scene);
     let planner = planner_from_spec(spec).unwrap();
     run_planner(
@@ -36,7 +42,7 @@ fn run(scene: &Scene, spec: &str) -> RunOutput {
         planner.as_ref(),
         Limits::default(),
         true,
-        1,
+        seed,
     )
 }
 
@@ -318,4 +324,50 @@ fn walk_backtracking_goes_over_the_bound_on_a_no_path_run_by_retracing_the_line(
     assert!(r.moves <= r.bound + r.manhattan);
     assert_eq!(run_of(&scene, "makepath").moves, 67);
     assert_eq!(run_of(&scene, "makepath:backtrack=tree").moves, 84);
+}
+
+/// The largest excess found so far (docs/findings.md, "The bound search as a sweep"): job
+/// `p105-t97` of `examples/bound-search.toml`, a 7×7×7 walled scene that the `climb`
+/// generator climbed for the default makepath with the job's seed. With that seed (which
+/// also draws the default's choice among equally good candidates) the run goes over by
+/// 19: 333 moves = 0 line + 145 search + 188 backtrack against S = 151, d = 12, no
+/// probes, every backtrack within the path so far. With seed 1 the same scene takes 311.
+/// The fixture is the generator's scene, bit for bit.
+#[test]
+fn in_3d_the_default_makepath_goes_over_by_nineteen_with_the_seed_its_scene_was_climbed_for() {
+    use tactbench_schemas::scene::ClimbScore;
+    use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec};
+    const SEED: u64 = 14_161_130_252_894_637_429;
+    let scene = scene("climbed-7x7x7.json");
+    let climbed = tactbench_worker::generate::generate(&SceneSpec {
+        dim: 3,
+        sides: vec![7, 7, 7],
+        boundary: Boundary::Walled,
+        placement: Placement::Corners,
+        generator: Generator::Climb {
+            density: 0.6,
+            steps: 200,
+            planner: "makepath".into(),
+            score: ClimbScore::Finished,
+        },
+        seed: SEED,
+    })
+    .unwrap();
+    let fingerprint = scene_file::fingerprint;
+    assert_eq!(fingerprint(&climbed), fingerprint(&scene));
+    assert_eq!(fingerprint(&scene), "ce07954a21319de1");
+
+    let seeded = run_seeded(&scene, "makepath", SEED);
+    let r = &seeded.record;
+    assert_eq!((r.status, r.correct), (Status::NoPath, Some(true)));
+    assert_eq!(
+        (r.surface, r.manhattan, r.bound, r.moves),
+        (151, 12, 314, 333)
+    );
+    let counted = worked_out(&scene, &seeded, 19);
+    assert_eq!(counted.split(), (0, 145, 188, 0));
+    assert!(counted.search <= r.surface && counted.backtrack > r.surface);
+    assert_eq!(run(&scene, "makepath").record.moves, 311);
+    let walk = run_seeded(&scene, "makepath:backtrack=walk", SEED).record;
+    assert_eq!((walk.moves, walk.excess), (288, -26));
 }
