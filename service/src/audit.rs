@@ -12,7 +12,8 @@
 //! expected to take longer (its work times the slowest rebuild per unit of work seen) is
 //! skipped and counted too. A scene's work is its cells; a `climb` scene's is its cells
 //! times one more than its flips (each flip runs a planner), and climbs keep their own
-//! slowest rate so that they neither hide nor crowd out the other scenes' audits. A worker that fabricates `k` scenes within budget escapes with
+//! slowest rate so that they neither hide nor crowd out the other scenes' audits. A worker
+//! that fabricates `k` scenes within budget escapes with
 //! probability `(1 − share)^k`.
 //!
 //! Map scenes are not audited (their file is on the worker's machine).
