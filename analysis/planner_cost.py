@@ -4,9 +4,11 @@
     python3 analysis/planner_cost.py RESULTS SWEEP
 
 For each dimension and planner: the moves, the wall time per move (µs, summed over the
-runs of that dimension), and the difference to the built-in planner. The runs must move
-identically (same moves per job), or the comparison means nothing: the script refuses
-otherwise.
+runs of that dimension), the median over those runs of each run's wall time per move,
+and the differences of both to the built-in planner. The median is the steadier figure
+on a busy machine: a run that shares its core with another task (the coordinator of
+`tactbench run`, say) is slow as a whole. The runs must move identically (same moves per
+job), or the comparison means nothing: the script refuses otherwise.
 """
 
 import sys
@@ -26,11 +28,17 @@ def cost_table(results, sweep):
     for planner in moves.columns:
         if not (moves[planner] == moves[BUILT_IN]).all():
             raise SystemExit(f"{planner} does not move as {BUILT_IN} on every job: no cost comparison")
-    sums = frame.groupby(["dim", "planner"])[["moves", "wall_ns"]].sum()
+    frame = frame[frame["moves"] > 0].copy()
+    frame["run_us_per_move"] = frame["wall_ns"] / frame["moves"] / 1000.0
+    groups = frame.groupby(["dim", "planner"])
+    sums = groups[["moves", "wall_ns"]].sum()
     sums["us_per_move"] = sums["wall_ns"] / sums["moves"] / 1000.0
-    built_in = sums.xs(BUILT_IN, level="planner")["us_per_move"]
-    sums["over_built_in_us"] = sums["us_per_move"] - built_in.reindex(sums.index.get_level_values("dim")).values
-    return sums[["moves", "us_per_move", "over_built_in_us"]]
+    sums["median_us_per_move"] = groups["run_us_per_move"].median()
+    dims = sums.index.get_level_values("dim")
+    for column, over in [("us_per_move", "over_built_in_us"), ("median_us_per_move", "median_over_built_in_us")]:
+        built_in = sums.xs(BUILT_IN, level="planner")[column]
+        sums[over] = sums[column] - built_in.reindex(dims).values
+    return sums[["moves", "us_per_move", "over_built_in_us", "median_us_per_move", "median_over_built_in_us"]]
 
 
 def main(argv):

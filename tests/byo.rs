@@ -167,6 +167,73 @@ fn planners_that_crash_hang_print_garbage_or_walk_into_walls_end_runs_as_error_o
     }
 }
 
+/// Runs SMALL with `planner` registered as `flag` on one thread; its runs.
+fn run_small(
+    dir: &TempDir,
+    planner: &str,
+    flag: &str,
+) -> Vec<std::collections::BTreeMap<String, String>> {
+    let sweep = dir.file(
+        &format!("{planner}.toml"),
+        &SMALL.replace("PLANNER", planner),
+    );
+    let results = dir.join(&format!("results-{planner}"));
+    let out = tactbench(&[
+        "run",
+        &sweep,
+        "--threads",
+        "1",
+        "--planner-cmd",
+        flag,
+        "--results",
+        results.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{planner}: {}", stderr(&out));
+    let runs = read_table(&results, "runs", "byo");
+    runs.into_iter()
+        .filter(|r| r["planner"] == planner)
+        .collect()
+}
+
+#[test]
+fn a_planners_start_up_is_no_part_of_its_runs_time() {
+    // The program takes 2.5 s to start, more than the sweep's 2 s per run: counted in
+    // its first run, that run would end `time_limit`.
+    let dir = TempDir::new("byo-slow-start");
+    let flag = format!(
+        "tdfs=sleep 2.5; exec python3 {}",
+        sdk_example("tactile_dfs.py")
+    );
+    let runs = run_small(&dir, "tdfs", &flag);
+    assert_eq!(runs.len(), 3);
+    for run in &runs {
+        assert_eq!(run["correct"], "true", "{run:?}");
+        let wall: u64 = run["wall_ns"].parse().unwrap();
+        assert!(wall < 2_000_000_000, "{run:?}");
+    }
+}
+
+#[test]
+fn a_program_started_again_must_still_be_the_planner_it_was_registered_as() {
+    let dir = TempDir::new("byo-shapeshift");
+    let marker = dir.join("registered");
+    let flag = format!(
+        "shift=python3 {} {}",
+        test_planner("shapeshift"),
+        marker.display()
+    );
+    let runs = run_small(&dir, "shift", &flag);
+    assert_eq!(runs.len(), 3);
+    for run in &runs {
+        assert_eq!(run["status"], "error", "{run:?}");
+        assert!(
+            run["error"].contains(r#"described itself as {"dims":"any","name":"other""#),
+            "{}",
+            run["error"]
+        );
+    }
+}
+
 #[test]
 fn a_sweep_with_an_external_planner_waits_for_a_worker_that_offers_it() {
     let dir = TempDir::new("byo-service");

@@ -431,6 +431,7 @@ fn shipped_examples_are_valid_sweeps() {
             format!("tdfs-rs={} tdfs-rs", compiled.display()),
         ],
         planner_memory_mib: 4096,
+        planner_spin_us: None,
     };
     assert_eq!(external.register().unwrap(), ["tdfs", "tdfs-rs"]);
     let check = tactbench_worker::planners::check_spec;

@@ -184,9 +184,12 @@ pub fn run_planner(
     scene_seed: u64,
 ) -> RunOutput {
     let spec = planner.spec();
+    let applicable = planner.applicable(scene.dim());
+    // Not timed: a program's start is no part of its run.
+    let prepared = applicable.as_ref().map_or(Ok(()), |()| planner.prepare());
     let mut robot = Robot::new(scene, limits, record_path).count_probes(boundary);
     let started = Instant::now();
-    let (status, error, report) = match planner.applicable(scene.dim()) {
+    let (status, error, report) = match applicable {
         Err(reason) => (
             Status::NotApplicable,
             Some(reason.to_string()),
@@ -195,7 +198,10 @@ pub fn run_planner(
         Ok(()) => {
             let rng = rng::seeded(derive(scene_seed, hash_str(&spec)));
             let mut run = RunContext::new(&mut robot, rng, planner.knowledge(), scene);
-            let outcome = catch_unwind(AssertUnwindSafe(|| planner.plan(&mut run)));
+            let outcome = match prepared {
+                Ok(()) => catch_unwind(AssertUnwindSafe(|| planner.plan(&mut run))),
+                Err(halt) => Ok(Err(halt)),
+            };
             let report = run.report.clone();
             let (status, error) = classify(outcome, robot.position() == scene.goal());
             (status, error, report)

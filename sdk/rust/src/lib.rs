@@ -23,8 +23,13 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
+use std::cell::Cell;
 use std::collections::BTreeMap;
-use std::io::{BufRead, Write};
+use std::io::{BufRead, Read, Write};
+use std::os::fd::{AsFd, AsRawFd, OwnedFd};
+use std::os::unix::fs::FileTypeExt;
+use std::rc::Rc;
+use std::time::{Duration, Instant};
 
 /// The protocol version this SDK speaks.
 pub const PROTOCOL: u32 = 1;
@@ -150,6 +155,10 @@ pub struct Episode {
     pub params: BTreeMap<String, String>,
     #[serde(default)]
     pub seed: u64,
+    /// How long the worker suggests a wait for its next line tries before it sleeps, in
+    /// µs (PLANNERS.md, "Cost"); [`serve`] follows it.
+    #[serde(default)]
+    pub spin_us: u64,
 }
 
 /// A message to the worker.
@@ -321,20 +330,91 @@ pub fn serve<F>(description: &Description, plan: F) -> Result<(), ServeError>
 where
     F: FnMut(&mut Robot<'_>) -> Result<Outcome, Ended>,
 {
-    let stdin = std::io::stdin();
+    let spin = Rc::new(Cell::new(Duration::ZERO));
+    let stdin = std::io::stdin().as_fd().try_clone_to_owned()?;
     let stdout = std::io::stdout();
-    serve_on(
-        description,
-        plan,
-        stdin.lock(),
-        std::io::BufWriter::new(stdout.lock()),
-    )
+    let mut channel = Channel {
+        input: std::io::BufReader::new(SpinningInput::new(stdin, spin.clone())),
+        output: std::io::BufWriter::new(stdout.lock()),
+        line: String::new(),
+    };
+    serve_channel(description, plan, &mut channel, |episode| {
+        spin.set(Duration::from_micros(episode.spin_us));
+    })
+}
+
+/// The worker's pipe, read without sleeping at first: each `read` tries busily for up to
+/// the episode's `spin_us` (the worker asks for it only when it has a core to spare for
+/// each planner), and only then
+/// waits in `poll(2)`. A terminal or a file (a person typing a planner's input) is read
+/// plainly: making it non-blocking would change it for everyone who shares it.
+struct SpinningInput {
+    pipe: std::fs::File,
+    spin: Rc<Cell<Duration>>,
+    non_blocking: bool,
+}
+
+impl SpinningInput {
+    fn new(pipe: OwnedFd, spin: Rc<Cell<Duration>>) -> Self {
+        let pipe = std::fs::File::from(pipe);
+        let is_pipe = pipe.metadata().is_ok_and(|m| m.file_type().is_fifo());
+        let non_blocking = is_pipe && set_non_blocking(&pipe);
+        SpinningInput {
+            pipe,
+            spin,
+            non_blocking,
+        }
+    }
+
+    /// Sleeps until the pipe holds something (or is closed).
+    fn wait_for_input(&self) {
+        let mut poll = libc::pollfd {
+            fd: self.pipe.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // SAFETY: `poll` reads and writes exactly the one `pollfd` it is given, which
+        // lives on this stack frame; the descriptor is owned by `self`, so it is open.
+        unsafe { libc::poll(&mut poll, 1, -1) };
+    }
+}
+
+/// Sets `O_NONBLOCK` on `file`; whether it worked.
+fn set_non_blocking(file: &std::fs::File) -> bool {
+    let fd = file.as_raw_fd();
+    // SAFETY: `fcntl` with F_GETFL/F_SETFL reads and sets the flags of a descriptor that
+    // `file` owns, so it is open; it touches no memory.
+    unsafe {
+        let flags = libc::fcntl(fd, libc::F_GETFL);
+        flags >= 0 && libc::fcntl(fd, libc::F_SETFL, flags | libc::O_NONBLOCK) == 0
+    }
+}
+
+impl Read for SpinningInput {
+    fn read(&mut self, buffer: &mut [u8]) -> std::io::Result<usize> {
+        if !self.non_blocking {
+            return self.pipe.read(buffer);
+        }
+        let start = Instant::now();
+        loop {
+            match self.pipe.read(buffer) {
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    if start.elapsed() < self.spin.get() {
+                        std::thread::yield_now();
+                    } else {
+                        self.wait_for_input();
+                    }
+                }
+                other => return other,
+            }
+        }
+    }
 }
 
 /// [`serve`] on any pair of pipes.
 pub fn serve_on<F, R, W>(
     description: &Description,
-    mut plan: F,
+    plan: F,
     input: R,
     output: W,
 ) -> Result<(), ServeError>
@@ -348,10 +428,28 @@ where
         output,
         line: String::new(),
     };
+    serve_channel(description, plan, &mut channel, |_| ())
+}
+
+/// Answers `describe`, and runs `plan` once per episode (told to `on_episode` first).
+fn serve_channel<F, R, W>(
+    description: &Description,
+    mut plan: F,
+    channel: &mut Channel<R, W>,
+    mut on_episode: impl FnMut(&Episode),
+) -> Result<(), ServeError>
+where
+    F: FnMut(&mut Robot<'_>) -> Result<Outcome, Ended>,
+    R: BufRead,
+    W: Write,
+{
     while let Some(message) = channel.read()? {
         match message {
             FromWorker::Describe {} => channel.write(&ToWorker::Description(description))?,
-            FromWorker::Episode(episode) => run_episode(&mut channel, episode, &mut plan)?,
+            FromWorker::Episode(episode) => {
+                on_episode(&episode);
+                run_episode(channel, episode, &mut plan)?
+            }
             other => return Err(ServeError::Unexpected(format!("{other:?}"))),
         }
     }
@@ -397,6 +495,60 @@ mod tests {
         // 2-D: (−1,−1) (−1,0) (−1,1) (0,−1) (0,1) (1,−1) (1,0) (1,1).
         assert_eq!(face_indices(2), vec![1, 6, 3, 4]);
         assert_eq!(face_indices(1), vec![0, 1]);
+    }
+
+    /// A real pipe: (read end, write end).
+    fn pipe() -> (OwnedFd, std::fs::File) {
+        let mut fds = [0; 2];
+        // SAFETY: `pipe` writes two descriptors into the array it is given, which are
+        // then owned here and nowhere else.
+        assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+        use std::os::fd::FromRawFd;
+        unsafe {
+            (
+                OwnedFd::from_raw_fd(fds[0]),
+                std::fs::File::from_raw_fd(fds[1]),
+            )
+        }
+    }
+
+    #[test]
+    fn a_spinning_pipe_reads_every_line_whether_it_comes_at_once_or_late() {
+        let (read_end, mut write_end) = pipe();
+        let spin = Rc::new(Cell::new(Duration::from_micros(50)));
+        let input = SpinningInput::new(read_end, spin.clone());
+        assert!(input.non_blocking, "a pipe is read without blocking");
+        let writer = std::thread::spawn(move || {
+            for i in 0..200 {
+                // Some lines come within the spin, some after it (the reader sleeps).
+                if i % 50 == 0 {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                writeln!(write_end, "line {i}").unwrap();
+            }
+        });
+        let lines: Vec<String> = std::io::BufReader::new(input)
+            .lines()
+            .map(Result::unwrap)
+            .collect();
+        writer.join().unwrap();
+        let expected: Vec<String> = (0..200).map(|i| format!("line {i}")).collect();
+        assert_eq!(lines, expected);
+    }
+
+    #[test]
+    fn a_file_is_read_plainly_and_left_blocking() {
+        let path = std::env::temp_dir().join(format!("sdk-spin-{}", std::process::id()));
+        std::fs::write(&path, "one\ntwo\n").unwrap();
+        let file = std::fs::File::open(&path).unwrap();
+        let input = SpinningInput::new(file.into(), Rc::new(Cell::new(Duration::from_micros(50))));
+        assert!(!input.non_blocking);
+        let lines: Vec<String> = std::io::BufReader::new(input)
+            .lines()
+            .map(Result::unwrap)
+            .collect();
+        assert_eq!(lines, ["one", "two"]);
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]

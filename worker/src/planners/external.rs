@@ -9,6 +9,7 @@
 //! hangs or prints garbage ends that run as `error` (with the tail of its stderr), is
 //! killed, and is started again for the next run.
 
+pub use super::external_process::Options;
 use super::external_process::Process;
 use super::{Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::frame::Frame;
@@ -34,8 +35,8 @@ const DESCRIBE_WITHIN: Duration = Duration::from_secs(20);
 pub struct Registered {
     pub command: String,
     pub description: &'static Description,
-    /// The address space the process may take, in MiB.
-    pub memory_mib: u64,
+    /// How its processes are started and waited for.
+    pub options: Options,
 }
 
 /// Why a planner could not be registered or run.
@@ -74,7 +75,7 @@ pub fn names() -> Vec<String> {
 
 /// Registers `NAME=COMMAND`: starts the command once, asks it to describe itself, and
 /// checks that it calls itself `NAME` and that `NAME` is no built-in planner.
-pub fn register(flag: &str, memory_mib: u64) -> Result<&'static Description, ExternalError> {
+pub fn register(flag: &str, options: Options) -> Result<&'static Description, ExternalError> {
     let refuse = |reason: String| ExternalError(format!("--planner-cmd {flag:?}: {reason}"));
     let (name, command) = flag
         .split_once('=')
@@ -90,7 +91,7 @@ pub fn register(flag: &str, memory_mib: u64) -> Result<&'static Description, Ext
     if super::CATALOGUE.iter().any(|e| e.description.name == name) {
         return Err(refuse(format!("{name} is a built-in planner")));
     }
-    let mut process = Process::start(command, memory_mib).map_err(|e| refuse(e.0))?;
+    let mut process = Process::start(command, options).map_err(|e| refuse(e.0))?;
     let description =
         describe(&mut process).map_err(|e| refuse(format!("{}{}", e.0, process.stderr_tail())))?;
     if description.name != name {
@@ -102,7 +103,7 @@ pub fn register(flag: &str, memory_mib: u64) -> Result<&'static Description, Ext
     let entry = Arc::new(Registered {
         command: command.to_string(),
         description,
-        memory_mib,
+        options,
     });
     registry()
         .write()
@@ -201,7 +202,7 @@ impl External {
         }
     }
 
-    fn episode(&self, run: &mut RunContext<'_, '_>) -> Value {
+    fn episode(&self, run: &mut RunContext<'_, '_>, spin: Duration) -> Value {
         let robot = &run.robot;
         let frame = robot.frame();
         let coords = |i: usize| frame.coords(i);
@@ -221,6 +222,7 @@ impl External {
             "max_seconds": robot.limits().max_seconds,
             "params": params,
             "seed": rng::below(&mut run.rng, u64::MAX),
+            "spin_us": spin.as_micros() as u64,
         })
     }
 
@@ -230,7 +232,7 @@ impl External {
         process: &mut Process,
         run: &mut RunContext<'_, '_>,
     ) -> Result<Result<Finish, Halt>, ExternalError> {
-        process.send(&self.episode(run))?;
+        process.send(&self.episode(run, process.spin()))?;
         let mut line = String::new();
         loop {
             if run.robot.position() == run.robot.goal() {
@@ -420,6 +422,30 @@ impl Iterator for NeighbourWalk<'_> {
     }
 }
 
+impl External {
+    /// Starts this thread's program and waits until it has described itself as the
+    /// planner it was registered as, so that its start-up is no part of a run.
+    fn start_ready(&self) -> Result<Process, Halt> {
+        let name = self.entry.description.name;
+        let fail =
+            |e: ExternalError, tail: String| Halt::Bug(format!("planner {name}: {}{tail}", e.0));
+        let mut process = Process::start(&self.entry.command, self.entry.options)
+            .map_err(|e| fail(e, String::new()))?;
+        let reply = process
+            .send(&json!({"type": "describe", "protocol": PROTOCOL}))
+            .and_then(|()| process.receive(DESCRIBE_WITHIN));
+        match reply {
+            Ok(reply) if reply["type"] == "description" && reply["name"] == name => Ok(process),
+            Ok(reply) => {
+                let shown: String = reply.to_string().chars().take(80).collect();
+                let e = ExternalError(format!("started again, it described itself as {shown}"));
+                Err(fail(e, String::new()))
+            }
+            Err(e) => Err(fail(e, process.stderr_tail())),
+        }
+    }
+}
+
 impl Planner for External {
     fn describe(&self) -> &'static Description {
         self.entry.description
@@ -429,15 +455,22 @@ impl Planner for External {
         self.spec.clone()
     }
 
+    fn prepare(&self) -> Result<(), Halt> {
+        let name = self.entry.description.name;
+        if PROCESSES.with(|p| p.borrow().contains_key(name)) {
+            return Ok(());
+        }
+        let process = self.start_ready()?;
+        PROCESSES.with(|p| p.borrow_mut().insert(name.to_string(), process));
+        Ok(())
+    }
+
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
         let name = self.entry.description.name;
-        let mut process = PROCESSES
-            .with(|p| p.borrow_mut().remove(name))
-            .map_or_else(
-                || Process::start(&self.entry.command, self.entry.memory_mib),
-                Ok,
-            )
-            .map_err(|e| Halt::Bug(format!("planner {name}: {}", e.0)))?;
+        let mut process = match PROCESSES.with(|p| p.borrow_mut().remove(name)) {
+            Some(process) => process,
+            None => self.start_ready()?,
+        };
         match self.drive(&mut process, run) {
             Ok(outcome) => {
                 PROCESSES.with(|p| p.borrow_mut().insert(name.to_string(), process));

@@ -1,7 +1,8 @@
 //! The `--planner-cmd` flags that `tactbench-worker`, `tactbench run`, `plan` and
 //! `planners` share (see `PLANNERS.md`).
 
-use super::external::{register, ExternalError};
+use super::external::{register, ExternalError, Options};
+use std::time::Duration;
 
 /// External planners to register on this machine.
 #[derive(clap::Args, Clone, Debug, Default)]
@@ -13,6 +14,12 @@ pub struct ExternalPlanners {
     /// Address space each planner program may take, in MiB.
     #[arg(long, default_value_t = 4096, value_name = "MIB")]
     pub planner_memory_mib: u64,
+    /// How long the worker, and a planner that follows the episode's hint, try to read
+    /// the other's line before sleeping, in µs: a fast planner's move then costs no
+    /// wake-ups. 0 sleeps at once. Default: 50 when there are two cores per worker
+    /// thread, else 0 (see PLANNERS.md, "Cost").
+    #[arg(long, value_name = "MICROSECONDS")]
+    pub planner_spin_us: Option<u64>,
 }
 
 impl ExternalPlanners {
@@ -20,7 +27,14 @@ impl ExternalPlanners {
     /// the names registered.
     pub fn register(&self) -> Result<Vec<String>, ExternalError> {
         (self.planner_cmd.iter())
-            .map(|flag| register(flag, self.planner_memory_mib).map(|d| d.name.to_string()))
+            .map(|flag| register(flag, self.options()).map(|d| d.name.to_string()))
             .collect()
+    }
+
+    fn options(&self) -> Options {
+        Options {
+            memory_mib: self.planner_memory_mib,
+            spin: self.planner_spin_us.map(Duration::from_micros),
+        }
     }
 }

@@ -2,7 +2,9 @@
 //! address-space limit, in its own process group, with a cleared environment; lines
 //! written to its stdin; lines read from its stdout by the run's own thread, waiting with
 //! `poll(2)` so that a silent program never blocks the worker and a move costs no thread
-//! hand-over; the tail of its stderr kept for error messages.
+//! hand-over, after a short busy spin when there are cores to spare (a fast planner
+//! answers before the thread would have gone to sleep, and waking a sleeping thread
+//! takes ~7 µs here); the tail of its stderr kept for error messages.
 
 use super::external::ExternalError;
 use serde_json::Value;
@@ -24,6 +26,31 @@ pub(crate) const MAX_LINE: usize = 64 << 10;
 /// hold its stdout open after it died).
 const EXIT_CHECK: Duration = Duration::from_millis(20);
 
+/// How a planner program is started and waited for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// The address space the process may take, in MiB.
+    pub memory_mib: u64,
+    /// How long a wait for its answer first tries without sleeping, before it sleeps
+    /// in `poll(2)` (zero sleeps at once); `None`: [`AUTO_SPIN`] when the thread's pool
+    /// leaves a core for each planner, else zero.
+    pub spin: Option<Duration>,
+}
+
+/// The spin of `Options { spin: None, .. }` when there are cores to spare.
+pub const AUTO_SPIN: Duration = Duration::from_micros(50);
+
+/// [`AUTO_SPIN`] when this thread's pool has at least two cores per thread (one for the
+/// run, one for its planner), else zero: spinning on a shared core slows both sides.
+fn auto_spin() -> Duration {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if 2 * rayon::current_num_threads() <= cores {
+        AUTO_SPIN
+    } else {
+        Duration::ZERO
+    }
+}
+
 /// A running planner program.
 pub(crate) struct Process {
     child: Child,
@@ -32,13 +59,16 @@ pub(crate) struct Process {
     /// Bytes read from stdout that do not end a line yet (and whole lines not yet asked for).
     pending: Vec<u8>,
     stderr: Arc<Mutex<VecDeque<u8>>>,
+    spin: Duration,
 }
 
 impl Process {
-    pub(crate) fn start(command: &str, memory_mib: u64) -> Result<Process, ExternalError> {
+    pub(crate) fn start(command: &str, options: Options) -> Result<Process, ExternalError> {
+        // No `exec` before the command: it may be a list (`cd dir && ./planner`); the
+        // shell's process group, killed as a whole, holds whatever it starts.
         let limited = format!(
-            "ulimit -v {} 2>/dev/null; exec {command}",
-            memory_mib * 1024
+            "ulimit -v {} 2>/dev/null; {command}",
+            options.memory_mib * 1024
         );
         let mut child = Command::new("sh")
             .args(["-c", &limited])
@@ -57,6 +87,7 @@ impl Process {
             .map_err(|e| ExternalError(format!("cannot start `{command}`: {e}")))?;
         let input = child.stdin.take().expect("piped");
         let output = child.stdout.take().expect("piped");
+        set_non_blocking(output.as_fd())?;
         let errors = child.stderr.take().expect("piped");
         let stderr = Arc::new(Mutex::new(VecDeque::new()));
         let tail = stderr.clone();
@@ -67,7 +98,13 @@ impl Process {
             output,
             pending: Vec::new(),
             stderr,
+            spin: options.spin.unwrap_or_else(auto_spin),
         })
+    }
+
+    /// How long its waits spin before they sleep (the episode tells the planner).
+    pub(crate) fn spin(&self) -> Duration {
+        self.spin
     }
 
     /// Writes one line (`line` without its newline).
@@ -98,6 +135,7 @@ impl Process {
 
     fn next_line(&mut self, within: Duration) -> Result<String, ExternalError> {
         let deadline = Instant::now() + within;
+        let mut spin = self.spin;
         loop {
             if let Some(end) = self.pending.iter().position(|&b| b == b'\n') {
                 if end > MAX_LINE {
@@ -122,6 +160,12 @@ impl Process {
                     within.as_secs_f64()
                 )));
             }
+            if !spin.is_zero() {
+                let spun = self.spin_for_input(std::mem::take(&mut spin))?;
+                if spun {
+                    continue;
+                }
+            }
             if wait_readable(self.output.as_fd(), left.min(EXIT_CHECK))? {
                 self.read_available()?;
             } else if let Ok(Some(status)) = self.child.try_wait() {
@@ -130,16 +174,35 @@ impl Process {
         }
     }
 
-    /// One `read` of what the pipe holds (it does not block: the pipe is readable).
-    fn read_available(&mut self) -> Result<(), ExternalError> {
+    /// Reads for up to `budget` without sleeping (busily: the auto spin runs only with
+    /// a core to spare for each planner); whether anything came. Should the planner
+    /// share this core, the spin ends without an answer and the thread sleeps, and the
+    /// planner's answer wakes it on an idle core.
+    fn spin_for_input(&mut self, budget: Duration) -> Result<bool, ExternalError> {
+        let start = Instant::now();
+        loop {
+            if self.read_available()? {
+                return Ok(true);
+            }
+            if start.elapsed() >= budget {
+                return Ok(false);
+            }
+            std::thread::yield_now();
+        }
+    }
+
+    /// One `read` of what the pipe holds, without waiting (the pipe is non-blocking);
+    /// whether anything came.
+    fn read_available(&mut self) -> Result<bool, ExternalError> {
         let mut buffer = [0u8; 16 << 10];
         match self.output.read(&mut buffer) {
             Ok(0) => Err(ExternalError("it has exited".into())),
             Ok(n) => {
                 self.pending.extend_from_slice(&buffer[..n]);
-                Ok(())
+                Ok(true)
             }
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(()),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(false),
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => Ok(false),
             Err(e) => Err(ExternalError(format!("cannot read its output: {e}"))),
         }
     }
@@ -178,12 +241,12 @@ impl Drop for Process {
 
 /// Whether `fd` has something to read (data, or its end) within `timeout`.
 fn wait_readable(fd: BorrowedFd<'_>, timeout: Duration) -> Result<bool, ExternalError> {
+    let millis = timeout.as_millis().clamp(1, i32::MAX as u128) as libc::c_int;
     let mut poll = libc::pollfd {
         fd: fd.as_raw_fd(),
         events: libc::POLLIN,
         revents: 0,
     };
-    let millis = timeout.as_millis().clamp(1, i32::MAX as u128) as libc::c_int;
     // SAFETY: `poll` reads and writes exactly the one `pollfd` it is given, which lives
     // on this stack frame for the call; the descriptor is borrowed, so it stays open.
     let ready = unsafe { libc::poll(&mut poll, 1, millis) };
@@ -197,6 +260,26 @@ fn wait_readable(fd: BorrowedFd<'_>, timeout: Duration) -> Result<bool, External
         )));
     }
     Ok(ready > 0)
+}
+
+/// Makes reads of `fd` return at once when it holds nothing (the worker's own end of the
+/// pipe: the planner's end is not touched).
+fn set_non_blocking(fd: BorrowedFd<'_>) -> Result<(), ExternalError> {
+    let raw = fd.as_raw_fd();
+    // SAFETY: `fcntl` with F_GETFL/F_SETFL reads and sets the flags of a descriptor that
+    // is borrowed, so open, for the call; it touches no memory.
+    let done = unsafe {
+        let flags = libc::fcntl(raw, libc::F_GETFL);
+        flags >= 0 && libc::fcntl(raw, libc::F_SETFL, flags | libc::O_NONBLOCK) == 0
+    };
+    if done {
+        Ok(())
+    } else {
+        let error = std::io::Error::last_os_error();
+        Err(ExternalError(format!(
+            "cannot set up its output pipe: {error}"
+        )))
+    }
 }
 
 fn keep_tail(mut errors: impl Read, tail: &Mutex<VecDeque<u8>>) {

@@ -157,6 +157,12 @@ pub trait Planner: Send + Sync {
     /// Runs from the robot's start until the goal is reached or proved unreachable.
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt>;
 
+    /// Gets ready for a run before its clocks start (an external planner's program is
+    /// started and describes itself here); an error ends the run as `error`.
+    fn prepare(&self) -> Result<(), Halt> {
+        Ok(())
+    }
+
     /// Base name (`planner` column).
     fn name(&self) -> &'static str {
         self.describe().name
