@@ -118,6 +118,32 @@ density = 0.2
 boundary = "walled"
 "#;
 
+/// Runs SMALL (bfs and `planner`) with `planner` registered as `flag` on one thread;
+/// every run of it.
+fn run_small(
+    dir: &TempDir,
+    planner: &str,
+    flag: &str,
+) -> Vec<std::collections::BTreeMap<String, String>> {
+    let sweep = dir.file(
+        &format!("{planner}.toml"),
+        &SMALL.replace("PLANNER", planner),
+    );
+    let results = dir.join(&format!("results-{planner}"));
+    let out = tactbench(&[
+        "run",
+        &sweep,
+        "--threads",
+        "1",
+        "--planner-cmd",
+        flag,
+        "--results",
+        results.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{planner}: {}", stderr(&out));
+    read_table(&results, "runs", "byo")
+}
+
 #[test]
 fn planners_that_crash_hang_print_garbage_or_walk_into_walls_end_runs_as_error_only() {
     let dir = TempDir::new("byo-bad");
@@ -127,21 +153,8 @@ fn planners_that_crash_hang_print_garbage_or_walk_into_walls_end_runs_as_error_o
         ("hang", ""),
         ("wall", "blocked"),
     ] {
-        let sweep = dir.file(&format!("{name}.toml"), &SMALL.replace("PLANNER", name));
         let flag = format!("{name}=python3 {}", test_planner(name));
-        let results = dir.join(&format!("results-{name}"));
-        let out = tactbench(&[
-            "run",
-            &sweep,
-            "--threads",
-            "1",
-            "--planner-cmd",
-            &flag,
-            "--results",
-            results.to_str().unwrap(),
-        ]);
-        assert!(out.status.success(), "{name}: {}", stderr(&out));
-        let runs = read_table(&results, "runs", "byo");
+        let runs = run_small(&dir, name, &flag);
         assert_eq!(runs.len(), 6, "{name}");
         for run in runs.iter().filter(|r| r["planner"] == name) {
             let status = &run["status"];
@@ -167,34 +180,6 @@ fn planners_that_crash_hang_print_garbage_or_walk_into_walls_end_runs_as_error_o
     }
 }
 
-/// Runs SMALL with `planner` registered as `flag` on one thread; its runs.
-fn run_small(
-    dir: &TempDir,
-    planner: &str,
-    flag: &str,
-) -> Vec<std::collections::BTreeMap<String, String>> {
-    let sweep = dir.file(
-        &format!("{planner}.toml"),
-        &SMALL.replace("PLANNER", planner),
-    );
-    let results = dir.join(&format!("results-{planner}"));
-    let out = tactbench(&[
-        "run",
-        &sweep,
-        "--threads",
-        "1",
-        "--planner-cmd",
-        flag,
-        "--results",
-        results.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{planner}: {}", stderr(&out));
-    let runs = read_table(&results, "runs", "byo");
-    runs.into_iter()
-        .filter(|r| r["planner"] == planner)
-        .collect()
-}
-
 #[test]
 fn a_planners_start_up_is_no_part_of_its_runs_time() {
     // The program takes 2.5 s to start, more than the sweep's 2 s per run: counted in
@@ -205,8 +190,8 @@ fn a_planners_start_up_is_no_part_of_its_runs_time() {
         sdk_example("tactile_dfs.py")
     );
     let runs = run_small(&dir, "tdfs", &flag);
-    assert_eq!(runs.len(), 3);
-    for run in &runs {
+    assert_eq!(runs.len(), 6);
+    for run in runs.iter().filter(|r| r["planner"] == "tdfs") {
         assert_eq!(run["correct"], "true", "{run:?}");
         let wall: u64 = run["wall_ns"].parse().unwrap();
         assert!(wall < 2_000_000_000, "{run:?}");
@@ -223,8 +208,8 @@ fn a_program_started_again_must_still_be_the_planner_it_was_registered_as() {
         marker.display()
     );
     let runs = run_small(&dir, "shift", &flag);
-    assert_eq!(runs.len(), 3);
-    for run in &runs {
+    assert_eq!(runs.len(), 6);
+    for run in runs.iter().filter(|r| r["planner"] == "shift") {
         assert_eq!(run["status"], "error", "{run:?}");
         assert!(
             run["error"].contains(r#"described itself as {"dims":"any","name":"other""#),
