@@ -160,8 +160,13 @@ fn description_of(reply: &Value) -> Result<&'static Description, ExternalError> 
 
 /// Asks a freshly started program to describe itself.
 fn describe(process: &mut Process) -> Result<&'static Description, ExternalError> {
+    description_of(&ask_description(process)?)
+}
+
+/// Sends `describe` and waits for the reply, whatever it says.
+fn ask_description(process: &mut Process) -> Result<Value, ExternalError> {
     process.send(&json!({"type": "describe", "protocol": PROTOCOL}))?;
-    description_of(&process.receive(DESCRIBE_WITHIN)?)
+    process.receive(DESCRIBE_WITHIN)
 }
 
 thread_local! {
@@ -431,10 +436,7 @@ impl External {
             |e: ExternalError, tail: String| Halt::Bug(format!("planner {name}: {}{tail}", e.0));
         let mut process = Process::start(&self.entry.command, self.entry.options)
             .map_err(|e| fail(e, String::new()))?;
-        let reply = process
-            .send(&json!({"type": "describe", "protocol": PROTOCOL}))
-            .and_then(|()| process.receive(DESCRIBE_WITHIN));
-        match reply {
+        match ask_description(&mut process) {
             Ok(reply) if reply["type"] == "description" && reply["name"] == name => Ok(process),
             Ok(reply) => {
                 let shown: String = reply.to_string().chars().take(80).collect();
