@@ -277,7 +277,9 @@ fn ip_sockets(pid: u32, inodes: &[String]) -> Vec<String> {
 #[test]
 fn tactbench_run_listens_nowhere_so_no_other_process_can_reach_it() {
     let dir = TempDir::new("run-closed");
-    let sweep = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e.toml");
+    // The long sweep (7 s on one thread): the short one can end, 0.3 s after its start,
+    // before its sockets were ever looked at.
+    let sweep = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/e2e-long.toml");
     let mut run = std::process::Command::new(binary("tactbench"))
         .args(["run", sweep, "--threads", "1", "--results"])
         .arg(dir.join("results"))
@@ -296,7 +298,7 @@ fn tactbench_run_listens_nowhere_so_no_other_process_can_reach_it() {
         let open = ip_sockets(pid, &inodes);
         assert!(open.is_empty(), "tactbench run holds IP sockets: {open:?}");
         checked += u32::from(!inodes.is_empty() || checked > 0);
-        std::thread::sleep(Duration::from_millis(250));
+        std::thread::sleep(Duration::from_millis(100));
     }
     let _ = run.kill();
     let _ = run.wait();

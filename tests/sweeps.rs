@@ -743,14 +743,31 @@ fn the_slow_jobs_of_a_killed_worker_are_leased_again_within_three_seconds() {
         .unwrap()
         .as_secs_f64();
     doomed.kill();
-    wait_for(Duration::from_secs(180), "slow completes", || {
-        deployment.state("slow") == "completed"
-    });
-    let text = std::fs::read_to_string(dir.join("service.log")).unwrap();
-    let events: Vec<serde_json::Value> = text
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect();
+    // Until the heir holds a lease again; running the slow jobs to the end proves
+    // nothing here (other tests complete sweeps after a kill) and takes 20 s.
+    let read_events = || -> (String, Vec<serde_json::Value>) {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let events = text
+            .lines()
+            .filter_map(|l| serde_json::from_str(l).ok())
+            .collect();
+        (text, events)
+    };
+    let lost_and_leased_again = |events: &[serde_json::Value]| {
+        let lost = events.iter().any(|e| {
+            e["message"]
+                .as_str()
+                .is_some_and(|m| m.starts_with("worker lost"))
+                && e["worker"] == "doomed"
+        });
+        lost && (events.iter()).any(|e| e["message"] == "lease" && e["worker"] == "heir")
+    };
+    wait_for(
+        Duration::from_secs(30),
+        "doomed is reported lost and the heir holds a lease",
+        || lost_and_leased_again(&read_events().1),
+    );
+    let (text, events) = read_events();
     let leases_to = |worker: &str| -> Vec<f64> {
         events
             .iter()
