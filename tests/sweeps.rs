@@ -744,7 +744,8 @@ fn the_slow_jobs_of_a_killed_worker_are_leased_again_within_three_seconds() {
         .as_secs_f64();
     doomed.kill();
     // Until the heir holds a lease again; running the slow jobs to the end proves
-    // nothing here (other tests complete sweeps after a kill) and takes 20 s.
+    // nothing here (other tests complete sweeps after a kill) and took most of this
+    // test's 25 s.
     let read_events = || -> (String, Vec<serde_json::Value>) {
         let text = std::fs::read_to_string(&log).unwrap_or_default();
         let events = text
