@@ -5,7 +5,10 @@
 //! `--workers N` synthetic workers (each its own bus session) pull leases and hand in the
 //! precomputed results as fast as the coordinator takes them (up to 16 unacknowledged
 //! each, as real workers do). Reports committed rows per second: rows of the sweep
-//! divided by the time from submit until the sweep's last flush is committed.
+//! divided by the time from submit until the sweep's last flush is committed, and the
+//! coordinator's CPU-seconds over that time (from `/proc`): on a noisy machine the wall
+//! rate varies twofold between runs of one binary, its CPU per row much less, so compare
+//! builds by the CPU figure.
 //!
 //! `cargo build && cargo run -p tactbench --example ingest_bench -- [--workers N] [--jobs J]`
 
@@ -61,6 +64,24 @@ fn arg(name: &str, default: u64) -> u64 {
                 .unwrap_or_else(|| panic!("{name} needs a number"))
         })
         .unwrap_or(default)
+}
+
+/// User plus system CPU-seconds that process `pid` has used so far (Linux `/proc`).
+fn cpu_seconds(pid: u32) -> anyhow::Result<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat"))?;
+    // Fields after the command name (which ends at the last ')'): state is field 3, so
+    // utime (14) and stime (15) are the 12th and 13th after it.
+    let after_name = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
+    let fields: Vec<&str> = after_name.split_whitespace().collect();
+    let ticks = |i: usize| -> anyhow::Result<f64> {
+        Ok(fields
+            .get(i)
+            .ok_or_else(|| anyhow::anyhow!("/proc/{pid}/stat has no field {}", i + 3))?
+            .parse::<f64>()?)
+    };
+    // SAFETY: sysconf reads a constant of the system and has no preconditions.
+    let per_second = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    Ok((ticks(11)? + ticks(12)?) / per_second)
 }
 
 fn sweep_text(jobs: u64) -> String {
@@ -186,7 +207,7 @@ fn main() -> anyhow::Result<()> {
         .port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let prefix = format!("ingest-{port}");
-    let _service = Killed(
+    let service = Killed(
         Command::new(bin.join("tactbench-service"))
             .args(["--listen", &endpoint, "--prefix", &prefix, "--results"])
             .arg(&scratch)
@@ -200,7 +221,8 @@ fn main() -> anyhow::Result<()> {
     let keys = Keys::new(&prefix);
     let outputs = Arc::new(outputs);
     let mut packed: Vec<Arc<_>> = packed.into_iter().map(Arc::new).collect();
-    let elapsed = runtime.block_on(async {
+    let service_pid = service.0.id();
+    let (elapsed, service_cpu) = runtime.block_on(async {
         let connect = |wait| {
             session::client(
                 std::slice::from_ref(&endpoint),
@@ -237,6 +259,7 @@ fn main() -> anyhow::Result<()> {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
         let started_ingest = Instant::now();
+        let cpu_before = cpu_seconds(service_pid)?;
         loop {
             let reply = client
                 .request(&keys.sweeps_status(), Vec::new(), Duration::from_secs(10))
@@ -256,7 +279,8 @@ fn main() -> anyhow::Result<()> {
             );
             tokio::time::sleep(Duration::from_millis(5)).await;
         }
-        Ok::<Duration, anyhow::Error>(started_ingest.elapsed())
+        let elapsed = started_ingest.elapsed();
+        Ok::<_, anyhow::Error>((elapsed, cpu_seconds(service_pid)? - cpu_before))
     })?;
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(scratch.join("sweeps/ingest/manifest.json"))?)?;
@@ -266,10 +290,13 @@ fn main() -> anyhow::Result<()> {
         manifest["runs_rows"]
     );
     println!(
-        "{} synthetic workers, {jobs} jobs, {rows} runs rows committed in {:.2} s: {:.0} rows/s",
+        "{} synthetic workers, {jobs} jobs, {rows} runs rows committed in {:.2} s: {:.0} rows/s; \
+         coordinator {:.2} CPU-s: {:.2} µs per row",
         workers,
         elapsed.as_secs_f64(),
-        rows as f64 / elapsed.as_secs_f64()
+        rows as f64 / elapsed.as_secs_f64(),
+        service_cpu,
+        service_cpu * 1e6 / rows as f64
     );
     runtime.shutdown_timeout(Duration::from_secs(1));
     let _ = std::fs::remove_dir_all(&scratch);
