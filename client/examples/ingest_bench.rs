@@ -289,9 +289,17 @@ fn main() -> anyhow::Result<()> {
         "committed {} of {rows} rows",
         manifest["runs_rows"]
     );
+    // A sweep whose partitions hold more than a few files is compacted when it completes
+    // (every row read and written again), so whether this run's flushes crossed that
+    // line decides much of its time; say which it was.
+    let compaction = if manifest["superseded_below"].as_u64().unwrap_or(0) > 0 {
+        "compacted at the end"
+    } else {
+        "not compacted"
+    };
     println!(
         "{} synthetic workers, {jobs} jobs, {rows} runs rows committed in {:.2} s: {:.0} rows/s; \
-         coordinator {:.2} CPU-s: {:.2} µs per row",
+         coordinator {:.2} CPU-s: {:.2} µs per row; {compaction}",
         workers,
         elapsed.as_secs_f64(),
         rows as f64 / elapsed.as_secs_f64(),
