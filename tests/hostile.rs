@@ -45,12 +45,16 @@ min_distance = 10
 "#;
 
 #[test]
-fn a_map_sweep_runs_on_workers_without_the_file_and_equals_a_local_run() {
+fn a_map_sweep_runs_on_workers_without_the_file_is_audited_and_equals_a_local_run() {
     let dir = TempDir::new("map-sweep");
     std::fs::create_dir_all(dir.join("maps")).unwrap();
     dir.file("maps/arena.map", &arena());
     let sweep = dir.file("arena.toml", MAP_SWEEP);
-    let deployment = Deployment::new("map-sweep", dir.join("results"));
+    let mut deployment = Deployment::new("map-sweep", dir.join("results"));
+    // Every map scene is audited (the coordinator holds the map by content).
+    let address = format!("127.0.0.1:{}", free_port());
+    let flags = ["--metrics", &address, "--audit-share", "1"];
+    (deployment.service_flags).extend(flags.iter().map(|s| s.to_string()));
     let _service = deployment.service();
     let caches = [dir.join("cache-w1"), dir.join("cache-w2")];
     // The workers run in this crate's folder, where there is no maps/arena.map.
@@ -70,6 +74,20 @@ fn a_map_sweep_runs_on_workers_without_the_file_and_equals_a_local_run() {
     assert_eq!(status["failed_jobs"], 0, "{status}");
     assert_exact_of(&deployment.results, "arena", 24, 3);
     assert_equals_tactbench_run(&deployment.results, &sweep, "arena", &dir.join("local"));
+    let metrics = scrape(&address);
+    let metric = |name: &str| metrics.get(name).copied().unwrap_or(-1.0);
+    // Each of the 24 scenes is drawn (share 1) and either rebuilt or counted as skipped
+    // for budget (24 audited in the runs seen).
+    let audited = metric("tactbench_scenes_audited_total");
+    assert!(
+        audited >= 1.0 && audited + metric("tactbench_audits_skipped_total") >= 24.0,
+        "map scenes are audited: {metrics:?}"
+    );
+    assert_eq!(
+        metric("tactbench_fabrications_caught_total"),
+        0.0,
+        "honest map scenes pass their audits"
+    );
     let hash = map_sha256(&arena());
     let kept = deployment.results.join("maps").join(format!("{hash}.map"));
     assert_eq!(std::fs::read_to_string(kept).unwrap(), arena());

@@ -16,7 +16,10 @@
 //! that fabricates `k` scenes within budget escapes with
 //! probability `(1 − share)^k`.
 //!
-//! Map scenes are not audited (their file is on the worker's machine).
+//! Map scenes are audited too: a sweep carries its maps by content, so the coordinator
+//! holds every map text its jobs name. A map scene's work is the map's own cells (parsed
+//! once per map), never the row's claim: the row's `sides` of a map are checked here, by
+//! the audit, and a worker that claimed a tiny map must not make a huge one look cheap.
 
 use crate::secret::{AuditDraws, Secret};
 use crate::validate::Checked;
@@ -55,6 +58,8 @@ pub struct Auditor {
     /// The slowest rebuild seen per unit of work, for other scenes and for climbs (what
     /// a scene's audit is expected to cost).
     ns_per_unit: [f64; 2],
+    /// The cells of each map seen, by SHA-256 (`None`: its text does not parse here).
+    map_cells: BTreeMap<String, Option<u64>>,
 }
 
 /// A scene row that is not the scene its job builds.
@@ -87,12 +92,39 @@ impl Auditor {
             skipped: 0,
             draws: BTreeMap::new(),
             ns_per_unit: [FIRST_NS_PER_CELL; 2],
+            map_cells: BTreeMap::new(),
         }
     }
 
     /// CPU time spent on audits so far.
     pub fn spent(&self) -> Duration {
         self.spent
+    }
+
+    /// The work of rebuilding job `index`'s scene, whose row claims `cells` cells: a map
+    /// scene's is its map's (`None` when the map's text is not at hand or does not parse,
+    /// which the submit's checks rule out).
+    fn work_of(&mut self, sweep: &Sweep, index: u64, cells: u64) -> Option<Work> {
+        let job = sweep.job(index)?;
+        let Generator::Map {
+            sha256, content, ..
+        } = &job.scene.generator
+        else {
+            return Some(Work::of(sweep, index, cells));
+        };
+        let (hash, text) = (sha256.as_ref()?, content.as_ref()?);
+        let map_cells = *self.map_cells.entry(hash.clone()).or_insert_with(|| {
+            let parsed = tactbench_worker::maps::parse(text, job.scene.boundary).ok()?;
+            Some(
+                parsed
+                    .frame()
+                    .sides()
+                    .iter()
+                    .map(|&s| u64::from(s))
+                    .product(),
+            )
+        });
+        Some(Work::of(sweep, index, map_cells?))
     }
 
     /// Whether a rebuild of `work` fits: expected to take at most [`MAX_PAUSE`] and what
@@ -152,7 +184,9 @@ impl Auditor {
             if !draws.audits(index, self.share) {
                 continue;
             }
-            let work = Work::of(sweep, index, cells.value(row));
+            let Some(work) = self.work_of(sweep, index, cells.value(row)) else {
+                continue;
+            };
             if !self.affordable(work) {
                 self.skipped += 1;
                 continue;
@@ -223,8 +257,8 @@ fn point_at(batch: &RecordBatch, name: &str, row: usize) -> Option<Vec<u32>> {
 }
 
 /// Builds job `index`'s scene again and compares it with scenes row `row`: `None` when
-/// it was not audited (a map, or a scene that cannot be built here), `Some(None)` when it
-/// matches, `Some(Some(field))` naming the first column that does not.
+/// it was not audited (a scene that cannot be built here), `Some(None)` when it matches,
+/// `Some(Some(field))` naming the first column that does not.
 fn audit_row(
     sweep: &Sweep,
     index: u64,
@@ -232,9 +266,6 @@ fn audit_row(
     row: usize,
 ) -> Option<Option<&'static str>> {
     let job = sweep.job(index)?;
-    if matches!(job.scene.generator, Generator::Map { .. }) {
-        return None;
-    }
     let key = JobKey {
         sweep: sweep.name.clone(),
         job_id: job.job_id.clone(),
@@ -257,6 +288,9 @@ fn audit_row(
     ];
     let differs = if fingerprint != built.scene.fingerprint {
         Some("fingerprint")
+    } else if point_at(batch, "sides", row)? != built.scene.sides {
+        // A map's sides come from its file, so only the audit can check them.
+        Some("sides")
     } else if point_at(batch, "start", row)? != built.start {
         Some("start")
     } else if point_at(batch, "goal", row)? != built.goal {

@@ -2432,6 +2432,44 @@ generator = ["empty", "uniform"]
             0
         );
     }
+    /// A map sweep's scenes are audited like any other's: the coordinator holds the map
+    /// by content. Honest map scenes pass; a made-up one (its fingerprint and its sides,
+    /// which only the audit can check for a map) is caught.
+    #[test]
+    fn a_made_up_map_scene_is_caught_by_its_audit() {
+        use tactbench_schemas::map_content::{map_sha256, with_map_table};
+        let mut f = fixture("map-audit", Duration::from_secs(60));
+        let map = "type octile\nheight 5\nwidth 8\nmap\n........\n..@@....\n..@...@.\n.....@..\n........\n";
+        let hash = map_sha256(map);
+        let toml = with_map_table(
+            "name = \"mapped\"\nseed = 3\ntrials = 4\nplanners = [\"bfs\", \"makepath\"]\n\
+             [[grid]]\ndim = 2\ngenerator = \"map\"\nmap = \"rooms.map\"\n",
+            &BTreeMap::from([("rooms.map".to_string(), hash.clone())]),
+        );
+        let sent = MapText {
+            v: PROTOCOL_VERSION,
+            sha256: hash,
+            text: map.into(),
+        };
+        f.c.submit_as(&toml, &[sent], "tester").unwrap();
+        f.c.auditor = Auditor::new(1.0, 1.0);
+        let first = lease_in(&mut f.c, "mapped", 0, 2);
+        f.c.accept(hand_in(&f.c, &first, &[])).unwrap();
+        assert_eq!(f.c.auditor.audited, 2, "both honest map scenes audited");
+        let second = lease_in(&mut f.c, "mapped", 2, 4);
+        let mut made_up = outputs(&f.c.sweeps["mapped"].sweep, &second, &[]);
+        let scene = made_up[0].scene.as_mut().unwrap();
+        (scene.scene.sides, scene.scene.cells) = (vec![8, 6], 48);
+        for run in &mut made_up[0].runs {
+            (run.scene.sides, run.scene.cells) = (vec![8, 6], 48);
+        }
+        let err = f.c.accept(hand_in_of(&second, &made_up)).unwrap_err();
+        assert!(
+            err.to_string().contains("scene audit: job p0-t2's sides"),
+            "{err}"
+        );
+    }
+
     #[test]
     fn what_the_job_fixes_cannot_be_made_up_however_consistent_the_rows() {
         let mut f = fixture("fixed", Duration::from_secs(60));
