@@ -97,3 +97,42 @@ fn a_dishonest_worker_is_caught_and_the_study_equals_tactbench_run_row_for_row()
         status["elapsed_seconds"].as_f64().unwrap_or(0.0)
     );
 }
+
+/// A sweep whose scenes can fail (random endpoints at least 3 apart) but build.
+const SPREAD: &str = r#"
+name = "spread"
+seed = 5
+trials = 20
+planners = ["bfs", "makepath"]
+
+[[grid]]
+dim = 2
+side = 8
+generator = "uniform"
+density = 0.1
+placement = "random"
+min_distance = 3
+"#;
+
+/// A worker that reports every job of its lease failed, on scenes that may fail in
+/// general but build: the coordinator generates them again and refuses the report, and
+/// the study, completed by an honest worker, equals `tactbench run` row for row.
+#[test]
+fn failure_reports_of_scenes_that_build_are_refused_and_the_study_is_whole() {
+    let dir = TempDir::new("false-failures");
+    let sweep = dir.file("spread.toml", SPREAD);
+    let deployment = Deployment::new("false-failures", dir.join("results"));
+    let _service = deployment.service();
+    assert!(deployment.client(&["submit", &sweep]).status.success());
+    let credentials = deployment.credentials("dropper");
+    let refusal = hand_in_all_failed(&deployment, "spread", "dropper", &credentials);
+    let (code, message) = refusal.expect("the coordinator took made-up failures");
+    assert_eq!(code, ErrorCode::Invalid, "{message}");
+    assert!(message.contains("its scene builds"), "{message}");
+    let _honest = deployment.worker("honest");
+    wait_for(Duration::from_secs(120), "spread completes", || {
+        deployment.state("spread") == "completed"
+    });
+    assert_exact_of(&deployment.results, "spread", 20, 2);
+    assert_equals_tactbench_run(&deployment.results, &sweep, "spread", &dir.join("local"));
+}

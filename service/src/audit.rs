@@ -16,6 +16,10 @@
 //! that fabricates `k` scenes within budget escapes with
 //! probability `(1 − share)^k`.
 //!
+//! The same budget pays for checking failure reports: a job a worker reports failed
+//! (its scene could not be built) is generated again when affordable, and a scene that
+//! builds makes the report false ([`Auditor::builds_after_all`]).
+//!
 //! Map scenes are audited too: a sweep carries its maps by content, so the coordinator
 //! holds every map text its jobs name. A map scene's work is the map's own cells (parsed
 //! once per map), never the row's claim: the row's `sides` of a map are checked here, by
@@ -127,6 +131,37 @@ impl Auditor {
         Some(Work::of(sweep, index, map_cells?))
     }
 
+    /// Counts a rebuild of `work` that took `took` against the budget and the rates.
+    fn spend(&mut self, work: Work, took: Duration) {
+        self.spent += took;
+        let rate = &mut self.ns_per_unit[work.kind];
+        *rate = rate.max(took.as_nanos() as f64 / work.units as f64);
+    }
+
+    /// Whether job `index`, which a worker reports failed as a whole (its scene could
+    /// not be built), builds here after all: its scene is generated again (deterministic,
+    /// the same on every machine), within the budget. `true` makes the report false;
+    /// `false` when it fails here too or was not checked (over budget, or too large for
+    /// one pause: then a second worker's failure decides, as before). Like the scene
+    /// audits, off with a share of 0.
+    pub(crate) fn builds_after_all(&mut self, sweep: &Sweep, index: u64) -> bool {
+        let Some(job) = sweep.job(index).filter(|_| self.share > 0.0) else {
+            return false;
+        };
+        let cells = job.scene.sides.iter().map(|&s| u64::from(s)).product();
+        let Some(work) = self.work_of(sweep, index, cells) else {
+            return false;
+        };
+        if !self.affordable(work) {
+            self.skipped += 1;
+            return false;
+        }
+        let started = Instant::now();
+        let built = tactbench_worker::generate::generate(&job.scene).is_ok();
+        self.spend(work, started.elapsed());
+        built
+    }
+
     /// Whether a rebuild of `work` fits: expected to take at most [`MAX_PAUSE`] and what
     /// is left of the budget.
     fn affordable(&self, work: Work) -> bool {
@@ -193,10 +228,7 @@ impl Auditor {
             }
             let started = Instant::now();
             let verdict = audit_row(sweep, index, batch, row);
-            let took = started.elapsed();
-            self.spent += took;
-            let rate = &mut self.ns_per_unit[work.kind];
-            *rate = rate.max(took.as_nanos() as f64 / work.units as f64);
+            self.spend(work, started.elapsed());
             self.audited += u64::from(verdict.is_some());
             if let Some(Some(field)) = verdict {
                 return Err(Fabricated {

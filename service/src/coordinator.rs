@@ -828,7 +828,7 @@ impl Coordinator {
         }
         let checked = check(&active.sweep, &active.hash, &hand_in).map_err(invalid)?;
         check_fixed(&active.sweep, &checked).map_err(|e| Refusal::Invalid(e.0))?;
-        refuse_impossible_failures(active, header)?;
+        refuse_impossible_failures(active, header, &mut self.auditor)?;
         let (audited, skipped, spent) = (
             self.auditor.audited,
             self.auditor.skipped,
@@ -1414,10 +1414,12 @@ fn failed_in_lease(header: &tactbench_schemas::messages::HandInHeader) -> Vec<bo
 }
 
 /// Refuses a hand-in that reports a job failed whose scene cannot fail to build (see
-/// `SceneSpec::can_fail`): dropping jobs from a study is not a way out.
+/// `SceneSpec::can_fail`), or whose scene the coordinator builds again when it can afford
+/// to ([`Auditor::builds_after_all`]): dropping jobs from a study is not a way out.
 fn refuse_impossible_failures(
     active: &Active,
     header: &tactbench_schemas::messages::HandInHeader,
+    auditor: &mut Auditor,
 ) -> Result<(), Refusal> {
     for failed in &header.failed {
         let Some(job) = active.sweep.job(failed.job) else {
@@ -1431,6 +1433,12 @@ fn refuse_impossible_failures(
                 failed.error,
                 job.scene.generator.name(),
                 job.scene.placement.name()
+            )));
+        }
+        if auditor.builds_after_all(&active.sweep, failed.job) {
+            return Err(Refusal::Invalid(format!(
+                "job {} ({}) is reported failed ({:?}), but its scene builds: the coordinator built it again",
+                failed.job, job.job_id, failed.error
             )));
         }
     }
@@ -1934,6 +1942,9 @@ generator = ["empty", "uniform"]
     #[test]
     fn a_failed_job_is_stored_only_once_a_second_worker_fails_it_too() {
         let mut f = fixture("failures", Duration::from_secs(60));
+        // These scenes build; the coordinator would build them again and refuse the
+        // reports. Without audits, a second worker's failure is what decides.
+        f.c.auditor = Auditor::new(0.0, 1.0);
         f.c.submit(&failing(SWEEP)).unwrap();
         let first = f.c.lease("w", "h", 64).remove(0);
         assert_eq!((first.start, first.end), (0, 6));
@@ -2148,6 +2159,8 @@ generator = ["empty", "uniform"]
         let mut f = fixture("resume", Duration::from_secs(60));
         // One worker, as in `tactbench run`: a failure is stored without a second opinion.
         f.c.settings.verify = false;
+        // Job 2's scene builds: without audits its failure report is not checked here.
+        f.c.auditor = Auditor::new(0.0, 1.0);
         f.c.submit(&failing(SWEEP)).unwrap();
         // Jobs 0..3 are stored (job 2 failed as a whole); 3..6 never came back.
         {
@@ -2468,6 +2481,35 @@ generator = ["empty", "uniform"]
             err.to_string().contains("scene audit: job p0-t2's sides"),
             "{err}"
         );
+    }
+
+    /// A job that can fail (a map scene) reported failed while its scene builds: the
+    /// coordinator builds it again and refuses the report.
+    #[test]
+    fn a_failure_report_of_a_scene_that_builds_is_refused() {
+        use tactbench_schemas::map_content::{map_sha256, with_map_table};
+        let mut f = fixture("false-failure", Duration::from_secs(60));
+        let map = "type octile\nheight 3\nwidth 6\nmap\n......\n..@@..\n......\n";
+        let hash = map_sha256(map);
+        let toml = with_map_table(
+            "name = \"mapped\"\nseed = 3\ntrials = 2\nplanners = [\"bfs\"]\n\
+             [[grid]]\ndim = 2\ngenerator = \"map\"\nmap = \"small.map\"\n",
+            &BTreeMap::from([("small.map".to_string(), hash.clone())]),
+        );
+        let sent = MapText {
+            v: PROTOCOL_VERSION,
+            sha256: hash,
+            text: map.into(),
+        };
+        f.c.submit_as(&toml, &[sent], "tester").unwrap();
+        let lease = lease_in(&mut f.c, "mapped", 0, 2);
+        let err = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap_err();
+        assert!(
+            err.to_string().contains("job 1 (p0-t1) is reported failed")
+                && err.to_string().contains("its scene builds"),
+            "{err}"
+        );
+        f.c.accept(hand_in(&f.c, &lease, &[])).unwrap();
     }
 
     #[test]

@@ -219,3 +219,56 @@ pub fn hand_in_unleased(
         }
     })
 }
+
+/// Takes one lease of sweep `name` as `worker` and hands it in with every job reported
+/// failed as a whole ("the scene could not be built"), whatever its scenes; returns the
+/// refusal, or `None` if the coordinator took it.
+pub fn hand_in_all_failed(
+    deployment: &Deployment,
+    name: &str,
+    worker: &str,
+    credentials: &tactbench_bus::session::Credentials,
+) -> Option<(ErrorCode, String)> {
+    use tactbench_bus::call::CallError;
+    use tactbench_schemas::messages::{decode, WorkReply};
+    use tactbench_worker::job::{pack, Compression};
+    runtime().block_on(async {
+        let (peer, keys, _token) =
+            crate::forge::worker_session(deployment, worker, credentials).await;
+        let ask = crate::forge::work_request(worker);
+        let timeout = Duration::from_secs(10);
+        let started = Instant::now();
+        let lease = loop {
+            let reply = peer
+                .request(&keys.jobs_next(worker), ask.clone(), timeout)
+                .await;
+            let leases = decode::<WorkReply>(&reply.unwrap()).unwrap().leases;
+            if let Some(lease) = leases.into_iter().find(|l| l.sweep == name) {
+                break lease;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(30),
+                "no lease of {name}"
+            );
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        };
+        let failed: Vec<JobOutput> = (lease.start..lease.end)
+            .map(|_| JobOutput {
+                scene: None,
+                runs: Vec::new(),
+                error: Some("the scene could not be built".into()),
+            })
+            .collect();
+        let packed = pack(lease.start, &failed, 1, Compression::None).unwrap();
+        let message = packed.into_hand_in(worker, "h", lease).encode();
+        let outcome = peer
+            .request(&keys.results_submit(worker), message, timeout)
+            .await;
+        peer.close(Duration::from_secs(2)).await;
+        match outcome {
+            Ok(_) => None,
+            Err(CallError::Remote(e)) => Some((e.code, e.message)),
+            Err(other) => panic!("the failed hand-in: {other}"),
+        }
+    })
+}
