@@ -25,7 +25,7 @@ pub struct Deployment {
 /// `tester`, and its workers as themselves (`.ci/run` runs the sweeps suite both ways).
 pub const TEST_WORKERS: &[&str] = &[
     "w1", "w2", "w3", "doomed", "steady", "late", "polite", "next", "left", "right", "honest",
-    "forger", "a", "b", "heir", "m", "logged", "t1", "t2", "x", "w",
+    "forger", "dropper", "a", "b", "heir", "m", "logged", "t1", "t2", "x", "w",
 ];
 
 /// Whether this run of the suites logs in (see [`TEST_WORKERS`]).
