@@ -2445,26 +2445,34 @@ generator = ["empty", "uniform"]
             0
         );
     }
-    /// A map sweep's scenes are audited like any other's: the coordinator holds the map
-    /// by content. Honest map scenes pass; a made-up one (its fingerprint and its sides,
-    /// which only the audit can check for a map) is caught.
-    #[test]
-    fn a_made_up_map_scene_is_caught_by_its_audit() {
+    /// Submits sweep `mapped`: `trials` scenes on `map` (carried by content) for
+    /// `planners` (a TOML list).
+    fn submit_mapped(c: &mut Coordinator, map: &str, trials: u32, planners: &str) {
         use tactbench_schemas::map_content::{map_sha256, with_map_table};
-        let mut f = fixture("map-audit", Duration::from_secs(60));
-        let map = "type octile\nheight 5\nwidth 8\nmap\n........\n..@@....\n..@...@.\n.....@..\n........\n";
         let hash = map_sha256(map);
         let toml = with_map_table(
-            "name = \"mapped\"\nseed = 3\ntrials = 4\nplanners = [\"bfs\", \"makepath\"]\n\
-             [[grid]]\ndim = 2\ngenerator = \"map\"\nmap = \"rooms.map\"\n",
-            &BTreeMap::from([("rooms.map".to_string(), hash.clone())]),
+            &format!(
+                "name = \"mapped\"\nseed = 3\ntrials = {trials}\nplanners = {planners}\n\
+                 [[grid]]\ndim = 2\ngenerator = \"map\"\nmap = \"room.map\"\n"
+            ),
+            &BTreeMap::from([("room.map".to_string(), hash.clone())]),
         );
         let sent = MapText {
             v: PROTOCOL_VERSION,
             sha256: hash,
             text: map.into(),
         };
-        f.c.submit_as(&toml, &[sent], "tester").unwrap();
+        c.submit_as(&toml, &[sent], "tester").unwrap();
+    }
+
+    /// A map sweep's scenes are audited like any other's: the coordinator holds the map
+    /// by content. Honest map scenes pass; a made-up one (its fingerprint and its sides,
+    /// which only the audit can check for a map) is caught.
+    #[test]
+    fn a_made_up_map_scene_is_caught_by_its_audit() {
+        let mut f = fixture("map-audit", Duration::from_secs(60));
+        let map = "type octile\nheight 5\nwidth 8\nmap\n........\n..@@....\n..@...@.\n.....@..\n........\n";
+        submit_mapped(&mut f.c, map, 4, r#"["bfs", "makepath"]"#);
         f.c.auditor = Auditor::new(1.0, 1.0);
         let first = lease_in(&mut f.c, "mapped", 0, 2);
         f.c.accept(hand_in(&f.c, &first, &[])).unwrap();
@@ -2487,21 +2495,9 @@ generator = ["empty", "uniform"]
     /// coordinator builds it again and refuses the report.
     #[test]
     fn a_failure_report_of_a_scene_that_builds_is_refused() {
-        use tactbench_schemas::map_content::{map_sha256, with_map_table};
         let mut f = fixture("false-failure", Duration::from_secs(60));
         let map = "type octile\nheight 3\nwidth 6\nmap\n......\n..@@..\n......\n";
-        let hash = map_sha256(map);
-        let toml = with_map_table(
-            "name = \"mapped\"\nseed = 3\ntrials = 2\nplanners = [\"bfs\"]\n\
-             [[grid]]\ndim = 2\ngenerator = \"map\"\nmap = \"small.map\"\n",
-            &BTreeMap::from([("small.map".to_string(), hash.clone())]),
-        );
-        let sent = MapText {
-            v: PROTOCOL_VERSION,
-            sha256: hash,
-            text: map.into(),
-        };
-        f.c.submit_as(&toml, &[sent], "tester").unwrap();
+        submit_mapped(&mut f.c, map, 2, r#"["bfs"]"#);
         let lease = lease_in(&mut f.c, "mapped", 0, 2);
         let err = f.c.accept(hand_in(&f.c, &lease, &[1])).unwrap_err();
         assert!(
