@@ -182,7 +182,6 @@ pub fn hand_in_unleased(
     start: u64,
     end: u64,
 ) -> Option<(ErrorCode, String)> {
-    use tactbench_bus::call::CallError;
     use tactbench_bus::{session, Keys};
     use tactbench_schemas::messages::Lease;
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
@@ -204,20 +203,33 @@ pub fn hand_in_unleased(
         };
         let packed = pack(start, &outputs, 1, Compression::None).unwrap();
         let message = packed.into_hand_in(worker, "h", lease).encode();
-        let outcome = peer
-            .request(
-                &keys.results_submit(worker),
-                message,
-                Duration::from_secs(10),
-            )
-            .await;
-        peer.close(Duration::from_secs(2)).await;
-        match outcome {
-            Ok(_) => None,
-            Err(CallError::Remote(e)) => Some((e.code, e.message)),
-            Err(other) => panic!("the unleased hand-in: {other}"),
-        }
+        send_last_hand_in(peer, &keys, worker, message, "the unleased hand-in").await
     })
+}
+
+/// Sends `message` as `worker`'s hand-in, then closes the session; returns the refusal,
+/// or `None` if the coordinator took it (`what` names the hand-in in a panic).
+async fn send_last_hand_in(
+    peer: tactbench_bus::Peer,
+    keys: &tactbench_bus::Keys,
+    worker: &str,
+    message: Vec<u8>,
+    what: &str,
+) -> Option<(ErrorCode, String)> {
+    use tactbench_bus::call::CallError;
+    let outcome = peer
+        .request(
+            &keys.results_submit(worker),
+            message,
+            Duration::from_secs(10),
+        )
+        .await;
+    peer.close(Duration::from_secs(2)).await;
+    match outcome {
+        Ok(_) => None,
+        Err(CallError::Remote(e)) => Some((e.code, e.message)),
+        Err(other) => panic!("{what}: {other}"),
+    }
 }
 
 /// Takes one lease of sweep `name` as `worker` and hands it in with every job reported
@@ -229,7 +241,6 @@ pub fn hand_in_all_failed(
     worker: &str,
     credentials: &tactbench_bus::session::Credentials,
 ) -> Option<(ErrorCode, String)> {
-    use tactbench_bus::call::CallError;
     use tactbench_schemas::messages::{decode, WorkReply};
     use tactbench_worker::job::{pack, Compression};
     runtime().block_on(async {
@@ -261,14 +272,6 @@ pub fn hand_in_all_failed(
             .collect();
         let packed = pack(lease.start, &failed, 1, Compression::None).unwrap();
         let message = packed.into_hand_in(worker, "h", lease).encode();
-        let outcome = peer
-            .request(&keys.results_submit(worker), message, timeout)
-            .await;
-        peer.close(Duration::from_secs(2)).await;
-        match outcome {
-            Ok(_) => None,
-            Err(CallError::Remote(e)) => Some((e.code, e.message)),
-            Err(other) => panic!("the failed hand-in: {other}"),
-        }
+        send_last_hand_in(peer, &keys, worker, message, "the failed hand-in").await
     })
 }
