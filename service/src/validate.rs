@@ -535,8 +535,6 @@ fn check_scenes(
 mod fixed;
 mod runs;
 pub(crate) use fixed::{check_fixed, check_header_strings};
-#[cfg(test)]
-use runs::{check_run, RunColumnsOf};
 use runs::{check_runs, RunContext};
 
 #[cfg(test)]
@@ -564,17 +562,27 @@ generator = ["empty", "uniform", "maze"]
 density = 0.25
 "#;
 
-    /// What a check says, comparable across the two implementations.
-    type Verdict = Result<(Vec<(u32, RecordBatch)>, Vec<(u32, RecordBatch)>, u64), Invalid>;
+    /// What a check says, comparable across the two implementations: what it accepts,
+    /// or why it refuses (in each one's own words, which are not compared).
+    type Verdict = Result<reference::Accepted, String>;
 
     fn ours(sweep: &Sweep, hand_in: &HandIn) -> Verdict {
-        check(sweep, "hash", hand_in).map(|c| (c.runs, c.scenes, c.failed_runs))
+        check(sweep, "hash", hand_in)
+            .map(|c| (c.runs, c.scenes, c.failed_runs))
+            .map_err(|e| e.0)
     }
 
     fn reference(sweep: &Sweep, hand_in: &HandIn) -> Verdict {
         reference::check(sweep, "hash", hand_in)
-            .map(|c| (c.runs, c.scenes, c.failed_runs))
-            .map_err(|e| Invalid(e.0))
+    }
+
+    /// Whether two verdicts agree: the same batches and count accepted, or both refused.
+    fn agree(a: &Verdict, b: &Verdict) -> bool {
+        match (a, b) {
+            (Ok(a), Ok(b)) => a == b,
+            (Err(_), Err(_)) => true,
+            _ => false,
+        }
     }
 
     /// The honest hand-in of jobs `start..end`, job `failed` failed as a whole.
@@ -743,7 +751,8 @@ density = 0.25
         let honest = honest(&sweep, 4, 20, 9);
         let accepted = ours(&sweep, &honest);
         assert!(accepted.is_ok(), "{:?}", accepted.err());
-        assert_eq!(accepted, reference(&sweep, &honest));
+        let expected = reference(&sweep, &honest);
+        assert!(agree(&accepted, &expected), "{:?}", expected.err());
         let mut header_damage = Vec::new();
         for edit in [
             |h: &mut HandIn| h.header.worker = "x".into(),
@@ -764,7 +773,7 @@ density = 0.25
             refused += usize::from(verdict.is_err());
             let expected = reference(&sweep, hand_in);
             assert!(
-                verdict == expected,
+                agree(&verdict, &expected),
                 "damaged hand-in {i}: {:?}, the reference says {:?}",
                 verdict.map(|v| v.2),
                 expected.map(|v| v.2)

@@ -1,284 +1,363 @@
-//! The hand-in checks as they were before [`super`] read list columns in place and
-//! stopped parsing a repeated `planner_spec` again: the functions that changed, kept as
-//! they were (the rest they call is [`super`]'s, unchanged; [`super::check_run`] is
-//! given no known spec, so it parses every row's as before), as the reference that the
-//! tests hold the faster checks to (the same verdict, the same words, for honest and
-//! damaged hand-ins alike). Not compiled outside tests.
+//! An independent statement of the hand-in rules in [`super`]'s module docs, the
+//! reference the tests hold [`super::check`] to: for honest and damaged hand-ins alike,
+//! both accept or both refuse. It shares no code with the checks: it reads every row
+//! into a map of plain values, one column at a time, and states each rule as a plain
+//! predicate over those values (the sweep, the table schemas, the planner-spec grammar
+//! and the codec are the facts the rules are about, and come from where they are
+//! defined). It is slow and simple on purpose. Not compiled outside tests.
 
-use super::{
-    check_lease, check_run, column, error_runs, failed_offsets, opt_u64, total_rows, with_dims,
-    Checked, Expected, Invalid, JobColumns, RunColumnsOf, RunContext, SceneFacts,
+use arrow_array::{
+    Array, BooleanArray, Float64Array, Int64Array, ListArray, RecordBatch, StringArray,
+    UInt32Array, UInt64Array,
 };
-use arrow_array::{Array, BooleanArray, Float64Array, ListArray, RecordBatch, StringArray};
-use arrow_array::{UInt32Array, UInt64Array};
+use std::collections::BTreeMap;
 use tactbench_schemas::messages::HandIn;
+use tactbench_schemas::planner_spec::PlannerSpec;
+use tactbench_schemas::scene::Generator;
 use tactbench_schemas::sweep::Sweep;
 use tactbench_tables::{ipc, run_schema, scene_schema};
 
-/// Checks a hand-in against its sweep (whose text hashes to `hash`); see the module docs.
-pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Checked, Invalid> {
+/// One value of a row, whatever its column's type.
+#[derive(Clone, Debug, PartialEq)]
+enum Value {
+    Null,
+    Int(i128),
+    Float(f64),
+    Bool(bool),
+    Text(String),
+    List(Vec<Option<u32>>),
+}
+
+type Row = BTreeMap<String, Value>;
+
+/// What the reference accepts: the batches by dim and the count of `error` runs.
+pub(crate) type Accepted = (Vec<(u32, RecordBatch)>, Vec<(u32, RecordBatch)>, u64);
+
+fn value_at(column: &dyn Array, row: usize) -> Value {
+    if column.is_null(row) {
+        return Value::Null;
+    }
+    let any = column.as_any();
+    if let Some(a) = any.downcast_ref::<UInt32Array>() {
+        Value::Int(a.value(row).into())
+    } else if let Some(a) = any.downcast_ref::<UInt64Array>() {
+        Value::Int(a.value(row).into())
+    } else if let Some(a) = any.downcast_ref::<Int64Array>() {
+        Value::Int(a.value(row).into())
+    } else if let Some(a) = any.downcast_ref::<Float64Array>() {
+        Value::Float(a.value(row))
+    } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
+        Value::Bool(a.value(row))
+    } else if let Some(a) = any.downcast_ref::<StringArray>() {
+        Value::Text(a.value(row).to_string())
+    } else if let Some(a) = any.downcast_ref::<ListArray>() {
+        let inner = a.value(row);
+        match inner.as_any().downcast_ref::<UInt32Array>() {
+            Some(values) => Value::List(values.iter().collect()),
+            None => Value::Null,
+        }
+    } else {
+        Value::Null
+    }
+}
+
+fn rows_of(batch: &RecordBatch) -> Vec<Row> {
+    let schema = batch.schema();
+    (0..batch.num_rows())
+        .map(|row| {
+            schema
+                .fields()
+                .iter()
+                .zip(batch.columns())
+                .map(|(field, column)| (field.name().clone(), value_at(column, row)))
+                .collect()
+        })
+        .collect()
+}
+
+fn int(row: &Row, name: &str) -> Option<i128> {
+    match row.get(name) {
+        Some(Value::Int(v)) => Some(*v),
+        _ => None,
+    }
+}
+
+fn text<'r>(row: &'r Row, name: &str) -> &'r str {
+    match row.get(name) {
+        Some(Value::Text(v)) => v,
+        _ => "",
+    }
+}
+
+fn flag(row: &Row, name: &str) -> Option<bool> {
+    match row.get(name) {
+        Some(Value::Bool(v)) => Some(*v),
+        _ => None,
+    }
+}
+
+/// A list column's values; `None` when it holds a null.
+fn coordinates(row: &Row, name: &str) -> Option<Vec<u32>> {
+    match row.get(name) {
+        Some(Value::List(values)) => values.iter().copied().collect(),
+        _ => None,
+    }
+}
+
+/// Checks a hand-in against its sweep (whose text hashes to `hash`), by the rules alone.
+pub(crate) fn check(sweep: &Sweep, hash: &str, hand_in: &HandIn) -> Result<Accepted, String> {
     let header = &hand_in.header;
     let lease = &header.lease;
-    check_lease(sweep, hash, lease)?;
-    let failed = failed_offsets(lease, hand_in)?;
-    let runs = with_dims(
-        "runs",
-        ipc::decode("runs", &hand_in.runs, &run_schema()),
-        &header.runs_dims,
-    )?;
-    let scenes = with_dims(
+    if lease.sweep_hash != hash {
+        return Err("the lease names another text of the sweep".into());
+    }
+    if !(lease.start < lease.end && lease.end <= sweep.jobs()) {
+        return Err("the lease is not a range of the sweep's jobs".into());
+    }
+    let mut failed: Vec<u64> = header.failed.iter().map(|f| f.job).collect();
+    if failed.iter().any(|j| *j < lease.start || *j >= lease.end) {
+        return Err("a failed job outside the lease".into());
+    }
+    failed.sort_unstable();
+    if failed.windows(2).any(|w| w[0] == w[1]) {
+        return Err("a failed job listed twice".into());
+    }
+    let runs = decode("runs", &hand_in.runs, &run_schema(), &header.runs_dims)?;
+    let scenes = decode(
         "scenes",
-        ipc::decode("scenes", &hand_in.scenes, &scene_schema()),
+        &hand_in.scenes,
+        &scene_schema(),
         &header.scenes_dims,
     )?;
-    let jobs = lease.jobs() - failed.iter().filter(|&&f| f).count() as u64;
-    let planners = sweep.planners.len() as u64;
-    let (run_rows, scene_rows) = (total_rows(&runs), total_rows(&scenes));
-    if scene_rows != jobs || run_rows != jobs * planners {
-        return Err(format!(
-            "{scene_rows} scenes rows and {run_rows} runs rows for {jobs} jobs of {planners} planners"
-        ).into());
+
+    // The jobs that must have rows, by index, and their scene rows once found.
+    let wanted: Vec<u64> = (lease.start..lease.end)
+        .filter(|j| failed.binary_search(j).is_err())
+        .collect();
+    let planners = &sweep.planners;
+    let scene_rows: usize = scenes.iter().map(|(_, b)| b.num_rows()).sum();
+    let run_rows: usize = runs.iter().map(|(_, b)| b.num_rows()).sum();
+    if scene_rows != wanted.len() || run_rows != wanted.len() * planners.len() {
+        return Err("the row counts are not the lease's".into());
     }
-    let expected = Expected::of_lease(sweep, lease, &failed);
-    let mut facts: Vec<Option<SceneFacts>> = vec![None; lease.jobs() as usize];
+    let mut scene_of: BTreeMap<u64, Row> = BTreeMap::new();
     for (dim, batch) in &scenes {
-        check_scenes(&expected, *dim, batch, &mut facts)?;
+        for row in rows_of(batch) {
+            let index = job_of(sweep, &wanted, &row)?;
+            check_job_columns(sweep, index, *dim, &row)?;
+            check_scene_row(&row)?;
+            if scene_of.insert(index, row).is_some() {
+                return Err("a job with two scenes rows".into());
+            }
+        }
     }
-    let context = RunContext {
-        sweep,
-        expected: &expected,
-        facts: &facts,
-        worker: &header.worker,
-        host: &header.host,
-    };
-    let mut seen = vec![false; lease.jobs() as usize];
+    let mut runs_of: BTreeMap<u64, Vec<Row>> = BTreeMap::new();
     for (dim, batch) in &runs {
-        check_runs(&context, *dim, batch, &mut seen)?;
-    }
-    let failed_runs = runs.iter().map(|(_, b)| error_runs(b)).sum();
-    Ok(Checked {
-        runs,
-        scenes,
-        failed_runs,
-    })
-}
-
-fn list(column: &ListArray, row: usize) -> Result<Vec<u32>, Invalid> {
-    let values = column.value(row);
-    let values = values
-        .as_any()
-        .downcast_ref::<UInt32Array>()
-        .ok_or("a list column is not of u32")?;
-    if values.null_count() > 0 {
-        return Err("a list has a null entry".into());
-    }
-    Ok(values.values().to_vec())
-}
-
-/// The scene columns of a batch of either table.
-struct SceneColumnsOf<'b> {
-    job_id: &'b StringArray,
-    point: &'b UInt32Array,
-    trial: &'b UInt32Array,
-    scene_seed: &'b UInt64Array,
-    sides: &'b ListArray,
-    cells: &'b UInt64Array,
-    generator: &'b StringArray,
-    density: &'b Float64Array,
-    generator_params: &'b StringArray,
-    boundary: &'b StringArray,
-    placement: &'b StringArray,
-}
-
-impl<'b> SceneColumnsOf<'b> {
-    fn new(table: &str, batch: &'b RecordBatch) -> Result<Self, Invalid> {
-        Ok(SceneColumnsOf {
-            job_id: column(table, batch, "job_id")?,
-            point: column(table, batch, "point")?,
-            trial: column(table, batch, "trial")?,
-            scene_seed: column(table, batch, "scene_seed")?,
-            sides: column(table, batch, "sides")?,
-            cells: column(table, batch, "cells")?,
-            generator: column(table, batch, "generator")?,
-            density: column(table, batch, "density")?,
-            generator_params: column(table, batch, "generator_params")?,
-            boundary: column(table, batch, "boundary")?,
-            placement: column(table, batch, "placement")?,
-        })
-    }
-
-    /// The first scene column of `row` that is not the job's, by name.
-    fn mismatch(
-        &self,
-        row: usize,
-        dim: u32,
-        job: &JobColumns,
-    ) -> Result<Option<&'static str>, Invalid> {
-        let density = self.density.is_valid(row).then(|| self.density.value(row));
-        let sides = list(self.sides, row)?;
-        let cells: u64 = sides.iter().map(|&s| u64::from(s)).product();
-        let checks = [
-            ("dim", dim == job.dim),
-            ("point", self.point.value(row) == job.point),
-            ("trial", self.trial.value(row) == job.trial),
-            ("scene_seed", self.scene_seed.value(row) == job.scene_seed),
-            (
-                "sides",
-                job.sides
-                    .as_ref()
-                    .map_or(sides.len() == job.dim as usize, |s| *s == sides),
-            ),
-            ("cells", self.cells.value(row) == cells),
-            ("generator", self.generator.value(row) == job.generator),
-            (
-                "density",
-                density.map(f64::to_bits) == job.density.map(f64::to_bits),
-            ),
-            (
-                "generator_params",
-                self.generator_params.value(row) == &*job.generator_params,
-            ),
-            ("boundary", self.boundary.value(row) == job.boundary),
-            ("placement", self.placement.value(row) == job.placement),
-        ];
-        Ok(checks.iter().find(|(_, ok)| !ok).map(|(name, _)| *name))
-    }
-}
-
-fn check_scenes(
-    expected: &Expected,
-    dim: u32,
-    batch: &RecordBatch,
-    facts: &mut [Option<SceneFacts>],
-) -> Result<(), Invalid> {
-    let table = "scenes";
-    let scene = SceneColumnsOf::new(table, batch)?;
-    let start: &ListArray = column(table, batch, "start")?;
-    let goal: &ListArray = column(table, batch, "goal")?;
-    let blocked: &UInt64Array = column(table, batch, "blocked_cubes")?;
-    let reachable: &BooleanArray = column(table, batch, "reachable")?;
-    let shortest: &UInt64Array = column(table, batch, "shortest")?;
-    let manhattan: &UInt64Array = column(table, batch, "manhattan")?;
-    let surface: &UInt64Array = column(table, batch, "surface")?;
-    let surface_face: &UInt64Array = column(table, batch, "surface_face")?;
-    let surface_start: &UInt64Array = column(table, batch, "surface_start")?;
-    let surface_faces: &UInt64Array = column(table, batch, "surface_faces")?;
-    for row in 0..batch.num_rows() {
-        let id = scene.job_id.value(row);
-        let (offset, job) = expected.of_row(table, row, id)?;
-        let problem = |what: String| Invalid(format!("scenes row {row} (job {id}): {what}"));
-        if let Some(name) = scene.mismatch(row, dim, job)? {
-            return Err(problem(format!("{name} is not the job's")));
-        }
-        if facts[offset].is_some() {
-            return Err(problem("a second scenes row".into()));
-        }
-        let sides = list(scene.sides, row)?;
-        let (from, to) = (list(start, row)?, list(goal, row)?);
-        let inside = |p: &[u32]| p.len() == sides.len() && p.iter().zip(&sides).all(|(c, s)| c < s);
-        if !inside(&from) || !inside(&to) {
-            return Err(problem("start or goal lies outside the box".into()));
-        }
-        let l1: u64 = from
-            .iter()
-            .zip(&to)
-            .map(|(a, b)| u64::from(a.abs_diff(*b)))
-            .sum();
-        let fact = SceneFacts {
-            reachable: reachable.value(row),
-            shortest: opt_u64(shortest, row),
-            manhattan: manhattan.value(row),
-            surface: surface.value(row),
-            surface_face: surface_face.value(row),
-            surface_start: surface_start.value(row),
-            surface_faces: surface_faces.value(row),
-        };
-        let cells = scene.cells.value(row);
-        let possible = [
-            (
-                "manhattan is not the L1 distance from start to goal",
-                fact.manhattan == l1,
-            ),
-            (
-                "shortest is set exactly when the goal is reachable",
-                fact.shortest.is_some() == fact.reachable,
-            ),
-            (
-                "shortest is less than manhattan",
-                fact.shortest.is_none_or(|s| s >= fact.manhattan),
-            ),
-            (
-                "more cubes blocked than the box has",
-                blocked.value(row) <= cells,
-            ),
-            (
-                "surface_face is more than surface",
-                fact.surface_face <= fact.surface,
-            ),
-            (
-                "surface_start is more than surface",
-                fact.surface_start <= fact.surface,
-            ),
-            (
-                "surface_face is more than surface_faces",
-                fact.surface_face <= fact.surface_faces,
-            ),
-            (
-                "surface_faces is zero but surface_face is not, or the other way round",
-                (fact.surface_faces == 0) == (fact.surface_face == 0),
-            ),
-        ];
-        if let Some((what, _)) = possible.iter().find(|(_, ok)| !ok) {
-            return Err(problem((*what).into()));
-        }
-        facts[offset] = Some(fact);
-    }
-    Ok(())
-}
-
-fn check_runs(
-    context: &RunContext,
-    dim: u32,
-    batch: &RecordBatch,
-    seen: &mut [bool],
-) -> Result<(), Invalid> {
-    let scene = SceneColumnsOf::new("runs", batch)?;
-    let run = RunColumnsOf::new(batch)?;
-    let planners = &context.sweep.planners;
-    let mut row = 0;
-    while row < batch.num_rows() {
-        let id = scene.job_id.value(row);
-        let (offset, job) = context.expected.of_row("runs", row, id)?;
-        if seen[offset] {
-            return Err(format!(
-                "runs row {row} (job {id}): the job's runs are not next to each other"
-            )
-            .into());
-        }
-        seen[offset] = true;
-        let fact = context.facts[offset].ok_or_else(|| {
-            Invalid(format!(
-                "runs row {row} (job {id}): the job has no scenes row"
-            ))
-        })?;
-        for (k, wanted) in planners.iter().enumerate() {
-            let at = row + k;
-            let problem = |what: String| {
-                Invalid(format!(
-                    "runs row {at} (job {id}, planner {wanted}): {what}"
-                ))
-            };
-            if at >= batch.num_rows() || scene.job_id.value(at) != id {
-                return Err(problem(
-                    "missing: a job has one run per planner of the sweep, in order".into(),
-                ));
+        let rows = rows_of(batch);
+        for group in rows.chunks(planners.len()) {
+            let index = job_of(sweep, &wanted, &group[0])?;
+            if runs_of.contains_key(&index) {
+                return Err("a job's runs rows are not together".into());
             }
-            if let Some(name) = scene.mismatch(at, dim, job)? {
-                return Err(problem(format!("{name} is not the job's")));
+            let scene = scene_of.get(&index).ok_or("runs of a job with no scene")?;
+            if group.len() != planners.len() {
+                return Err("a job without a run for every planner".into());
             }
-            check_run(context, &run, at, (wanted, &mut None), &fact).map_err(|e| problem(e.0))?;
+            for (row, planner) in group.iter().zip(planners) {
+                if job_of(sweep, &wanted, row)? != index {
+                    return Err("a job's runs rows are not together".into());
+                }
+                check_job_columns(sweep, index, *dim, row)?;
+                check_run_row(row, planner, scene, (&header.worker, &header.host))?;
+            }
+            runs_of.insert(index, group.to_vec());
         }
-        row += planners.len();
     }
-    Ok(())
+    let errors = runs
+        .iter()
+        .flat_map(|(_, b)| rows_of(b))
+        .filter(|r| text(r, "status") == "error")
+        .count() as u64;
+    Ok((runs, scenes, errors))
+}
+
+/// A stream's batches, each with the dim the header gives it.
+fn decode(
+    name: &'static str,
+    bytes: &[u8],
+    schema: &arrow_schema::Schema,
+    dims: &[u32],
+) -> Result<Vec<(u32, RecordBatch)>, String> {
+    let batches = ipc::decode(name, bytes, schema).map_err(|e| e.to_string())?;
+    if batches.len() != dims.len() || dims.iter().any(|d| *d == 0 || *d > 64) {
+        return Err(format!("{name}: the dims do not name the batches"));
+    }
+    Ok(dims.iter().copied().zip(batches).collect())
+}
+
+/// The index of the job a row names, which must be one the hand-in owes rows for.
+fn job_of(sweep: &Sweep, wanted: &[u64], row: &Row) -> Result<u64, String> {
+    let id = text(row, "job_id");
+    wanted
+        .iter()
+        .copied()
+        .find(|&j| sweep.job(j).is_some_and(|job| job.job_id == id))
+        .ok_or_else(|| format!("{id:?} is not a job the hand-in owes"))
+}
+
+/// The columns every row of a job shares, as the sweep defines the job.
+fn check_job_columns(sweep: &Sweep, index: u64, dim: u32, row: &Row) -> Result<(), String> {
+    let job = sweep.job(index).ok_or("no such job")?;
+    let scene = &job.scene;
+    let sides = coordinates(row, "sides").ok_or("sides holds a null")?;
+    let cells: i128 = sides.iter().map(|&s| i128::from(s)).product();
+    let is_map = matches!(scene.generator, Generator::Map { .. });
+    let density = match row.get("density") {
+        Some(Value::Float(d)) => Some(d.to_bits()),
+        _ => None,
+    };
+    let same = dim == scene.dim
+        && int(row, "point") == Some(job.point.into())
+        && int(row, "trial") == Some(job.trial.into())
+        && int(row, "scene_seed") == Some(scene.seed.into())
+        && if is_map {
+            sides.len() == scene.dim as usize
+        } else {
+            sides == scene.sides
+        }
+        && int(row, "cells") == Some(cells)
+        && text(row, "generator") == scene.generator.name()
+        && density == scene.generator.density().map(f64::to_bits)
+        && text(row, "generator_params") == scene.generator.params_json()
+        && text(row, "boundary") == scene.boundary.as_str()
+        && text(row, "placement") == scene.placement.name();
+    if same {
+        Ok(())
+    } else {
+        Err("a scene column is not the job's".into())
+    }
+}
+
+fn check_scene_row(row: &Row) -> Result<(), String> {
+    let sides = coordinates(row, "sides").ok_or("sides holds a null")?;
+    let start = coordinates(row, "start").ok_or("start holds a null")?;
+    let goal = coordinates(row, "goal").ok_or("goal holds a null")?;
+    let in_box = |p: &Vec<u32>| p.len() == sides.len() && (0..p.len()).all(|i| p[i] < sides[i]);
+    if !in_box(&start) || !in_box(&goal) {
+        return Err("an endpoint outside the box".into());
+    }
+    let l1: i128 = (0..start.len())
+        .map(|i| (i128::from(start[i]) - i128::from(goal[i])).abs())
+        .sum();
+    let cells: i128 = sides.iter().map(|&s| i128::from(s)).product();
+    let get = |name| int(row, name).unwrap_or(-1);
+    let reachable = flag(row, "reachable") == Some(true);
+    let shortest = int(row, "shortest");
+    let rules = [
+        get("manhattan") == l1,
+        shortest.is_some() == reachable,
+        shortest.is_none() || shortest >= Some(get("manhattan")),
+        get("blocked_cubes") <= cells,
+        get("surface_face") <= get("surface"),
+        get("surface_start") <= get("surface"),
+        get("surface_face") <= get("surface_faces"),
+        (get("surface_faces") == 0) == (get("surface_face") == 0),
+    ];
+    match rules.iter().position(|ok| !ok) {
+        Some(rule) => Err(format!("scene rule {rule} fails")),
+        None => Ok(()),
+    }
+}
+
+/// Whether `written` is the sweep's spec `wanted` (same planner; the parameters it
+/// names are among the sweep's, since a worker drops defaults).
+fn is_planner(wanted: &str, written: &str) -> bool {
+    match (PlannerSpec::parse(wanted), PlannerSpec::parse(written)) {
+        (Ok(w), Ok(s)) => w.name == s.name && s.params.iter().all(|p| w.params.contains(p)),
+        _ => false,
+    }
+}
+
+fn check_run_row(
+    row: &Row,
+    wanted: &str,
+    scene: &Row,
+    (worker, host): (&str, &str),
+) -> Result<(), String> {
+    let spec = text(row, "planner_spec");
+    let status = text(row, "status");
+    let moves = int(row, "moves").unwrap_or(-1);
+    let (line, search, backtrack) = (
+        int(row, "line_moves"),
+        int(row, "search_moves"),
+        int(row, "backtrack_moves"),
+    );
+    let (legs, longest) = (int(row, "backtracks"), int(row, "longest_backtrack"));
+    let probe = int(row, "probe_moves");
+    let split = line.is_some() && search.is_some() && backtrack.is_some();
+    let unsplit = line.is_none() && search.is_none() && backtrack.is_none();
+    let scene_int = |name| int(scene, name);
+    let bound = 2 * scene_int("surface").unwrap_or(0) + scene_int("manhattan").unwrap_or(0);
+    let reachable = flag(scene, "reachable") == Some(true);
+    let finished = status == "reached" || status == "no_path";
+    let at_limit = status == "step_limit" || status == "time_limit";
+    let within = flag(row, "within_bound");
+    let correct = match status {
+        "reached" => Some(reachable),
+        "no_path" => Some(!reachable),
+        "error" => Some(false),
+        _ => None,
+    };
+    let legs_fit = match (backtrack, legs, longest) {
+        (Some(0), Some(0), Some(0)) => true,
+        (Some(b), Some(l), Some(m)) if b > 0 && l > 0 && m > 0 => l + m - 1 <= b && b <= l * m,
+        (Some(_), Some(_), Some(_)) => false,
+        _ => true,
+    };
+    let rules = [
+        is_planner(wanted, spec),
+        spec.split(':').next() == Some(text(row, "planner")),
+        [
+            "reached",
+            "no_path",
+            "step_limit",
+            "time_limit",
+            "error",
+            "not_applicable",
+        ]
+        .contains(&status),
+        split || unsplit,
+        match (line, search, backtrack) {
+            (Some(l), Some(s), Some(b)) => l + s + b == moves,
+            _ => true,
+        },
+        int(row, "bound") == Some(bound),
+        probe.is_some() == search.is_some(),
+        probe.is_none() || (search.is_some() && probe <= search),
+        legs.is_some() == backtrack.is_some() && longest.is_some() == backtrack.is_some(),
+        legs_fit,
+        int(row, "excess") == Some(moves - bound),
+        within.is_none() || finished || at_limit,
+        within.is_none() || within == Some(moves <= bound),
+        !at_limit || moves <= bound || within.is_some() || search.is_none(),
+        [
+            "manhattan",
+            "shortest",
+            "surface",
+            "surface_face",
+            "surface_start",
+            "surface_faces",
+        ]
+        .iter()
+        .all(|name| int(row, name) == scene_int(name)),
+        flag(row, "correct") == correct,
+        status != "reached" || reachable,
+        status != "reached" || scene_int("shortest").is_some_and(|s| moves >= s),
+        text(row, "worker") == worker,
+        text(row, "host") == host,
+    ];
+    match rules.iter().position(|ok| !ok) {
+        Some(rule) => Err(format!("run rule {rule} fails for {wanted}")),
+        None => Ok(()),
+    }
 }

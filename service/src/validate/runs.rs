@@ -150,7 +150,7 @@ pub(super) fn check_runs(
 /// One runs row against itself, its scene and the hand-in.
 /// `planner` is the sweep's spec of the row's planner and the last spec of a row found
 /// to be it (which is then not parsed again).
-pub(super) fn check_run<'b>(
+fn check_run<'b>(
     context: &RunContext,
     run: &RunColumnsOf<'b>,
     row: usize,
