@@ -280,17 +280,172 @@ fn library_lines_where(lines: fn(&str) -> Vec<String>, broken: fn(&str) -> bool)
     out
 }
 
+/// Where a library file's syntax gives an error as text: a `Result` whose error type is
+/// `String` or `&str` (written anywhere: a signature, a `let`, a field, an alias), or an
+/// error made as text and not converted (`Err(format!(..))`, `Err(x.to_string())`,
+/// `.map_err(|e| e.to_string())`), which an inferred `Result<_, String>` would hide.
+/// Inline `#[cfg(test)]` modules are not read. Each finding names its function.
+#[derive(Default)]
+struct TextErrors {
+    function: Vec<String>,
+    found: Vec<String>,
+}
+
+impl TextErrors {
+    fn note(&mut self, what: &str) {
+        let function = self.function.last().map_or("(top level)", String::as_str);
+        self.found.push(format!("{function}: {what}"));
+    }
+}
+
+fn is_test_only(attrs: &[syn::Attribute]) -> bool {
+    attrs.iter().any(|a| {
+        a.path().is_ident("cfg")
+            && a.parse_args::<syn::Meta>()
+                .is_ok_and(|m| m.path().is_ident("test"))
+    })
+}
+
+/// Whether a type is `String` or `&str`.
+fn is_text_type(ty: &syn::Type) -> bool {
+    match ty {
+        syn::Type::Path(p) => p.path.is_ident("String"),
+        syn::Type::Reference(r) => matches!(&*r.elem, syn::Type::Path(p) if p.path.is_ident("str")),
+        _ => false,
+    }
+}
+
+/// Whether an expression makes a `String` (and leaves it one).
+fn makes_text(expr: &syn::Expr) -> bool {
+    match expr {
+        syn::Expr::Macro(m) => m.mac.path.is_ident("format"),
+        syn::Expr::MethodCall(c) => c.method == "to_string" || c.method == "to_owned",
+        syn::Expr::Call(c) => {
+            matches!(&*c.func, syn::Expr::Path(p) if p.path.segments.len() == 2
+                && p.path.segments[0].ident == "String"
+                && p.path.segments[1].ident == "from")
+        }
+        syn::Expr::Paren(p) => makes_text(&p.expr),
+        syn::Expr::Block(b) => {
+            matches!(b.block.stmts.last(), Some(syn::Stmt::Expr(e, None)) if makes_text(e))
+        }
+        _ => false,
+    }
+}
+
+impl<'ast> syn::visit::Visit<'ast> for TextErrors {
+    fn visit_item_mod(&mut self, item: &'ast syn::ItemMod) {
+        if !is_test_only(&item.attrs) {
+            syn::visit::visit_item_mod(self, item);
+        }
+    }
+
+    fn visit_item_fn(&mut self, item: &'ast syn::ItemFn) {
+        if is_test_only(&item.attrs) {
+            return;
+        }
+        self.function.push(item.sig.ident.to_string());
+        syn::visit::visit_item_fn(self, item);
+        self.function.pop();
+    }
+
+    fn visit_impl_item_fn(&mut self, item: &'ast syn::ImplItemFn) {
+        if is_test_only(&item.attrs) {
+            return;
+        }
+        self.function.push(item.sig.ident.to_string());
+        syn::visit::visit_impl_item_fn(self, item);
+        self.function.pop();
+    }
+
+    fn visit_type_path(&mut self, ty: &'ast syn::TypePath) {
+        if let Some(last) = ty.path.segments.last() {
+            if let syn::PathArguments::AngleBracketed(args) = &last.arguments {
+                let types: Vec<&syn::Type> = args
+                    .args
+                    .iter()
+                    .filter_map(|a| match a {
+                        syn::GenericArgument::Type(t) => Some(t),
+                        _ => None,
+                    })
+                    .collect();
+                if last.ident == "Result" && types.len() == 2 && is_text_type(types[1]) {
+                    self.note("a Result whose error is text");
+                }
+            }
+        }
+        syn::visit::visit_type_path(self, ty);
+    }
+
+    fn visit_expr_call(&mut self, call: &'ast syn::ExprCall) {
+        let is_err = matches!(&*call.func, syn::Expr::Path(p) if p.path.is_ident("Err"));
+        if is_err && call.args.len() == 1 && makes_text(&call.args[0]) {
+            self.note("Err(..) of text");
+        }
+        syn::visit::visit_expr_call(self, call);
+    }
+
+    fn visit_expr_method_call(&mut self, call: &'ast syn::ExprMethodCall) {
+        if call.method == "map_err" && call.args.len() == 1 {
+            if let syn::Expr::Closure(closure) = &call.args[0] {
+                if makes_text(&closure.body) {
+                    self.note(".map_err(..) to text");
+                }
+            }
+        }
+        syn::visit::visit_expr_method_call(self, call);
+    }
+}
+
+/// [`TextErrors`] of a file's source, or why it does not parse.
+fn text_errors(source: &str) -> Result<Vec<String>, syn::Error> {
+    let file = syn::parse_file(source)?;
+    let mut visitor = TextErrors::default();
+    syn::visit::Visit::visit_file(&mut visitor, &file);
+    Ok(visitor.found)
+}
+
 #[test]
 fn library_errors_are_typed_not_strings() {
-    let broken = library_lines_where(code_lines, |line| {
-        line.find("Result<")
-            .is_some_and(|at| line[at..].contains(", String>"))
-    });
+    let mut broken = Vec::new();
+    for relative in library_files() {
+        match text_errors(&read(&relative)) {
+            Ok(found) => broken.extend(found.into_iter().map(|f| format!("{relative}: {f}"))),
+            Err(e) => broken.push(format!("{relative}: does not parse: {e}")),
+        }
+    }
     assert!(
         broken.is_empty(),
-        "Result<_, String> in library code (give the error a type):\n{}",
+        "errors as text in library code (give the error a type):\n{}",
         broken.join("\n")
     );
+}
+
+#[test]
+fn the_typed_error_rule_sees_through_inference_and_skips_tests() {
+    let inferred = r#"
+        fn fetch() -> Option<u8> {
+            let got = source().map_err(|e| e.to_string());
+            let checked = got.and_then(|v| if v > 3 { Err(format!("{v}")) } else { Ok(v) });
+            checked.ok()
+        }
+        type Answer = std::result::Result<u8, &'static str>;
+        #[cfg(test)]
+        mod tests {
+            fn helper() -> Result<(), String> { Err("x".to_string()) }
+        }
+    "#;
+    let found = text_errors(inferred).unwrap();
+    assert_eq!(
+        found,
+        [
+            "fetch: .map_err(..) to text",
+            "fetch: Err(..) of text",
+            "(top level): a Result whose error is text"
+        ]
+    );
+    let typed = "fn f() -> Result<(), Typed> { Err(format!(\"x\").into()) }";
+    assert!(text_errors(typed).unwrap().is_empty());
 }
 
 #[test]

@@ -340,37 +340,7 @@ async fn sweep_of(
     if let Some(sweep) = cache.get(&lease.sweep_hash) {
         return Some(sweep.clone());
     }
-    let ask = encode(&SweepTextRequest {
-        v: PROTOCOL_VERSION,
-        sweep: lease.sweep.clone(),
-    });
-    let fetched = match session
-        .request(&keys.sweeps_text(), ask, REQUEST_TIMEOUT)
-        .await
-    {
-        Ok(bytes) => decode::<SweepText>(&bytes).map_err(|e| e.to_string()),
-        Err(e) => Err(e.to_string()),
-    };
-    let checked = fetched.and_then(|text| {
-        let hash = content_hash(&text.toml);
-        if hash != lease.sweep_hash {
-            return Err(format!(
-                "its text hashes to {hash}, the lease names {}",
-                lease.sweep_hash
-            ));
-        }
-        Sweep::parse(&text.toml, &|_| Ok(())).map_err(|e| e.to_string())
-    });
-    let checked = match checked {
-        Ok(mut sweep) => {
-            let cache = options.map_cache.as_deref();
-            crate::map_fetch::attach_maps(session, keys, &mut sweep, cache)
-                .await
-                .map(|()| sweep)
-                .map_err(|e| e.to_string())
-        }
-        Err(e) => Err(e),
-    };
+    let checked = fetch_sweep(session, keys, lease, options).await;
     match checked {
         Ok(sweep) => {
             let sweep = Arc::new(sweep);
@@ -386,6 +356,50 @@ async fn sweep_of(
             None
         }
     }
+}
+
+/// Why a worker cannot run a lease's sweep.
+#[derive(Debug, thiserror::Error)]
+enum SweepUnusable {
+    #[error("cannot fetch its text: {0}")]
+    Fetch(#[from] CallError),
+    #[error("its text does not decode: {0}")]
+    Decode(#[from] tactbench_schemas::messages::DecodeError),
+    #[error("its text hashes to {found}, the lease names {named}")]
+    Hash { found: String, named: String },
+    #[error("{0}")]
+    Parse(#[from] tactbench_schemas::sweep::SweepError),
+    #[error("{0}")]
+    Maps(#[from] crate::map_fetch::MapFetchError),
+}
+
+/// Fetches a lease's sweep text, checks it is the text the lease names, parses it and
+/// attaches its maps.
+async fn fetch_sweep(
+    session: &Peer,
+    keys: &Keys,
+    lease: &Lease,
+    options: &WorkerOptions,
+) -> Result<Sweep, SweepUnusable> {
+    let ask = encode(&SweepTextRequest {
+        v: PROTOCOL_VERSION,
+        sweep: lease.sweep.clone(),
+    });
+    let bytes = session
+        .request(&keys.sweeps_text(), ask, REQUEST_TIMEOUT)
+        .await?;
+    let text = decode::<SweepText>(&bytes)?;
+    let found = content_hash(&text.toml);
+    if found != lease.sweep_hash {
+        return Err(SweepUnusable::Hash {
+            found,
+            named: lease.sweep_hash.clone(),
+        });
+    }
+    let mut sweep = Sweep::parse(&text.toml, &|_| Ok(()))?;
+    let cache = options.map_cache.as_deref();
+    crate::map_fetch::attach_maps(session, keys, &mut sweep, cache).await?;
+    Ok(sweep)
 }
 
 /// Runs up to [`RUNNING_LEASES`] leases at once (each in parallel inside the executor,
