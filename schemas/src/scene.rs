@@ -333,17 +333,6 @@ pub struct SceneSpec {
 }
 
 impl SceneSpec {
-    /// Whether building this scene can fail at all: a map may not parse or not hold the
-    /// endpoints, random endpoints some distance apart may not be found, and a `trap` or
-    /// `shell` may not fit around the goal in a small box. Every other scene of a valid
-    /// spec is always built, so a worker reporting that it failed is wrong.
-    pub fn can_fail(&self) -> bool {
-        matches!(
-            self.generator,
-            Generator::Map { .. } | Generator::Trap { .. } | Generator::Shell { .. }
-        ) || matches!(self.placement, Placement::Random { min_distance } if min_distance > 0)
-    }
-
     /// Checks every field that can be checked without generating the scene.
     /// For a `map` generator the sides come from the file, so they are checked on load.
     pub fn validate(&self) -> Result<(), SpecError> {

@@ -290,7 +290,7 @@ pub(super) fn failed_in_lease(header: &HandInHeader) -> Vec<bool> {
 }
 
 /// Refuses a hand-in that reports a job failed whose scene cannot fail to build (see
-/// `SceneSpec::can_fail`), or whose scene the coordinator builds again when it can afford
+/// [`tactbench_worker::generate::can_fail`]), or whose scene the coordinator builds again when it can afford
 /// to ([`Auditor::builds_after_all`]): dropping jobs from a study is not a way out.
 pub(super) fn refuse_impossible_failures(
     active: &Active,

@@ -185,12 +185,19 @@ fn choose_endpoints(
     }
 }
 
-/// Whether building this scene can fail at all ([`SceneSpec::can_fail`], made exact for
-/// `trap` and `shell` under `corners` or `fixed` placement, whose endpoints do not depend
-/// on the seed: they fail exactly when no radius fits, which is checked here without
-/// building the scene). A worker that reports a failure where this is false is wrong.
+/// Whether building this scene can fail at all: a map may not parse or not hold the
+/// endpoints, random endpoints some distance apart may not be found, and a `trap` or
+/// `shell` may not fit around the goal (under `corners` or `fixed` placement, whose
+/// endpoints do not depend on the seed, exactly when no radius fits, which is checked
+/// here without building the scene). Every other scene of a valid spec is always built,
+/// so a worker reporting that it failed is wrong.
 pub fn can_fail(spec: &SceneSpec) -> bool {
-    if !spec.can_fail() {
+    let searched = matches!(spec.placement, Placement::Random { min_distance } if min_distance > 0);
+    let may_not_fit = matches!(
+        spec.generator,
+        Generator::Map { .. } | Generator::Trap { .. } | Generator::Shell { .. }
+    );
+    if !searched && !may_not_fit {
         return false;
     }
     let (start, goal) = match &spec.placement {
