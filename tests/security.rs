@@ -1,6 +1,6 @@
 //! End-to-end tests of who may use the bus: users and roles (Zenoh usrpwd + access
-//! control), TLS and mutual TLS (certificates made here with the `openssl` command, as
-//! the README tells operators to), and the refusal to listen openly off loopback. All
+//! control), TLS and mutual TLS (certificates made here with the `rcgen` crate: the
+//! same kind the README's `openssl` commands make, ECDSA P-256 with the names as SANs), and the refusal to listen openly off loopback. All
 //! with the real binaries on loopback.
 
 use std::path::Path;
@@ -305,97 +305,53 @@ fn impersonation_is_denied(
     })
 }
 
-/// `openssl` with `args` in `dir`; panics with its output when it fails.
-fn openssl(dir: &Path, args: &[&str]) {
-    let out = Command::new("openssl")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the openssl command runs");
-    assert!(out.status.success(), "openssl {args:?}: {}", stderr(&out));
+/// A certificate authority made for a test: its certificate and key.
+struct Authority {
+    certificate: rcgen::Certificate,
+    key: rcgen::KeyPair,
 }
 
-/// A CA (`NAME.pem`, `NAME.key`) in `dir`.
-fn make_ca(dir: &Path, name: &str) {
-    let (key, pem, subject) = (
-        format!("{name}.key"),
-        format!("{name}.pem"),
-        format!("/CN={name}"),
-    );
-    openssl(
-        dir,
-        &[
-            "req",
-            "-x509",
-            "-newkey",
-            "ec",
-            "-pkeyopt",
-            "ec_paramgen_curve:prime256v1",
-            "-nodes",
-            "-keyout",
-            &key,
-            "-out",
-            &pem,
-            "-days",
-            "2",
-            "-subj",
-            &subject,
-        ],
-    );
+/// Writes `NAME.pem` and `NAME.key` (PKCS #8, as `openssl req -nodes` writes it) in `dir`.
+fn write_identity(dir: &Path, name: &str, certificate: &rcgen::Certificate, key: &rcgen::KeyPair) {
+    std::fs::write(dir.join(format!("{name}.pem")), certificate.pem()).unwrap();
+    std::fs::write(dir.join(format!("{name}.key")), key.serialize_pem()).unwrap();
 }
 
-/// A certificate `NAME.pem` / `NAME.key` signed by CA `ca`, for `san`.
-fn make_cert(dir: &Path, name: &str, ca: &str, san: &str) {
-    let (key, csr, pem, ext) = (
-        format!("{name}.key"),
-        format!("{name}.csr"),
-        format!("{name}.pem"),
-        format!("{name}.ext"),
-    );
-    let subject = format!("/CN={name}");
-    openssl(
-        dir,
-        &[
-            "req",
-            "-newkey",
-            "ec",
-            "-pkeyopt",
-            "ec_paramgen_curve:prime256v1",
-            "-nodes",
-            "-keyout",
-            &key,
-            "-out",
-            &csr,
-            "-subj",
-            &subject,
-        ],
-    );
-    std::fs::write(
-        dir.join(&ext),
-        format!("subjectAltName={san}\nbasicConstraints=CA:FALSE\nextendedKeyUsage=serverAuth,clientAuth\n"),
-    )
-    .unwrap();
-    let (ca_pem, ca_key) = (format!("{ca}.pem"), format!("{ca}.key"));
-    openssl(
-        dir,
-        &[
-            "x509",
-            "-req",
-            "-in",
-            &csr,
-            "-CA",
-            &ca_pem,
-            "-CAkey",
-            &ca_key,
-            "-CAcreateserial",
-            "-out",
-            &pem,
-            "-days",
-            "2",
-            "-extfile",
-            &ext,
-        ],
-    );
+fn named(name: &str) -> rcgen::DistinguishedName {
+    let mut subject = rcgen::DistinguishedName::new();
+    subject.push(rcgen::DnType::CommonName, name);
+    subject
+}
+
+/// A CA (`NAME.pem`, `NAME.key`) in `dir`, made with the `rcgen` crate (ECDSA P-256).
+fn make_ca(dir: &Path, name: &str) -> Authority {
+    let key = rcgen::KeyPair::generate().unwrap();
+    let mut params = rcgen::CertificateParams::new(Vec::<String>::new()).unwrap();
+    params.distinguished_name = named(name);
+    params.is_ca = rcgen::IsCa::Ca(rcgen::BasicConstraints::Unconstrained);
+    params.key_usages = vec![
+        rcgen::KeyUsagePurpose::KeyCertSign,
+        rcgen::KeyUsagePurpose::DigitalSignature,
+    ];
+    let certificate = params.self_signed(&key).unwrap();
+    write_identity(dir, name, &certificate, &key);
+    Authority { certificate, key }
+}
+
+/// A certificate `NAME.pem` / `NAME.key` signed by `ca`, for the names in `san` (DNS
+/// names, or IP addresses), good for servers and clients.
+fn make_cert(dir: &Path, name: &str, ca: &Authority, san: &[&str]) {
+    let key = rcgen::KeyPair::generate().unwrap();
+    let names: Vec<String> = san.iter().map(|s| s.to_string()).collect();
+    let mut params = rcgen::CertificateParams::new(names).unwrap();
+    params.distinguished_name = named(name);
+    params.is_ca = rcgen::IsCa::ExplicitNoCa;
+    params.extended_key_usages = vec![
+        rcgen::ExtendedKeyUsagePurpose::ServerAuth,
+        rcgen::ExtendedKeyUsagePurpose::ClientAuth,
+    ];
+    let certificate = params.signed_by(&key, &ca.certificate, &ca.key).unwrap();
+    write_identity(dir, name, &certificate, &key);
 }
 
 fn path_of(dir: &TempDir, name: &str) -> String {
@@ -405,10 +361,10 @@ fn path_of(dir: &TempDir, name: &str) -> String {
 #[test]
 fn tls_refuses_plain_clients_the_wrong_ca_and_with_mutual_tls_clients_without_a_certificate() {
     let dir = TempDir::new("tls");
-    make_ca(&dir.0, "ca");
+    let ca = make_ca(&dir.0, "ca");
     make_ca(&dir.0, "other-ca");
-    make_cert(&dir.0, "server", "ca", "DNS:localhost,IP:127.0.0.1");
-    make_cert(&dir.0, "client", "ca", "DNS:client");
+    make_cert(&dir.0, "server", &ca, &["localhost", "127.0.0.1"]);
+    make_cert(&dir.0, "client", &ca, &["client"]);
     let server_identity = vec![
         "--tls-cert".to_string(),
         path_of(&dir, "server.pem"),
