@@ -128,11 +128,17 @@ impl Deployment {
             .stdout(Stdio::null())
             .spawn()
             .expect("the service starts");
-        let process = Process {
+        let mut process = Process {
             child,
             name: "service".into(),
         };
         wait_for(Duration::from_secs(20), "the service answers", || {
+            if let Ok(Some(status)) = process.child.try_wait() {
+                panic!(
+                    "the service on {} exited before it answered ({status}); is the port taken?",
+                    self.endpoint()
+                );
+            }
             self.status(None).is_some()
         });
         process

@@ -134,12 +134,26 @@ pub fn tactbench(args: &[&str]) -> Output {
         .expect("tactbench starts")
 }
 
+/// A loopback port nothing listens on now, never the same twice in one test process.
+/// The port is free when this returns and is bound by the program it is given to: Zenoh
+/// opens its listeners itself from an endpoint text, and 1.10.2 can neither take a bound
+/// socket nor report the port it chose for `:0`, so a listener cannot be passed bound.
+/// Another process may take the port in between; [`crate::Deployment`] then stops at once
+/// with the service's own words rather than waiting.
 pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    static GIVEN: std::sync::Mutex<Vec<u16>> = std::sync::Mutex::new(Vec::new());
+    let mut given = GIVEN.lock().unwrap_or_else(|e| e.into_inner());
+    loop {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        if !given.contains(&port) {
+            given.push(port);
+            return port;
+        }
+    }
 }
 
 /// A fresh folder, removed when dropped.
