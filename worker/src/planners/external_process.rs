@@ -59,6 +59,8 @@ pub(crate) struct Process {
     /// Bytes read from stdout that do not end a line yet (and whole lines not yet asked for).
     pending: Vec<u8>,
     stderr: Arc<Mutex<VecDeque<u8>>>,
+    /// Told when the program's stderr has ended (all it printed is in `stderr`).
+    stderr_ended: std::sync::mpsc::Receiver<()>,
     spin: Duration,
 }
 
@@ -91,13 +93,18 @@ impl Process {
         let errors = child.stderr.take().expect("piped");
         let stderr = Arc::new(Mutex::new(VecDeque::new()));
         let tail = stderr.clone();
-        std::thread::spawn(move || keep_tail(errors, &tail));
+        let (ended, stderr_ended) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            keep_tail(errors, &tail);
+            let _ = ended.send(());
+        });
         Ok(Process {
             child,
             input,
             output,
             pending: Vec::new(),
             stderr,
+            stderr_ended,
             spin: options.spin.unwrap_or_else(auto_spin),
         })
     }
@@ -208,8 +215,10 @@ impl Process {
     }
 
     pub(crate) fn stderr_tail(&self) -> String {
-        // Give the stderr thread a moment to read what a dying program printed last.
-        std::thread::sleep(Duration::from_millis(20));
+        // Let the stderr thread read what a dying program printed last: it says when the
+        // stream has ended; a program still running (or one whose children hold its
+        // stderr open) gets a bounded moment.
+        let _ = self.stderr_ended.recv_timeout(Duration::from_millis(20));
         let tail = self
             .stderr
             .lock()
