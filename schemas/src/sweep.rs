@@ -44,6 +44,18 @@ use parse::{parse_grid, parse_limits, At};
 /// Largest number of jobs a sweep may expand to.
 pub const MAX_JOBS: u64 = 10_000_000;
 
+/// The longest sweep text (maps travel beside it, not in it).
+pub const MAX_SWEEP_TEXT_BYTES: usize = 256 << 10;
+
+/// The most planners a sweep names.
+pub const MAX_PLANNERS: usize = 64;
+
+/// The most `[[grid]]` blocks of a sweep.
+pub const MAX_GRIDS: usize = 256;
+
+/// The most values of one axis of a grid.
+pub const MAX_AXIS_VALUES: usize = 1024;
+
 /// A value or a list of values.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(untagged)]
@@ -342,6 +354,16 @@ impl Sweep {
         text: &str,
         check_planner: &dyn Fn(&str) -> Result<(), PlannerSpecError>,
     ) -> Result<Sweep, SweepError> {
+        if text.len() > MAX_SWEEP_TEXT_BYTES {
+            return Err(SweepError {
+                line: 0,
+                field: "text".into(),
+                reason: format!(
+                    "{} bytes, more than the limit {MAX_SWEEP_TEXT_BYTES}",
+                    text.len()
+                ),
+            });
+        }
         let lines = LineIndex::new(text);
         let raw: RawSweep = toml::from_str(text).map_err(|e| {
             let line = e.span().map_or(0, |s| lines.line(s.start));
@@ -376,6 +398,16 @@ impl Sweep {
                 "the list is empty".into(),
             ));
         }
+        if raw.planners.get_ref().len() > MAX_PLANNERS {
+            return Err(at(
+                raw.planners.span(),
+                "planners",
+                format!(
+                    "{} planners, more than the limit {MAX_PLANNERS}",
+                    raw.planners.get_ref().len()
+                ),
+            ));
+        }
         let mut planners = Vec::new();
         for spec in raw.planners.get_ref() {
             PlannerSpec::parse(spec.get_ref())
@@ -400,6 +432,16 @@ impl Sweep {
                 raw.grid.span(),
                 "grid",
                 "at least one [[grid]] is needed".into(),
+            ));
+        }
+        if raw.grid.get_ref().len() > MAX_GRIDS {
+            return Err(at(
+                raw.grid.span(),
+                "grid",
+                format!(
+                    "{} grids, more than the limit {MAX_GRIDS}",
+                    raw.grid.get_ref().len()
+                ),
             ));
         }
         let mut grids = Vec::new();

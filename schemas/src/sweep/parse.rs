@@ -52,6 +52,14 @@ pub(super) fn axis<T: Clone>(
             if values.is_empty() {
                 return Err(at(v.span(), field, "the list is empty".into()));
             }
+            if values.len() > super::MAX_AXIS_VALUES {
+                let reason = format!(
+                    "{} values, more than the limit {}",
+                    values.len(),
+                    super::MAX_AXIS_VALUES
+                );
+                return Err(at(v.span(), field, reason));
+            }
             Ok((values, v.span()))
         }
     }

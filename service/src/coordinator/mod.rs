@@ -152,9 +152,20 @@ pub struct Coordinator {
     auditor: Auditor,
 }
 
-/// Planner specs are checked by the client against the worker's registry; the coordinator
-/// never sees a planner, so it accepts every spec that parses.
+/// Sweeps on record were checked when they were submitted; resuming takes them as they
+/// are (an older version's parameter a newer one dropped fails its runs, not the sweep).
 fn any_planner(_: &str) -> Result<(), PlannerSpecError> {
+    Ok(())
+}
+
+/// A spec of a built-in planner must name known parameters and values (the coordinator
+/// knows every built-in planner); any other name is an external planner, which only a
+/// worker that offers it can judge: the sweep waits for one (`waiting_for_planners`).
+fn known_or_external_planner(text: &str) -> Result<(), PlannerSpecError> {
+    let spec = tactbench_schemas::PlannerSpec::parse(text)?;
+    if tactbench_worker::planners::is_built_in(&spec.name) {
+        tactbench_worker::planners::check_built_in_spec(text)?;
+    }
     Ok(())
 }
 
@@ -255,8 +266,8 @@ impl Coordinator {
         sent: &[MapText],
         client: &str,
     ) -> Result<SweepStatus, Refusal> {
-        let mut sweep =
-            Sweep::parse(toml, &any_planner).map_err(|e| Refusal::Invalid(e.to_string()))?;
+        let mut sweep = Sweep::parse(toml, &known_or_external_planner)
+            .map_err(|e| Refusal::Invalid(e.to_string()))?;
         check_climb_planners(&sweep)?;
         maps::attach_all(&self.settings.results, &mut sweep, sent)?;
         if let Some(existing) = self.sweeps.get(&sweep.name) {
