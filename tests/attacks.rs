@@ -14,7 +14,7 @@ fn small_sweep(name: &str, planners: &str) -> String {
     )
 }
 
-/// 5. A raw submit naming a built-in planner with a parameter value it does not have
+/// Attack 5. A raw submit naming a built-in planner with a parameter value it does not have
 /// was accepted, and honest workers were charged a refusal per lease for ever. It is
 /// refused at submit, naming the spec; an external name still waits for its worker.
 #[test]
@@ -57,7 +57,7 @@ fn a_built_in_planner_spec_with_an_unknown_value_is_refused_at_submit() {
         .is_none_or(|s| s.is_empty()));
 }
 
-/// 7. A 48 MB sweep naming 8,000,000 planners was accepted and stalled the
+/// Attack 7. A 48 MB sweep naming 8,000,000 planners was accepted and stalled the
 /// coordinator. Every list of a sweep and its text are bounded, and a submit at each
 /// bound's edge is refused at once, naming the field.
 #[test]
