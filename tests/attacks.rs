@@ -7,6 +7,166 @@ use std::time::{Duration, Instant};
 use tactbench_schemas::messages::ErrorCode;
 use tactbench_testkit::*;
 
+/// Every job id of `sweep`'s runs rows that `worker` wrote.
+fn rows_of(deployment: &Deployment, sweep: &str, worker: &str) -> usize {
+    read_table(&deployment.results, "runs", sweep)
+        .iter()
+        .filter(|r| r["worker"] == worker)
+        .count()
+}
+
+const VICTIM: &str = r#"
+name = "victim"
+seed = 3
+trials = 400
+planners = ["bfs"]
+
+[[grid]]
+dim = 2
+side = 8
+generator = "uniform"
+density = 0.2
+"#;
+
+/// Attack 1. A 3-cell map sweep whose one job cannot be placed (its honest failure
+/// report costs about 170,000 random draws to check) made the auditor's one slowest
+/// rate so high that no scene of any sweep was audited again: a fabricator then got
+/// 400 of 400 made-up scenes stored. Audits are priced by work and never skipped, so
+/// after the same poison the fabricator is caught and none of its rows is stored.
+#[test]
+fn a_tiny_sweep_does_not_switch_audits_off_for_the_others() {
+    let dir = TempDir::new("attack-poison");
+    let deployment = Deployment::new("attack-poison", dir.join("results"));
+    let _service = deployment.service();
+    std::fs::create_dir_all(dir.join("maps")).unwrap();
+    std::fs::write(
+        dir.join("maps/tiny.map"),
+        "type octile\nheight 1\nwidth 3\nmap\n..@\n",
+    )
+    .unwrap();
+    let poison = dir.file(
+        "poison.toml",
+        "name = \"poison\"\nseed = 1\ntrials = 1\nplanners = [\"bfs\"]\n\n[[grid]]\ndim = 2\n\
+         generator = \"map\"\nmap = \"maps/tiny.map\"\nplacement = \"random\"\nmin_distance = 2\n",
+    );
+    let submitted = deployment.client(&["submit", &poison]);
+    assert!(submitted.status.success(), "{}", stderr(&submitted));
+    let credentials = deployment.credentials("fabricator");
+    let idle = (Duration::from_secs(2), Duration::from_secs(30));
+    let first = fabricating_worker(
+        &deployment,
+        "fabricator",
+        &credentials,
+        &[],
+        usize::MAX,
+        idle,
+    );
+    assert_eq!(first.reported_failed, 1, "{first:?}");
+    let victim = dir.file("victim.toml", VICTIM);
+    assert!(deployment.client(&["submit", &victim]).status.success());
+    let limits = (Duration::from_secs(5), Duration::from_secs(120));
+    let told = fabricating_worker(
+        &deployment,
+        "fabricator",
+        &credentials,
+        &["victim"],
+        400,
+        limits,
+    );
+    assert!(
+        told.caught,
+        "{} of {} made-up scenes acknowledged and the fabricator never caught",
+        told.acknowledged.len(),
+        told.fabricated.len()
+    );
+    let _honest = [deployment.worker("honest"), deployment.worker("steady")];
+    wait_for(Duration::from_secs(120), "the victim completes", || {
+        deployment.state("victim") == "completed"
+    });
+    assert_eq!(rows_of(&deployment, "victim", "fabricator"), 0);
+    assert_equals_tactbench_run(&deployment.results, &victim, "victim", &dir.join("local"));
+    eprintln!(
+        "attack 1: {} scenes made up, {} acknowledged, caught after the poison; 0 stored",
+        told.fabricated.len(),
+        told.acknowledged.len()
+    );
+}
+
+const LARGE: &str = r#"
+name = "large"
+seed = 4
+trials = 40
+planners = ["bfs"]
+
+[[grid]]
+dim = 2
+side = 600
+generator = "uniform"
+density = 0.1
+"#;
+
+/// Attack 2. Scenes too large to rebuild within one pause of the coordinator's loop
+/// (600×600 here) were never audited, so 40 of 40 made-up ones were stored. A sampled
+/// scene is now always checked: too large to rebuild here, its job is held until a
+/// second worker's result agrees, and status says so meanwhile.
+#[test]
+fn scenes_too_large_to_rebuild_here_are_checked_by_a_second_worker() {
+    let dir = TempDir::new("attack-large");
+    let mut deployment = Deployment::new("attack-large", dir.join("results"));
+    deployment.service_flags.extend(
+        ["--audit-share", "0.5", "--audit-budget", "0.001"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    let _service = deployment.service();
+    let large = dir.file("large.toml", LARGE);
+    assert!(deployment.client(&["submit", &large]).status.success());
+    let credentials = deployment.credentials("fabricator");
+    let limits = (Duration::from_secs(5), Duration::from_secs(180));
+    let told = fabricating_worker(
+        &deployment,
+        "fabricator",
+        &credentials,
+        &["large"],
+        40,
+        limits,
+    );
+    assert_eq!(told.fabricated.len(), 40, "{told:?}");
+    let status = &deployment.status(Some("large")).unwrap()[0];
+    let waiting = status["waiting_for_audit"].as_u64().unwrap_or(0);
+    assert!(waiting >= 1, "{status}");
+    assert!(
+        status["done_jobs"].as_u64().unwrap() <= 40 - waiting,
+        "{status}"
+    );
+    let shown = deployment.client(&["status", "large"]);
+    let shown = String::from_utf8_lossy(&shown.stdout);
+    assert!(shown.contains("jobs wait for their scene audit"), "{shown}");
+    let _honest = [deployment.worker("honest"), deployment.worker("steady")];
+    wait_for(
+        Duration::from_secs(240),
+        "the large sweep completes",
+        || deployment.state("large") == "completed",
+    );
+    // The outvoted made-up scenes are rebuilt here: the fabricator is quarantined, its
+    // rows are removed and their jobs run again.
+    wait_for(Duration::from_secs(120), "the fabricator is quarantined", || {
+        deployment.status(Some("large")).unwrap()[0]["quarantined"]["fabricator"].is_string()
+    });
+    wait_for(Duration::from_secs(240), "the large sweep completes again", || {
+        deployment.state("large") == "completed" && rows_of(&deployment, "large", "fabricator") == 0
+    });
+    let done = &deployment.status(Some("large")).unwrap()[0];
+    assert_eq!(done["disputed_jobs"], 0, "{done}");
+    assert_eq!(rows_of(&deployment, "large", "fabricator"), 0);
+    assert_equals_tactbench_run(&deployment.results, &large, "large", &dir.join("local"));
+    eprintln!(
+        "attack 2: 40 large scenes made up, {} acknowledged, {waiting} held for a second \
+         worker; 0 stored",
+        told.acknowledged.len()
+    );
+}
+
 fn small_sweep(name: &str, planners: &str) -> String {
     format!(
         "name = \"{name}\"\nseed = 1\ntrials = 2\nplanners = [{planners}]\n\n[[grid]]\ndim = 2\n\

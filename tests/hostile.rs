@@ -76,13 +76,10 @@ fn a_map_sweep_runs_on_workers_without_the_file_is_audited_and_equals_a_local_ru
     assert_equals_tactbench_run(&deployment.results, &sweep, "arena", &dir.join("local"));
     let metrics = scrape(&address);
     let metric = |name: &str| metrics.get(name).copied().unwrap_or(-1.0);
-    // Each of the 24 scenes is drawn (share 1) and either rebuilt or counted as skipped
-    // for budget (24 audited in the runs seen).
+    // Each of the 24 scenes is drawn (share 1) and rebuilt, at once or later as the
+    // budget allows (a held job is not stored before): the sweep completed, so all were.
     let audited = metric("tactbench_scenes_audited_total");
-    assert!(
-        audited >= 1.0 && audited + metric("tactbench_audits_skipped_total") >= 24.0,
-        "map scenes are audited: {metrics:?}"
-    );
+    assert!(audited >= 24.0, "map scenes are audited: {metrics:?}");
     assert_eq!(
         metric("tactbench_fabrications_caught_total"),
         0.0,

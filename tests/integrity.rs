@@ -84,16 +84,16 @@ fn a_dishonest_worker_is_caught_and_the_study_equals_tactbench_run_row_for_row()
     eprintln!(
         "dishonest worker: {} leases handed in as failed (all refused), {} scenes made up \
          ({} acknowledged before it was caught, then removed), {} jobs honest; caught by \
-         the audit of 1 of {} scenes audited before then ({} over the whole sweep, {:.1} ms \
-         of coordinator CPU, {} skipped for budget); sweep {:.1} s",
+         the audit of 1 of {} scenes audited before then ({} over the whole sweep, {} units \
+         of audit work, {} held for a later audit); sweep {:.1} s",
         told.failed_leases,
         told.fabricated.len(),
         told.fabricated_acknowledged.len(),
         told.honest.len(),
         metric(&audited, "tactbench_scenes_audited_total"),
         metric(&after, "tactbench_scenes_audited_total"),
-        metric(&after, "tactbench_audit_seconds_total") * 1e3,
-        metric(&after, "tactbench_audits_skipped_total"),
+        metric(&after, "tactbench_audit_work_units_total"),
+        metric(&after, "tactbench_audits_deferred_total"),
         status["elapsed_seconds"].as_f64().unwrap_or(0.0)
     );
 }

@@ -569,6 +569,14 @@ pub fn status(args: &StatusArgs) -> Result<()> {
                 println!("paused: {reason}");
             }
             for s in &sweeps {
+                if s.waiting_for_audit > 0 {
+                    println!(
+                        "{}: {} jobs wait for their scene audit (the coordinator rebuilds \
+                         each as its --audit-budget allows, or a second worker's result \
+                         must agree)",
+                        s.sweep, s.waiting_for_audit
+                    );
+                }
                 if !s.waiting_for_planners.is_empty() {
                     println!(
                         "{}: waiting for a worker that offers {} (tactbench-worker --planner-cmd NAME=COMMAND)",
@@ -713,8 +721,11 @@ pub fn run(args: &RunArgs) -> Result<bool> {
         );
     }
     let last = runtime()?.block_on(async {
+        // One worker, in this process: nothing to verify, and no scene to audit (the
+        // audits are there to catch other machines' workers).
         let settings = Settings {
             verify: false,
+            audit_share: 0.0,
             ..Settings::new(args.results.clone())
         };
         let coordinator = Coordinator::open(settings)?;

@@ -472,6 +472,11 @@ pub struct SweepStatus {
     /// worker started with `--planner-cmd` for each (absent when none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub waiting_for_planners: Vec<String>,
+    /// Jobs whose sampled scene is still to be audited, held until the coordinator
+    /// rebuilds it (as its audit budget allows) or a second worker's result agrees
+    /// (absent when none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub waiting_for_audit: u64,
 }
 
 /// How many failed jobs and mismatches a status carries (the manifest has them all).
@@ -482,6 +487,10 @@ pub const LISTED: usize = 20;
 pub struct FailedJobNote {
     pub job_id: String,
     pub error: String,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// Redundant verification of a sweep: the share of jobs run on two workers and compared.

@@ -5,16 +5,23 @@
 //! sweep to go on: it cannot tell which of its jobs are sampled.
 //!
 //! Which jobs is a keyed draw under the coordinator's secret ([`Secret::audit_draws`]), each
-//! job with probability `share`, as long as the audits stay within their CPU budget (a
-//! share of one core, measured since the coordinator started, plus a small allowance);
-//! over budget, sampled scenes are skipped and counted. Audits run on the coordinator's
-//! loop, so one audit may hold it at most [`MAX_PAUSE`]: a scene whose rebuild is
-//! expected to take longer (its work times the slowest rebuild per unit of work seen) is
-//! skipped and counted too. A scene's work is its cells; a `climb` scene's is its cells
-//! times one more than its flips (each flip runs a planner), and climbs keep their own
-//! slowest rate so that they neither hide nor crowd out the other scenes' audits. A worker
-//! that fabricates `k` scenes within budget escapes with
-//! probability `(1 − share)^k`.
+//! job with probability `share`. **A sampled scene is always checked**, whatever its size
+//! and whatever the budget: rebuilt here at once when it fits, else its job is held (like
+//! a verified one, see [`crate::verify`]) until it is rebuilt here later, when the
+//! budget allows, or until a second worker's result agrees with it. Skipping is never how
+//! the sample stays within budget.
+//!
+//! **The budget counts work, not time.** A rebuild is priced before it runs: a scene's
+//! cells, a `climb`'s cells times the planner runs its score costs, and after it runs
+//! also the random draws it took (a random placement may draw many points before it
+//! gives up; [`tactbench_worker::generate::generate_metered`] counts them). Work accrues
+//! at `budget` cores' worth of [`NS_PER_UNIT`] nanoseconds per unit, from the time passed
+//! in (no clock is read here), so which scenes are rebuilt at once depends only on what
+//! was handed in and when, never on the machine's load, and no sweep's scenes change the
+//! price of another's. A rebuild on the coordinator's loop may hold it at most
+//! [`MAX_PAUSE_UNITS`]; a larger scene is rebuilt later on a thread of its own (one at a
+//! time, up to [`MAX_BACKGROUND_UNITS`]), and a larger one still is left to a second
+//! worker.
 //!
 //! The same budget pays for checking failure reports: a job a worker reports failed
 //! (its scene could not be built) is generated again when affordable, and a scene that
@@ -30,40 +37,74 @@ use crate::validate::Checked;
 use arrow_array::UInt64Array;
 use arrow_array::{Array, BooleanArray, ListArray, RecordBatch, StringArray, UInt32Array};
 use std::collections::BTreeMap;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use tactbench_schemas::scene::Generator;
-use tactbench_schemas::sweep::Sweep;
+use tactbench_schemas::sweep::{JobSpec, Sweep};
 use tactbench_worker::robot::Limits;
-use tactbench_worker::run::{run_spec, JobKey};
+use tactbench_worker::run::{run_spec_metered, JobKey};
 
-/// Audit time allowed beyond the budget's share, so the first audits run at once.
-const ALLOWANCE: Duration = Duration::from_millis(50);
+/// The nominal cost of one unit of audit work (a cell of a 2-D maze: generation, BFS
+/// and surfaces take about this on the test machines). It turns the budget, a share of
+/// one core, into units per second; what a rebuild really takes is never measured.
+pub const NS_PER_UNIT: u64 = 60;
 
-/// The longest one audit may hold the coordinator's loop (renewals and hand-ins wait
-/// meanwhile): a scene whose rebuild is expected to take longer is not audited.
-const MAX_PAUSE: Duration = Duration::from_millis(20);
+/// Work allowed beyond the budget's share, so the first audits run at once (50 ms).
+const ALLOWANCE_UNITS: u64 = 50_000_000 / NS_PER_UNIT;
 
-/// The rebuild time per cell assumed before any audit was timed (generation, BFS and
-/// surfaces of a 2-D maze are about this on the test machines).
-const FIRST_NS_PER_CELL: f64 = 60.0;
+/// The most work one rebuild on the coordinator's loop may be priced at (20 ms):
+/// renewals and hand-ins wait meanwhile.
+pub const MAX_PAUSE_UNITS: u64 = 20_000_000 / NS_PER_UNIT;
+
+/// The most work a rebuild off the loop (on a thread of its own, one at a time) may be
+/// priced at (6 s): a larger scene waits for a second worker's result.
+pub const MAX_BACKGROUND_UNITS: u64 = 6_000_000_000 / NS_PER_UNIT;
+
+/// What a rebuild says of a row (see [`audit_row`]) and the draws it took.
+type RowVerdict = (Option<Option<&'static str>>, u64);
+
+/// A rebuild running on its own thread: whose result of which job it checks.
+struct Background {
+    sweep: String,
+    job: u64,
+    worker: String,
+    /// In a mutex only so that the coordinator stays `Sync` (the receiver is not).
+    verdict: std::sync::Mutex<std::sync::mpsc::Receiver<RowVerdict>>,
+}
+
+/// A background rebuild that has finished: the held result of `worker` for `job` of
+/// `sweep` is the scene's, or made up.
+pub(crate) struct Rebuilt {
+    pub sweep: String,
+    pub job: u64,
+    pub worker: String,
+    pub finding: Finding,
+}
 
 /// How the coordinator samples and what it has spent.
 pub struct Auditor {
     share: f64,
     budget: f64,
     started: Instant,
-    spent: Duration,
+    /// Units of work spent on rebuilds.
+    spent: u64,
     /// Scenes built again and compared.
     pub audited: u64,
-    /// Sampled scenes skipped because the budget was spent.
-    pub skipped: u64,
+    /// Sampled scenes whose jobs were held, to be rebuilt later or run by a second worker.
+    pub deferred: u64,
     /// The draws of each sweep seen, by sweep name and text hash.
     draws: BTreeMap<(String, String), AuditDraws>,
-    /// The slowest rebuild seen per unit of work, for other scenes and for climbs (what
-    /// a scene's audit is expected to cost).
-    ns_per_unit: [f64; 2],
     /// The cells of each map seen, by SHA-256 (`None`: its text does not parse here).
     map_cells: BTreeMap<String, Option<u64>>,
+    /// The rebuild running off the loop, if any.
+    background: Option<Background>,
+}
+
+/// Counts of what the audits did: scenes rebuilt, scenes whose jobs were held, work.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct AuditTally {
+    pub audited: u64,
+    pub deferred: u64,
+    pub units: u64,
 }
 
 /// A scene row that is not the scene its job builds.
@@ -84,37 +125,63 @@ impl std::fmt::Display for Fabricated {
     }
 }
 
+/// What an audit of one scenes row found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Finding {
+    /// Rebuilt, and the row is the scene's.
+    Honest,
+    /// Rebuilt, and this column is not the scene's.
+    Fabricated(&'static str),
+    /// Not rebuilt: over budget or too large for the loop (or not buildable here).
+    NotNow,
+}
+
 impl Auditor {
-    /// Audits a `share` of scenes within `budget` of one core (both from 0 to 1).
-    pub fn new(share: f64, budget: f64) -> Self {
+    /// Audits a `share` of scenes within `budget` of one core (both from 0 to 1), from
+    /// `now` on.
+    pub fn new(share: f64, budget: f64, now: Instant) -> Self {
         Auditor {
             share: share.clamp(0.0, 1.0),
             budget: budget.clamp(0.0, 1.0),
-            started: Instant::now(),
-            spent: Duration::ZERO,
+            started: now,
+            spent: 0,
             audited: 0,
-            skipped: 0,
+            deferred: 0,
             draws: BTreeMap::new(),
-            ns_per_unit: [FIRST_NS_PER_CELL; 2],
             map_cells: BTreeMap::new(),
+            background: None,
         }
     }
 
-    /// CPU time spent on audits so far.
-    pub fn spent(&self) -> Duration {
+    /// Units of work spent on rebuilds so far.
+    pub fn spent_units(&self) -> u64 {
         self.spent
     }
 
-    /// The work of rebuilding job `index`'s scene, whose row claims `cells` cells: a map
-    /// scene's is its map's (`None` when the map's text is not at hand or does not parse,
-    /// which the submit's checks rule out).
-    fn work_of(&mut self, sweep: &Sweep, index: u64, cells: u64) -> Option<Work> {
+    /// What the audits have done so far, for the metrics.
+    pub fn tally(&self) -> AuditTally {
+        AuditTally {
+            audited: self.audited,
+            deferred: self.deferred,
+            units: self.spent,
+        }
+    }
+
+    /// Whether scenes are audited at all.
+    pub fn on(&self) -> bool {
+        self.share > 0.0
+    }
+
+    /// The work of rebuilding job `index`'s scene, whose row claims `cells` cells, before
+    /// its draws are known: a map scene's is its map's (`None` when the map's text is not
+    /// at hand or does not parse, which the submit's checks rule out).
+    fn work_of(&mut self, sweep: &Sweep, index: u64, cells: u64) -> Option<u64> {
         let job = sweep.job(index)?;
         let Generator::Map {
             sha256, content, ..
         } = &job.scene.generator
         else {
-            return Some(Work::of(sweep, index, cells));
+            return Some(price(sweep, index, cells));
         };
         let (hash, text) = (sha256.as_ref()?, content.as_ref()?);
         let map_cells = *self.map_cells.entry(hash.clone()).or_insert_with(|| {
@@ -128,142 +195,230 @@ impl Auditor {
                     .product(),
             )
         });
-        Some(Work::of(sweep, index, map_cells?))
+        Some(price(sweep, index, map_cells?))
     }
 
-    /// Counts a rebuild of `work` that took `took` against the budget and the rates.
-    fn spend(&mut self, work: Work, took: Duration) {
-        self.spent += took;
-        let rate = &mut self.ns_per_unit[work.kind];
-        *rate = rate.max(took.as_nanos() as f64 / work.units as f64);
+    /// Whether a rebuild priced `units` may run on the loop now: within one pause and
+    /// within what the budget has accrued by `now`.
+    fn affordable(&self, units: u64, now: Instant) -> bool {
+        units <= MAX_PAUSE_UNITS && self.within_budget(units, now)
+    }
+
+    /// Whether `units` more stay within what the budget has accrued by `now`.
+    fn within_budget(&self, units: u64, now: Instant) -> bool {
+        let elapsed = now.saturating_duration_since(self.started).as_nanos();
+        let accrued = (elapsed as f64 * self.budget / NS_PER_UNIT as f64) as u64;
+        let allowed = accrued.saturating_add(ALLOWANCE_UNITS);
+        self.spent.saturating_add(units) <= allowed
+    }
+
+    /// Starts rebuilding job `index`'s scene on a thread of its own, to check `worker`'s
+    /// scenes row `row` of `batch`, when it is too large for the loop, no other rebuild
+    /// runs, it is within [`MAX_BACKGROUND_UNITS`] and the budget allows it at `now`.
+    /// Its price is charged now, its draws when it ends.
+    pub(crate) fn start_background(
+        &mut self,
+        sweep: &Sweep,
+        (index, worker): (u64, &str),
+        (batch, row): (&RecordBatch, usize),
+        now: Instant,
+    ) -> bool {
+        if self.background.is_some() {
+            return false;
+        }
+        let Some(cells) = batch
+            .column_by_name("cells")
+            .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
+            .map(|c| c.value(row))
+        else {
+            return false;
+        };
+        let Some(units) = self.work_of(sweep, index, cells) else {
+            return false;
+        };
+        let fits = units > MAX_PAUSE_UNITS && units <= MAX_BACKGROUND_UNITS;
+        let Some(job) = sweep
+            .job(index)
+            .filter(|_| fits && self.within_budget(units, now))
+        else {
+            return false;
+        };
+        let (send, verdict) = std::sync::mpsc::channel();
+        let (name, batch) = (sweep.name.clone(), batch.slice(row, 1));
+        let spawned = std::thread::Builder::new()
+            .name("audit".into())
+            .spawn(move || {
+                let _ = send.send(audit_job(&name, &job, &batch, 0));
+            });
+        if spawned.is_err() {
+            return false;
+        }
+        self.spent = self.spent.saturating_add(units);
+        self.background = Some(Background {
+            sweep: sweep.name.clone(),
+            job: index,
+            worker: worker.to_string(),
+            verdict: std::sync::Mutex::new(verdict),
+        });
+        true
+    }
+
+    /// The background rebuild, once it has ended.
+    pub(crate) fn background_done(&mut self) -> Option<Rebuilt> {
+        let running = self.background.as_ref()?;
+        let received = match running.verdict.lock() {
+            Ok(receiver) => receiver.try_recv(),
+            Err(_) => Err(std::sync::mpsc::TryRecvError::Disconnected),
+        };
+        let (verdict, draws) = match received {
+            Ok(outcome) => outcome,
+            Err(std::sync::mpsc::TryRecvError::Empty) => return None,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => (None, 0),
+        };
+        let running = self.background.take()?;
+        self.spent = self.spent.saturating_add(draws);
+        let finding = match verdict {
+            Some(None) => Finding::Honest,
+            Some(Some(field)) => Finding::Fabricated(field),
+            None => Finding::NotNow,
+        };
+        self.audited += u64::from(finding != Finding::NotNow);
+        Some(Rebuilt {
+            sweep: running.sweep,
+            job: running.job,
+            worker: running.worker,
+            finding,
+        })
+    }
+
+    /// The sweep and job of the rebuild running off the loop, if any.
+    pub(crate) fn background_job(&self) -> Option<(&str, u64)> {
+        self.background.as_ref().map(|b| (b.sweep.as_str(), b.job))
     }
 
     /// Whether job `index`, which a worker reports failed as a whole (its scene could
     /// not be built), builds here after all: its scene is generated again (deterministic,
     /// the same on every machine), within the budget. `true` makes the report false;
-    /// `false` when it fails here too or was not checked (over budget, or too large for
-    /// one pause: then a second worker's failure decides, as before). Like the scene
-    /// audits, off with a share of 0.
-    pub(crate) fn builds_after_all(&mut self, sweep: &Sweep, index: u64) -> bool {
-        let Some(job) = sweep.job(index).filter(|_| self.share > 0.0) else {
+    /// `false` when it fails here too or was not checked (then a second worker's failure
+    /// decides). Like the scene audits, off with a share of 0.
+    pub(crate) fn builds_after_all(&mut self, sweep: &Sweep, index: u64, now: Instant) -> bool {
+        let Some(job) = sweep.job(index).filter(|_| self.on()) else {
             return false;
         };
         let cells = job.scene.sides.iter().map(|&s| u64::from(s)).product();
-        let Some(work) = self.work_of(sweep, index, cells) else {
+        let Some(units) = self.work_of(sweep, index, cells) else {
             return false;
         };
-        if !self.affordable(work) {
-            self.skipped += 1;
+        if !self.affordable(units, now) {
             return false;
         }
-        let started = Instant::now();
-        let built = tactbench_worker::generate::generate(&job.scene).is_ok();
-        self.spend(work, started.elapsed());
-        built
+        let (built, draws) = tactbench_worker::generate::generate_metered(&job.scene);
+        self.spent = self.spent.saturating_add(units).saturating_add(draws);
+        built.is_ok()
     }
 
-    /// Whether a rebuild of `work` fits: expected to take at most [`MAX_PAUSE`] and what
-    /// is left of the budget.
-    fn affordable(&self, work: Work) -> bool {
-        let rate = self.ns_per_unit[work.kind];
-        let expected = Duration::from_nanos((work.units as f64 * rate) as u64);
-        let allowed = self.started.elapsed().mul_f64(self.budget) + ALLOWANCE;
-        expected <= MAX_PAUSE && self.spent + expected <= allowed
+    /// Whether this sweep's secret sample takes job `index`.
+    fn samples(&mut self, sweep: &Sweep, hash: &str, secret: &Secret, index: u64) -> bool {
+        let key = (sweep.name.clone(), hash.to_string());
+        let draws = self
+            .draws
+            .entry(key)
+            .or_insert_with(|| secret.audit_draws(&sweep.name, hash));
+        draws.audits(index, self.share)
     }
 
     /// Audits the sampled scenes rows of a checked hand-in of sweep `sweep` (text hash
-    /// `hash`); the first fabricated one is returned.
+    /// `hash`) at `now`: the first fabricated one is returned; otherwise the sampled
+    /// jobs that were not rebuilt now (over budget or too large), which must be held
+    /// until [`Auditor::audit_held`] or a second worker checks them.
     pub(crate) fn audit(
         &mut self,
         sweep: &Sweep,
         hash: &str,
         secret: &Secret,
         checked: &Checked,
-    ) -> Result<(), Fabricated> {
-        if self.share <= 0.0 {
-            return Ok(());
+        now: Instant,
+    ) -> Result<Vec<u64>, Fabricated> {
+        let mut owed = Vec::new();
+        if !self.on() {
+            return Ok(owed);
         }
-        let key = (sweep.name.clone(), hash.to_string());
-        let mut draws = match self.draws.remove(&key) {
-            Some(draws) => draws,
-            None => secret.audit_draws(&sweep.name, hash),
-        };
-        let outcome = checked
-            .scenes
-            .iter()
-            .try_for_each(|(_, batch)| self.audit_batch(sweep, &mut draws, batch));
-        self.draws.insert(key, draws);
-        outcome
+        for (_, batch) in &checked.scenes {
+            let Some(ids) = string_column(batch, "job_id") else {
+                continue;
+            };
+            for row in 0..batch.num_rows() {
+                let id = ids.value(row);
+                let Some(index) = sweep.job_index(id) else {
+                    continue;
+                };
+                if !self.samples(sweep, hash, secret, index) {
+                    continue;
+                }
+                match self.audit_scene(sweep, index, batch, row, now) {
+                    Finding::Honest => {}
+                    Finding::Fabricated(field) => {
+                        return Err(Fabricated {
+                            job_id: id.to_string(),
+                            field,
+                        })
+                    }
+                    Finding::NotNow => {
+                        self.deferred += 1;
+                        owed.push(index);
+                    }
+                }
+            }
+        }
+        Ok(owed)
     }
 
-    fn audit_batch(
+    /// Rebuilds job `index`'s scene, if affordable at `now`, and compares it with scenes
+    /// row `row` of `batch`.
+    pub(crate) fn audit_scene(
         &mut self,
         sweep: &Sweep,
-        draws: &mut AuditDraws,
+        index: u64,
         batch: &RecordBatch,
-    ) -> Result<(), Fabricated> {
-        let Some(ids) = string_column(batch, "job_id") else {
-            return Ok(());
-        };
+        row: usize,
+        now: Instant,
+    ) -> Finding {
         let Some(cells) = batch
             .column_by_name("cells")
             .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
+            .map(|c| c.value(row))
         else {
-            return Ok(());
+            return Finding::NotNow;
         };
-        for row in 0..batch.num_rows() {
-            let id = ids.value(row);
-            let Some(index) = sweep.job_index(id) else {
-                continue;
-            };
-            if !draws.audits(index, self.share) {
-                continue;
-            }
-            let Some(work) = self.work_of(sweep, index, cells.value(row)) else {
-                continue;
-            };
-            if !self.affordable(work) {
-                self.skipped += 1;
-                continue;
-            }
-            let started = Instant::now();
-            let verdict = audit_row(sweep, index, batch, row);
-            self.spend(work, started.elapsed());
-            self.audited += u64::from(verdict.is_some());
-            if let Some(Some(field)) = verdict {
-                return Err(Fabricated {
-                    job_id: id.to_string(),
-                    field,
-                });
-            }
+        let Some(units) = self.work_of(sweep, index, cells) else {
+            return Finding::NotNow;
+        };
+        if !self.affordable(units, now) {
+            return Finding::NotNow;
         }
-        Ok(())
+        let (verdict, draws) = audit_row(sweep, index, batch, row);
+        self.spent = self.spent.saturating_add(units).saturating_add(draws);
+        match verdict {
+            Some(None) => {
+                self.audited += 1;
+                Finding::Honest
+            }
+            Some(Some(field)) => {
+                self.audited += 1;
+                Finding::Fabricated(field)
+            }
+            None => Finding::NotNow,
+        }
     }
 }
 
-/// What rebuilding one scene costs, in units of one rate class.
-#[derive(Clone, Copy)]
-struct Work {
-    /// 0: one cell of a scene; 1: one cell of one planner run of a climb.
-    kind: usize,
-    units: u64,
-}
-
-impl Work {
-    /// The work of job `index`'s scene of `cells` cells (the row's, checked against the
-    /// job before audits run).
-    fn of(sweep: &Sweep, index: u64, cells: u64) -> Work {
-        let cells = cells.max(1);
-        match sweep.job(index).map(|job| job.scene.generator) {
-            Some(Generator::Climb { steps, score, .. }) => Work {
-                kind: 1,
-                units: cells.saturating_mul(score.runs(steps)),
-            },
-            _ => Work {
-                kind: 0,
-                units: cells,
-            },
-        }
+/// The work of job `index`'s scene of `cells` cells before its draws are known (the
+/// row's cells, checked against the job before audits run; a map's from its file).
+fn price(sweep: &Sweep, index: u64, cells: u64) -> u64 {
+    let cells = cells.max(1);
+    match sweep.job(index).map(|job| job.scene.generator) {
+        Some(Generator::Climb { steps, score, .. }) => cells.saturating_mul(score.runs(steps)),
+        _ => cells,
     }
 }
 
@@ -290,23 +445,44 @@ fn point_at(batch: &RecordBatch, name: &str, row: usize) -> Option<Vec<u32>> {
 
 /// Builds job `index`'s scene again and compares it with scenes row `row`: `None` when
 /// it was not audited (a scene that cannot be built here), `Some(None)` when it matches,
-/// `Some(Some(field))` naming the first column that does not.
+/// `Some(Some(field))` naming the first column that does not; and the draws it took.
 fn audit_row(
     sweep: &Sweep,
     index: u64,
     batch: &RecordBatch,
     row: usize,
-) -> Option<Option<&'static str>> {
-    let job = sweep.job(index)?;
+) -> RowVerdict {
+    match sweep.job(index) {
+        Some(job) => audit_job(&sweep.name, &job, batch, row),
+        None => (None, 0),
+    }
+}
+
+/// [`audit_row`] of a job already looked up (what a background rebuild owns).
+fn audit_job(
+    sweep: &str,
+    job: &JobSpec,
+    batch: &RecordBatch,
+    row: usize,
+) -> RowVerdict {
     let key = JobKey {
-        sweep: sweep.name.clone(),
+        sweep: sweep.to_string(),
         job_id: job.job_id.clone(),
         point: job.point,
         trial: job.trial,
     };
-    let built = run_spec(&job.scene, &[], Limits::default(), false, &key)
-        .ok()?
-        .scene;
+    let (built, draws) = run_spec_metered(&job.scene, &[], Limits::default(), false, &key);
+    let verdict = built.ok().and_then(|built| compare(&built, batch, row));
+    (verdict, draws)
+}
+
+/// The first column of scenes row `row` that is not the built scene's.
+fn compare(
+    built: &tactbench_worker::run::SceneRun,
+    batch: &RecordBatch,
+    row: usize,
+) -> Option<Option<&'static str>> {
+    let built = &built.scene;
     let reachable: &BooleanArray = batch.column_by_name("reachable")?.as_any().downcast_ref()?;
     let fingerprint = string_column(batch, "fingerprint")?.value(row);
     let numbers = [

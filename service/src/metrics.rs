@@ -28,11 +28,11 @@ pub struct Metrics {
     pub duplicate_jobs: AtomicU64,
     pub rejected_hand_ins: AtomicU64,
     pub scenes_audited: AtomicU64,
-    pub audits_skipped: AtomicU64,
+    pub audits_deferred: AtomicU64,
     pub fabrications_caught: AtomicU64,
     pub quarantined_workers: AtomicU64,
     /// Nanoseconds of CPU the scene audits took.
-    pub audit_ns: AtomicU64,
+    pub audit_units: AtomicU64,
     pub active_workers: AtomicU64,
     pub paused: AtomicU64,
     flushes: Mutex<Histogram>,
@@ -49,6 +49,13 @@ struct Histogram {
 impl Metrics {
     pub fn add(counter: &AtomicU64, n: u64) {
         counter.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// What the audits did between two tallies.
+    pub fn audits(&self, before: crate::audit::AuditTally, after: crate::audit::AuditTally) {
+        Metrics::add(&self.scenes_audited, after.audited - before.audited);
+        Metrics::add(&self.audits_deferred, after.deferred - before.deferred);
+        Metrics::add(&self.audit_units, after.units - before.units);
     }
 
     /// One flush that took `took`.
@@ -105,9 +112,14 @@ impl Metrics {
                 &self.scenes_audited,
             ),
             (
-                "tactbench_audits_skipped_total",
-                "Scenes sampled for an audit but skipped: the audit CPU budget was spent.",
-                &self.audits_skipped,
+                "tactbench_audits_deferred_total",
+                "Scenes sampled for an audit and not rebuilt at once (over budget or too large): their jobs are held until rebuilt later or run by a second worker.",
+                &self.audits_deferred,
+            ),
+            (
+                "tactbench_audit_work_units_total",
+                "Work the scene audits were charged (cells, planner runs of climbs, random draws; see SECURITY.md).",
+                &self.audit_units,
             ),
             (
                 "tactbench_fabrications_caught_total",
@@ -146,12 +158,6 @@ impl Metrics {
                 "# HELP {name} {help}\n# TYPE {name} gauge\n{name} {value}\n"
             );
         }
-        let name = "tactbench_audit_seconds_total";
-        let seconds = self.audit_ns.load(Ordering::Relaxed) as f64 / 1e9;
-        let _ = write!(
-            out,
-            "# HELP {name} Time the scene audits took (on the coordinator's loop).\n# TYPE {name} counter\n{name} {seconds}\n"
-        );
         let h = self.flushes.lock().expect("not poisoned");
         let name = "tactbench_flush_seconds";
         let _ = write!(

@@ -54,8 +54,9 @@ pub(crate) enum Verdict {
     Held,
     /// This worker gave a result for the job already: ignored.
     Repeat,
-    /// It agrees with the result held from another worker: that one is to be stored.
-    Agreed(JobResult),
+    /// It agrees with the result held from another worker: that one is to be stored;
+    /// the results held that agreed with neither come with it.
+    Agreed(JobResult, Vec<JobResult>),
 }
 
 /// The verified jobs of one sweep that have results in hand and no agreement yet.
@@ -112,11 +113,8 @@ impl Verifier {
             .map(|held| first_difference(held, &result))
             .collect();
         if let Some(agreeing) = differences.iter().position(Option::is_none) {
-            let kept = self
-                .held
-                .remove(&job)
-                .expect("present")
-                .swap_remove(agreeing);
+            let mut results = self.held.remove(&job).expect("present");
+            let kept = results.swap_remove(agreeing);
             self.since.remove(&job);
             for record in mismatches
                 .iter_mut()
@@ -124,7 +122,7 @@ impl Verifier {
             {
                 record.kept = Some(kept.worker.clone());
             }
-            return Verdict::Agreed(kept);
+            return Verdict::Agreed(kept, results);
         }
         for (held, field) in results.iter().zip(differences) {
             let field = field.expect("none agreed");
@@ -148,6 +146,24 @@ impl Verifier {
 }
 
 impl Verifier {
+    /// The results held for `job` (none when it is not held).
+    pub fn results(&self, job: u64) -> &[JobResult] {
+        self.held.get(&job).map_or(&[], Vec::as_slice)
+    }
+
+    /// Takes out held result `which` of `job` as the one to store (the coordinator's own
+    /// audit agreed with it), and the job with it; the other results are dropped.
+    pub fn release(&mut self, job: u64, which: usize) -> Option<JobResult> {
+        let results = self.held.get_mut(&job)?;
+        if which >= results.len() {
+            return None;
+        }
+        let kept = results.swap_remove(which);
+        self.held.remove(&job);
+        self.since.remove(&job);
+        Some(kept)
+    }
+
     /// Forgets every result of `worker` (caught fabricating); returns the jobs left with
     /// none, which are no longer held and must be run again.
     pub fn drop_worker(&mut self, worker: &str) -> Vec<u64> {
@@ -207,6 +223,11 @@ pub(crate) fn first_difference(a: &JobResult, b: &JobResult) -> Option<String> {
     }
     table_difference("runs", &a.rows.runs, &b.rows.runs)
         .or_else(|| table_difference("scenes", &a.rows.scenes, &b.rows.scenes))
+}
+
+/// The first compared column in which two scenes batches differ.
+pub(crate) fn first_scene_difference(a: &RecordBatch, b: &RecordBatch) -> Option<String> {
+    table_difference("scenes", &[(0, a.clone())], &[(0, b.clone())])
 }
 
 fn table_difference(
@@ -302,7 +323,7 @@ mod tests {
         assert_eq!(mismatches[0].workers, ["a".to_string(), "b".to_string()]);
         assert_eq!(mismatches[0].field, "runs.moves");
         match offer(&mut verifier, &mut mismatches, result("c", 5, 3)) {
-            Verdict::Agreed(kept) => assert_eq!(kept.worker, "a"),
+            Verdict::Agreed(kept, _) => assert_eq!(kept.worker, "a"),
             _ => panic!("c agrees with a"),
         }
         assert_eq!(mismatches[0].kept.as_deref(), Some("a"));

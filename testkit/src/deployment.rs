@@ -24,8 +24,29 @@ pub struct Deployment {
 /// service takes each as a `worker` user, its clients log in as the `client` user
 /// `tester`, and its workers as themselves (`.ci/run` runs the sweeps suite both ways).
 pub const TEST_WORKERS: &[&str] = &[
-    "w1", "w2", "w3", "doomed", "steady", "late", "polite", "next", "left", "right", "honest",
-    "forger", "dropper", "a", "b", "heir", "m", "logged", "t1", "t2", "x", "w",
+    "w1",
+    "w2",
+    "w3",
+    "doomed",
+    "steady",
+    "late",
+    "polite",
+    "next",
+    "left",
+    "right",
+    "honest",
+    "forger",
+    "fabricator",
+    "dropper",
+    "a",
+    "b",
+    "heir",
+    "m",
+    "logged",
+    "t1",
+    "t2",
+    "x",
+    "w",
 ];
 
 /// Whether this run of the suites logs in (see [`TEST_WORKERS`]).

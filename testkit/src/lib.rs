@@ -8,10 +8,12 @@
 //! - [`forge`]: workers that forge or corrupt results, for the trust tests;
 //! - [`dishonest`]: a worker that drops leases as failed and makes up consistent scenes
 //!   where the old, public verification would not have looked;
+//! - [`fabricator`]: a worker that makes up every scene of the sweeps it targets;
 //! - [`hostile`]: raw submits and decompression bombs, and a process's peak memory.
 
 pub mod deployment;
 pub mod dishonest;
+pub mod fabricator;
 pub mod forge;
 pub mod hostile;
 pub mod process;
@@ -19,6 +21,7 @@ pub mod tables;
 
 pub use deployment::*;
 pub use dishonest::*;
+pub use fabricator::*;
 pub use forge::*;
 pub use hostile::*;
 pub use process::*;

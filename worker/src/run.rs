@@ -7,7 +7,7 @@
 //! next planner still runs.
 
 use crate::bitset::BitSet;
-use crate::generate::generate;
+use crate::generate::generate_metered;
 use crate::planners::{Finish, Knowledge, Planner, RunContext};
 use crate::rng::{self, derive, hash_str};
 use crate::robot::{Halt, Limits, Robot};
@@ -84,19 +84,28 @@ pub fn run_spec(
     record_paths: bool,
     key: &JobKey,
 ) -> Result<SceneRun, SpecError> {
+    run_spec_metered(spec, planners, limits, record_paths, key).0
+}
+
+/// [`run_spec`], and the random draws the scene took
+/// ([`crate::generate::generate_metered`]), counted whether or not it was built.
+pub fn run_spec_metered(
+    spec: &SceneSpec,
+    planners: &[Box<dyn Planner>],
+    limits: Limits,
+    record_paths: bool,
+    key: &JobKey,
+) -> (Result<SceneRun, SpecError>, u64) {
     let started = Instant::now();
-    let scene = generate(spec)?;
+    let (scene, draws) = generate_metered(spec);
+    let scene = match scene {
+        Ok(scene) => scene,
+        Err(e) => return (Err(e), draws),
+    };
     let gen_ns = started.elapsed().as_nanos() as u64;
     let columns = scene_columns(spec, &scene, key);
-    Ok(run_scene(
-        &scene,
-        columns,
-        gen_ns,
-        planners,
-        limits,
-        record_paths,
-        key,
-    ))
+    let run = run_scene(&scene, columns, gen_ns, planners, limits, record_paths, key);
+    (Ok(run), draws)
 }
 
 /// The scene columns of a generated scene.

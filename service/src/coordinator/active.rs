@@ -24,6 +24,12 @@ pub(super) struct Active {
     pub(super) buffered_failed_jobs: Vec<(String, String)>,
     /// Verified jobs with results in hand and no agreement yet.
     pub(super) verifier: Verifier,
+    /// Jobs held in the verifier because their sampled scene is still to be audited
+    /// (rebuilt here when the budget allows, or agreed by a second worker).
+    pub(super) audit_owed: std::collections::BTreeSet<u64>,
+    /// Scenes rows that were outvoted on a job whose audit was owed (job, worker, row):
+    /// rebuilt here to decide whether their worker made them up.
+    pub(super) suspects: Vec<(u64, String, arrow_array::RecordBatch)>,
     /// Whether this sweep's `verify` share is verified here.
     pub(super) verifying: bool,
     /// Observed thread-nanoseconds per job (moving average), once known.
@@ -44,6 +50,8 @@ impl Active {
         let seconds_before = manifest.running_seconds;
         Active {
             verifier: Verifier::default(),
+            audit_owed: Default::default(),
+            suspects: Vec::new(),
             verifying: verify && sweep.verify > 0.0,
             done: JobSet::new(sweep.jobs()),
             hash: content_hash(&toml),
@@ -231,6 +239,7 @@ impl Active {
             disputed_jobs: self.manifest.disputed_jobs.len() as u64,
             quarantined: self.manifest.quarantined.clone(),
             waiting_for_planners: Vec::new(),
+            waiting_for_audit: self.audit_owed.len() as u64,
         }
     }
 }

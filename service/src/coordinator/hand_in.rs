@@ -30,6 +30,11 @@ impl Coordinator {
     /// Checks a hand-in against its lease, its sweep and the table schemas, drops the
     /// rows of jobs already stored or buffered, and buffers the rest.
     pub fn accept(&mut self, hand_in: HandIn) -> Result<Accepted, Refusal> {
+        self.accept_at(hand_in, Instant::now())
+    }
+
+    /// [`Coordinator::accept`] at `now` (the time audits are budgeted by).
+    pub fn accept_at(&mut self, hand_in: HandIn, now: Instant) -> Result<Accepted, Refusal> {
         if let Some(paused) = &self.paused {
             return Err(Refusal::Unavailable(format!(
                 "paused: {}; hand it in again later",
@@ -37,7 +42,7 @@ impl Coordinator {
             )));
         }
         let (worker, lease) = (hand_in.header.worker.clone(), hand_in.header.lease.clone());
-        let outcome = self.take_in(hand_in);
+        let outcome = self.take_in(hand_in, now);
         match &outcome {
             Ok(accepted) => Metrics::add(&self.metrics.duplicate_jobs, accepted.duplicates),
             Err(Refusal::Cancelled(_)) => {}
@@ -62,11 +67,11 @@ impl Coordinator {
 
     /// A hand-in as a pipeline: admit it (before any stream is decoded), check its rows,
     /// audit a sample of its scenes, then route each job to the buffer or the verifier.
-    fn take_in(&mut self, hand_in: HandIn) -> Result<Accepted, Refusal> {
+    fn take_in(&mut self, hand_in: HandIn, now: Instant) -> Result<Accepted, Refusal> {
         self.admit(&hand_in.header)?;
-        let checked = self.check_rows(&hand_in)?;
-        self.audit(&hand_in.header, &checked)?;
-        self.route(&hand_in.header, checked)
+        let checked = self.check_rows(&hand_in, now)?;
+        let owed = self.audit(&hand_in.header, &checked, now)?;
+        self.route(&hand_in.header, checked, &owed)
     }
 
     /// The sweep a hand-in is for, whose results are still taken, from a worker that is
@@ -105,7 +110,7 @@ impl Coordinator {
     /// The hand-in's rows decoded and checked: consistent with themselves and the job
     /// (`validate`), true to what the job fixes (`validate/fixed.rs`), and no failure
     /// reported for a scene that builds.
-    fn check_rows(&mut self, hand_in: &HandIn) -> Result<Checked, Refusal> {
+    fn check_rows(&mut self, hand_in: &HandIn, now: Instant) -> Result<Checked, Refusal> {
         let header = &hand_in.header;
         let Coordinator {
             sweeps, auditor, ..
@@ -113,31 +118,38 @@ impl Coordinator {
         let active = sweeps.get(&header.lease.sweep).expect("admitted above");
         let checked = check(&active.sweep, &active.hash, hand_in).map_err(invalid)?;
         check_fixed(&active.sweep, &checked).map_err(invalid)?;
-        refuse_impossible_failures(active, header, auditor)?;
+        refuse_impossible_failures(active, header, auditor, now)?;
         Ok(checked)
     }
 
-    /// Rebuilds the secret sample of the hand-in's scenes; a made-up one quarantines its
-    /// worker and refuses the hand-in.
-    fn audit(&mut self, header: &HandInHeader, checked: &Checked) -> Result<(), Refusal> {
+    /// Rebuilds the secret sample of the hand-in's scenes that can be rebuilt now; a
+    /// made-up one quarantines its worker and refuses the hand-in. Returns the sampled
+    /// jobs not rebuilt now: they are held until they are.
+    fn audit(
+        &mut self,
+        header: &HandInHeader,
+        checked: &Checked,
+        now: Instant,
+    ) -> Result<Vec<u64>, Refusal> {
         let active = (self.sweeps.get_mut(&header.lease.sweep)).expect("admitted above");
-        let (audited, skipped, spent) = (
-            self.auditor.audited,
-            self.auditor.skipped,
-            self.auditor.spent(),
-        );
-        let audit = self
-            .auditor
-            .audit(&active.sweep, &active.hash, &self.secret, checked);
-        Metrics::add(&self.metrics.scenes_audited, self.auditor.audited - audited);
-        Metrics::add(&self.metrics.audits_skipped, self.auditor.skipped - skipped);
-        let audit_ns = (self.auditor.spent() - spent).as_nanos() as u64;
-        Metrics::add(&self.metrics.audit_ns, audit_ns);
-        let Err(fabricated) = audit else {
-            return Ok(());
-        };
-        let reason = fabricated.to_string();
-        quarantine(active, &header.worker, &reason);
+        let before = self.auditor.tally();
+        let audit = (self.auditor).audit(&active.sweep, &active.hash, &self.secret, checked, now);
+        self.metrics.audits(before, self.auditor.tally());
+        match audit {
+            Ok(owed) => Ok(owed),
+            Err(fabricated) => {
+                let reason = fabricated.to_string();
+                self.caught(&header.lease.sweep, &header.worker, &reason);
+                Err(Refusal::Invalid(reason))
+            }
+        }
+    }
+
+    /// Quarantines `worker` for sweep `sweep` (caught fabricating) and counts it.
+    pub(super) fn caught(&mut self, sweep: &str, worker: &str, reason: &str) {
+        if let Some(active) = self.sweeps.get_mut(sweep) {
+            quarantine(active, worker, reason);
+        }
         Metrics::add(&self.metrics.fabrications_caught, 1);
         let caught = self
             .sweeps
@@ -148,13 +160,17 @@ impl Coordinator {
         self.metrics
             .quarantined_workers
             .store(workers.len() as u64, std::sync::atomic::Ordering::Relaxed);
-        Err(Refusal::Invalid(reason))
     }
 
     /// Routes each job of a checked hand-in: already stored or buffered (a duplicate),
     /// to the buffer, or to the verifier (its block is verified, or it failed where
     /// failures are confirmed); ends the leases the hand-in covers.
-    fn route(&mut self, header: &HandInHeader, checked: Checked) -> Result<Accepted, Refusal> {
+    fn route(
+        &mut self,
+        header: &HandInHeader,
+        checked: Checked,
+        owed: &[u64],
+    ) -> Result<Accepted, Refusal> {
         let lease = &header.lease;
         let active = (self.sweeps.get_mut(&lease.sweep)).expect("admitted above");
         let open: Vec<bool> = (lease.start..lease.end)
@@ -190,8 +206,13 @@ impl Coordinator {
             let verified: Vec<bool> = (lease.start..lease.end)
                 .zip(&open)
                 .zip(&failed_here)
-                .map(|((j, &o), &failed)| o && (block_verified(j) || (confirm_failures && failed)))
+                .map(|((j, &o), &failed)| {
+                    let audit_owed = owed.contains(&j) || active.audit_owed.contains(&j);
+                    let held = active.verifier.is_held(j);
+                    o && (held || audit_owed || block_verified(j) || (confirm_failures && failed))
+                })
                 .collect();
+            active.audit_owed.extend(owed.iter().copied());
             let to_buffer: Vec<bool> = open.iter().zip(&verified).map(|(&o, &v)| o && !v).collect();
             let (rows, held) = if fresh == lease.jobs() && !verified.contains(&true) {
                 (checked, BTreeMap::new())
@@ -234,7 +255,18 @@ impl Coordinator {
                         accepted.stored -= 1;
                         accepted.duplicates += 1;
                     }
-                    Verdict::Agreed(kept) => {
+                    Verdict::Agreed(kept, outvoted) => {
+                        // Scenes are deterministic: an outvoted scene of a job whose
+                        // audit is owed is suspect, and is rebuilt here to decide.
+                        if active.audit_owed.remove(&job) {
+                            active.suspects.extend(outvoted.into_iter().filter_map(|r| {
+                                let (_, scenes) = r.rows.scenes.into_iter().next()?;
+                                let same = (kept.rows.scenes.first()).is_some_and(|(_, k)| {
+                                    first_scene_difference(k, &scenes).is_none()
+                                });
+                                (!same).then_some((job, r.worker, scenes))
+                            }));
+                        }
                         active.manifest.verified_jobs += 1;
                         let taken = Taken {
                             ranges: vec![(job, job + 1)],
@@ -296,6 +328,7 @@ pub(super) fn refuse_impossible_failures(
     active: &Active,
     header: &HandInHeader,
     auditor: &mut Auditor,
+    now: Instant,
 ) -> Result<(), Refusal> {
     for failed in &header.failed {
         let Some(job) = active.sweep.job(failed.job) else {
@@ -311,7 +344,7 @@ pub(super) fn refuse_impossible_failures(
                 job.scene.placement.name()
             )));
         }
-        if auditor.builds_after_all(&active.sweep, failed.job) {
+        if auditor.builds_after_all(&active.sweep, failed.job, now) {
             return Err(Refusal::Invalid(format!(
                 "job {} ({}) is reported failed ({:?}), but its scene builds: the coordinator built it again",
                 failed.job, job.job_id, failed.error

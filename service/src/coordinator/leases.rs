@@ -344,8 +344,111 @@ impl Coordinator {
     /// for it).
     pub fn expire_leases_at(&mut self, now: Instant) -> u64 {
         let moved = self.requeue_leases(|g| g.deadline <= now);
+        self.audit_held(now);
         self.settle_disputes(now);
         moved
+    }
+
+    /// Audits, as the budget allows at `now`, the held jobs whose sampled scene is still
+    /// owed an audit: on the loop when it fits one pause, else on the auditor's thread
+    /// (one at a time). An honest result is stored (the coordinator agrees with it), a
+    /// made-up one quarantines its worker. Scenes too large for either wait for a second
+    /// worker.
+    fn audit_held(&mut self, now: Instant) {
+        let before = self.auditor.tally();
+        let mut caught = Vec::new();
+        if let Some(rebuilt) = self.auditor.background_done() {
+            let Rebuilt {
+                sweep,
+                job,
+                worker,
+                finding,
+            } = rebuilt;
+            if let Some(active) = self.sweeps.get_mut(&sweep) {
+                match finding {
+                    Finding::Honest => {
+                        let which =
+                            (active.verifier.results(job).iter()).position(|r| r.worker == worker);
+                        if let Some(which) = which {
+                            store_audited(active, &mut self.workers, &self.secret, job, which);
+                        }
+                    }
+                    Finding::Fabricated(field) => {
+                        let job_id = active.job_id(job);
+                        caught.push((sweep, worker, Fabricated { job_id, field }));
+                    }
+                    Finding::NotNow => {}
+                }
+            }
+        }
+        for active in self.sweeps.values_mut() {
+            // Outvoted scenes first: each is rebuilt (here or on the thread) until done.
+            let suspects = std::mem::take(&mut active.suspects);
+            for (job, worker, batch) in suspects {
+                let quarantined = active.manifest.quarantined.contains_key(&worker);
+                let finding = match quarantined {
+                    true => Finding::Honest,
+                    false => (self.auditor).audit_scene(&active.sweep, job, &batch, 0, now),
+                };
+                match finding {
+                    Finding::Honest => {}
+                    Finding::Fabricated(field) => {
+                        let job_id = active.job_id(job);
+                        caught.push((
+                            active.sweep.name.clone(),
+                            worker,
+                            Fabricated { job_id, field },
+                        ));
+                    }
+                    Finding::NotNow => {
+                        let whose = (job, worker.as_str());
+                        let started =
+                            (self.auditor).start_background(&active.sweep, whose, (&batch, 0), now);
+                        if !started {
+                            active.suspects.push((job, worker, batch));
+                        }
+                    }
+                }
+            }
+            let owed: Vec<u64> = active.audit_owed.iter().copied().collect();
+            for job in owed {
+                if !active.verifier.is_held(job) {
+                    active.audit_owed.remove(&job);
+                    continue;
+                }
+                if self.auditor.background_job() == Some((active.sweep.name.as_str(), job)) {
+                    continue;
+                }
+                let mut agreed = None;
+                for (which, result) in active.verifier.results(job).iter().enumerate() {
+                    let Some((_, batch)) = result.rows.scenes.first() else {
+                        continue;
+                    };
+                    let finding = (self.auditor).audit_scene(&active.sweep, job, batch, 0, now);
+                    match finding {
+                        Finding::Honest => agreed = agreed.or(Some(which)),
+                        Finding::Fabricated(field) => {
+                            let reason = Fabricated {
+                                job_id: active.job_id(job),
+                                field,
+                            };
+                            caught.push((active.sweep.name.clone(), result.worker.clone(), reason));
+                        }
+                        Finding::NotNow => {
+                            let whose = (job, result.worker.as_str());
+                            (self.auditor).start_background(&active.sweep, whose, (batch, 0), now);
+                        }
+                    }
+                }
+                if let Some(which) = agreed {
+                    store_audited(active, &mut self.workers, &self.secret, job, which);
+                }
+            }
+        }
+        self.metrics.audits(before, self.auditor.tally());
+        for (sweep, worker, reason) in caught {
+            self.caught(&sweep, &worker, &reason.to_string());
+        }
     }
 
     /// Verified jobs held for `verify_wait` with no agreement at `now`: stored as
@@ -378,5 +481,30 @@ impl Coordinator {
         (self.sweeps.values_mut())
             .map(|active| active.book.end_where(ends, true))
             .sum()
+    }
+}
+
+/// Stores held result `which` of `job`, whose scene the coordinator's audit found
+/// honest, unless the job is of the sweep's `verify` share (which still needs a second
+/// worker's runs).
+fn store_audited(
+    active: &mut Active,
+    workers: &mut BTreeMap<String, WorkerStats>,
+    secret: &Secret,
+    job: u64,
+    which: usize,
+) {
+    if active.is_verified(job, secret) {
+        return;
+    }
+    if let Some(kept) = active.verifier.release(job, which) {
+        active.audit_owed.remove(&job);
+        let taken = Taken {
+            ranges: vec![(job, job + 1)],
+            failed: Vec::new(),
+            rows: kept.rows,
+        };
+        let done = active.buffer(taken, &kept.worker, &kept.host);
+        workers.entry(kept.worker).or_default().done += done;
     }
 }

@@ -21,7 +21,7 @@
 //! renewal and expiry), `hand_in` (a hand-in as a pipeline: admit, check, audit, route),
 //! `buffer` (buffers, flushes, the pause after a failed write); unit tests in `tests`.
 
-use crate::audit::Auditor;
+use crate::audit::{Auditor, Fabricated, Finding, Rebuilt};
 pub use crate::error::Refusal;
 use crate::error::StoreError;
 use crate::flush::SweepFlush;
@@ -37,7 +37,7 @@ use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
 use crate::validate::{
     check, check_fixed, check_header_strings, check_lease, error_runs, Checked, Invalid,
 };
-use crate::verify::{summary, JobResult, Verdict, Verifier, MAX_HELD};
+use crate::verify::{first_scene_difference, summary, JobResult, Verdict, Verifier, MAX_HELD};
 use arrow_array::RecordBatch;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
@@ -228,7 +228,7 @@ impl Coordinator {
             paused: None,
             metrics: Arc::new(Metrics::default()),
             secret,
-            auditor: Auditor::new(settings.audit_share, settings.audit_budget),
+            auditor: Auditor::new(settings.audit_share, settings.audit_budget, Instant::now()),
             settings,
         }
         .with_progress_metrics())

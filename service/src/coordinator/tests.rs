@@ -326,7 +326,7 @@ fn a_failed_job_is_stored_only_once_a_second_worker_fails_it_too() {
     let mut f = fixture("failures", Duration::from_secs(60));
     // These scenes build; the coordinator would build them again and refuse the
     // reports. Without audits, a second worker's failure is what decides.
-    f.c.auditor = Auditor::new(0.0, 1.0);
+    f.c.auditor = Auditor::new(0.0, 1.0, Instant::now());
     f.c.submit(&failing(SWEEP)).unwrap();
     let first = f.c.lease("w", "h", 64).remove(0);
     assert_eq!((first.start, first.end), (0, 6));
@@ -550,7 +550,7 @@ fn a_restart_resumes_without_handing_out_finished_jobs() {
     // One worker, as in `tactbench run`: a failure is stored without a second opinion.
     f.c.settings.verify = false;
     // Job 2's scene builds: without audits its failure report is not checked here.
-    f.c.auditor = Auditor::new(0.0, 1.0);
+    f.c.auditor = Auditor::new(0.0, 1.0, Instant::now());
     f.c.submit(&failing(SWEEP)).unwrap();
     // Jobs 0..3 are stored (job 2 failed as a whole); 3..6 never came back.
     {
@@ -780,13 +780,13 @@ fn a_worker_caught_by_an_audit_loses_its_stored_rows_and_its_jobs_run_again() {
     let mut f = fixture("audit", Duration::from_secs(60));
     f.c.submit(SWEEP).unwrap();
     // Its first lease goes unaudited and is stored.
-    f.c.auditor = Auditor::new(0.0, 1.0);
+    f.c.auditor = Auditor::new(0.0, 1.0, Instant::now());
     let first = lease_in(&mut f.c, "unit", 0, 3);
     f.c.accept(hand_in(&f.c, &first, &[])).unwrap();
     f.c.flush().unwrap();
     assert_eq!(f.c.sweeps["unit"].manifest.done_jobs, 3);
     // Its second makes a scene up, and every scene is audited now.
-    f.c.auditor = Auditor::new(1.0, 1.0);
+    f.c.auditor = Auditor::new(1.0, 1.0, Instant::now());
     let second = lease_in(&mut f.c, "unit", 3, 6);
     let mut made_up = outputs(&f.c.sweeps["unit"].sweep, &second, &[]);
     let fake = "00000000deadbeef".to_string();
@@ -863,7 +863,7 @@ fn a_made_up_map_scene_is_caught_by_its_audit() {
     let map =
         "type octile\nheight 5\nwidth 8\nmap\n........\n..@@....\n..@...@.\n.....@..\n........\n";
     submit_mapped(&mut f.c, map, 4, r#"["bfs", "makepath"]"#);
-    f.c.auditor = Auditor::new(1.0, 1.0);
+    f.c.auditor = Auditor::new(1.0, 1.0, Instant::now());
     let first = lease_in(&mut f.c, "mapped", 0, 2);
     f.c.accept(hand_in(&f.c, &first, &[])).unwrap();
     assert_eq!(f.c.auditor.audited, 2, "both honest map scenes audited");

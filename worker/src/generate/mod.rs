@@ -41,6 +41,30 @@ use tactbench_schemas::{Generator, Placement, SceneSpec, SpecError};
 /// assert_eq!(generate(&bad).unwrap_err().field, "dim");
 /// ```
 pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
+    generate_metered(spec).0
+}
+
+/// [`generate`], and the 64-bit random draws it took to place the endpoints and the
+/// obstacles, counted whether or not it succeeds: the part of a scene's cost that its
+/// cells do not bound (a random placement may draw up to [`MAX_PLACEMENT_DRAWS`]
+/// points, of `dim` draws each, before it gives up). What an audit charges.
+pub fn generate_metered(spec: &SceneSpec) -> (Result<Scene, SpecError>, u64) {
+    let mut draws = 0;
+    let built = build(spec, &mut draws);
+    (built, draws)
+}
+
+/// The points a random placement draws at most before it gives up.
+pub const MAX_PLACEMENT_DRAWS: u64 = (PLACEMENT_TRIES * (1 + GOALS_PER_START)) as u64;
+const PLACEMENT_TRIES: usize = 10_000;
+const GOALS_PER_START: usize = 16;
+
+/// The random words a ChaCha stream has given, in 64-bit draws.
+fn draws_of(rng: &Rng) -> u64 {
+    u64::try_from(rng.get_word_pos() / 2).unwrap_or(u64::MAX)
+}
+
+fn build(spec: &SceneSpec, draws: &mut u64) -> Result<Scene, SpecError> {
     spec.validate()?;
     if let Generator::Map { path, content, .. } = &spec.generator {
         let Some(text) = content else {
@@ -53,16 +77,20 @@ pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
         };
         let loaded =
             maps::parse(text, spec.boundary).map_err(|e| SpecError::new("map", path, &e.0))?;
-        return place_on_map(loaded, spec);
+        return place_on_map(loaded, spec, draws);
     }
     let mut rng = rng::seeded(spec.seed);
     let margin = u32::from(matches!(
         spec.generator,
         Generator::Trap { .. } | Generator::Shell { .. }
     ));
-    let (start, goal) = choose_endpoints(&spec.placement, &spec.sides, margin, &mut rng)?;
+    let endpoints = choose_endpoints(&spec.placement, &spec.sides, margin, &mut rng);
+    *draws = draws_of(&rng);
+    let (start, goal) = endpoints?;
     let mut scene = Scene::empty(&spec.sides, spec.boundary, &start, &goal)?;
-    draw_obstacles(&mut scene, &spec.generator, &start, &goal, &mut rng)?;
+    let obstacles = draw_obstacles(&mut scene, &spec.generator, &start, &goal, &mut rng);
+    *draws = draws_of(&rng);
+    obstacles?;
     let (s, g) = (scene.start(), scene.goal());
     scene.set_blocked(s, false);
     scene.set_blocked(g, false);
@@ -253,13 +281,12 @@ fn random_endpoints(
             })
             .collect()
     };
-    const TRIES: usize = 10_000;
-    for _ in 0..TRIES {
+    for _ in 0..PLACEMENT_TRIES {
         let start = draw(rng, 0);
         if !usable(&start) {
             continue;
         }
-        for _ in 0..16 {
+        for _ in 0..GOALS_PER_START {
             let goal = draw(rng, margin);
             let distance: u64 = start
                 .iter()
@@ -280,7 +307,7 @@ fn random_endpoints(
 
 /// Places start and goal on a loaded map: fixed points must be free, random ones are
 /// drawn among free cubes.
-fn place_on_map(mut scene: Scene, spec: &SceneSpec) -> Result<Scene, SpecError> {
+fn place_on_map(mut scene: Scene, spec: &SceneSpec, draws: &mut u64) -> Result<Scene, SpecError> {
     let sides = scene.frame().sides().to_vec();
     let (start, goal) = match &spec.placement {
         Placement::Fixed { start, goal } => {
@@ -292,9 +319,11 @@ fn place_on_map(mut scene: Scene, spec: &SceneSpec) -> Result<Scene, SpecError> 
         Placement::Random { min_distance } => {
             let mut rng = rng::seeded(spec.seed);
             let frame = scene.frame().clone();
-            random_endpoints(&sides, *min_distance, 0, &mut rng, |p| {
+            let drawn = random_endpoints(&sides, *min_distance, 0, &mut rng, |p| {
                 !scene.is_blocked(frame.index_of_box_point(p))
-            })?
+            });
+            *draws = draws_of(&rng);
+            drawn?
         }
     };
     for (field, point) in [("start", &start), ("goal", &goal)] {
