@@ -113,10 +113,18 @@ density = 0.1
 fn scenes_too_large_to_rebuild_here_are_checked_by_a_second_worker() {
     let dir = TempDir::new("attack-large");
     let mut deployment = Deployment::new("attack-large", dir.join("results"));
+    let address = format!("127.0.0.1:{}", free_port());
     deployment.service_flags.extend(
-        ["--audit-share", "0.5", "--audit-budget", "0.001"]
-            .iter()
-            .map(|s| s.to_string()),
+        [
+            "--audit-share",
+            "0.5",
+            "--audit-budget",
+            "0.001",
+            "--metrics",
+            &address,
+        ]
+        .iter()
+        .map(|s| s.to_string()),
     );
     let _service = deployment.service();
     let large = dir.file("large.toml", LARGE);
@@ -132,16 +140,11 @@ fn scenes_too_large_to_rebuild_here_are_checked_by_a_second_worker() {
         limits,
     );
     assert_eq!(told.fabricated.len(), 40, "{told:?}");
-    let status = &deployment.status(Some("large")).unwrap()[0];
-    let waiting = status["waiting_for_audit"].as_u64().unwrap_or(0);
-    assert!(waiting >= 1, "{status}");
-    assert!(
-        status["done_jobs"].as_u64().unwrap() <= 40 - waiting,
-        "{status}"
-    );
-    let shown = deployment.client(&["status", "large"]);
-    let shown = String::from_utf8_lossy(&shown.stdout);
-    assert!(shown.contains("jobs wait for their scene audit"), "{shown}");
+    // The sampled scenes are held, not stored; the operator's metrics say how many
+    // (status counts them as done, so that the fabricator cannot tell).
+    let metrics = scrape(&address);
+    let waiting = metrics.get("tactbench_held_jobs").copied().unwrap_or(0.0) as u64;
+    assert!(waiting >= 1, "{metrics:?}");
     let _honest = [deployment.worker("honest"), deployment.worker("steady")];
     wait_for(
         Duration::from_secs(240),
@@ -150,12 +153,19 @@ fn scenes_too_large_to_rebuild_here_are_checked_by_a_second_worker() {
     );
     // The outvoted made-up scenes are rebuilt here: the fabricator is quarantined, its
     // rows are removed and their jobs run again.
-    wait_for(Duration::from_secs(120), "the fabricator is quarantined", || {
-        deployment.status(Some("large")).unwrap()[0]["quarantined"]["fabricator"].is_string()
-    });
-    wait_for(Duration::from_secs(240), "the large sweep completes again", || {
-        deployment.state("large") == "completed" && rows_of(&deployment, "large", "fabricator") == 0
-    });
+    wait_for(
+        Duration::from_secs(120),
+        "the fabricator is quarantined",
+        || deployment.status(Some("large")).unwrap()[0]["quarantined"]["fabricator"].is_string(),
+    );
+    wait_for(
+        Duration::from_secs(240),
+        "the large sweep completes again",
+        || {
+            deployment.state("large") == "completed"
+                && rows_of(&deployment, "large", "fabricator") == 0
+        },
+    );
     let done = &deployment.status(Some("large")).unwrap()[0];
     assert_eq!(done["disputed_jobs"], 0, "{done}");
     assert_eq!(rows_of(&deployment, "large", "fabricator"), 0);
@@ -165,6 +175,79 @@ fn scenes_too_large_to_rebuild_here_are_checked_by_a_second_worker() {
          worker; 0 stored",
         told.acknowledged.len()
     );
+}
+
+const SHARED: &str = r#"
+name = "shared"
+seed = 8
+trials = 520
+planners = ["bfs"]
+
+[[grid]]
+dim = 2
+side = 6
+generator = "uniform"
+density = 0.2
+"#;
+
+/// Attack 4. A worker that asks first held all 520 jobs and kept them by renewing: an
+/// honest worker got none. Shares hold on renewal too (the leases beyond a worker's
+/// share are not renewed, so they run out within one lease time), and workers that hold
+/// leases count as present.
+#[test]
+fn a_hoarder_that_renews_keeps_only_its_fair_share() {
+    let dir = TempDir::new("attack-hoard");
+    let mut deployment = Deployment::new("attack-hoard", dir.join("results"));
+    deployment
+        .service_flags
+        .extend(["--lease-seconds".to_string(), "4".to_string()]);
+    let _service = deployment.service();
+    let shared = dir.file("shared.toml", SHARED);
+    assert!(deployment.client(&["submit", &shared]).status.success());
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let credentials = deployment.credentials("x");
+    let (leased, still) = std::thread::scope(|scope| {
+        let hoarder = scope.spawn(|| {
+            hoard_and_renew(
+                &deployment,
+                "x",
+                &credentials,
+                &stop,
+                Duration::from_secs(120),
+            )
+        });
+        wait_for(
+            Duration::from_secs(20),
+            "the hoarder holds every job",
+            || deployment.status(Some("shared")).unwrap()[0]["leased_jobs"] == 520,
+        );
+        // Stops the hoarder however this scope ends (a failed wait included).
+        struct Stop<'a>(&'a std::sync::atomic::AtomicBool);
+        impl Drop for Stop<'_> {
+            fn drop(&mut self) {
+                self.0.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+        let _stop = Stop(&stop);
+        let _honest = deployment.worker("honest");
+        // Within one lease time (4 s) of the honest worker's arrival, the hoarder's
+        // excess runs out and goes to it.
+        wait_for(
+            Duration::from_secs(30),
+            "the honest worker runs its share",
+            || deployment.status(Some("shared")).unwrap()[0]["done_jobs"].as_u64() >= Some(200),
+        );
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        hoarder.join().unwrap()
+    });
+    assert_eq!(leased, 520);
+    assert!(still <= 300, "the hoarder still holds {still} jobs");
+    let _honest = deployment.worker("honest");
+    wait_for(Duration::from_secs(60), "the sweep completes", || {
+        deployment.state("shared") == "completed"
+    });
+    assert_exact_of(&deployment.results, "shared", 520, 1);
+    eprintln!("attack 4: the hoarder took {leased} jobs and kept {still} by renewing");
 }
 
 fn small_sweep(name: &str, planners: &str) -> String {

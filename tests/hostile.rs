@@ -380,7 +380,12 @@ fn peak_or_zero(pid: u32) -> f64 {
 #[test]
 fn jobs_of_490_cubed_run_one_at_a_time_within_the_memory_budget_and_the_time_limit() {
     let dir = TempDir::new("huge-jobs");
-    let deployment = Deployment::new("huge-jobs", dir.join("results"));
+    let mut deployment = Deployment::new("huge-jobs", dir.join("results"));
+    // One worker and scenes too large for the coordinator to rebuild: a sampled one
+    // would wait for a second worker (see SECURITY.md), which this test is not about.
+    deployment
+        .service_flags
+        .extend(["--audit-share".to_string(), "0".to_string()]);
     let _service = deployment.service();
     let sweep = dir.file("huge.toml", HUGE_JOBS);
     assert!(deployment.client(&["submit", &sweep]).status.success());

@@ -966,9 +966,9 @@ fn verification_catches_every_corruption_among_verified_jobs_and_stores_none() {
     let secret = tactbench_service::secret::Secret::read(&deployment.results).unwrap();
     let hash = tactbench_schemas::sweep::content_hash(&text);
     let verified = |id: &String| {
-        sweep.job_index(id).is_some_and(|j| {
-            secret.verifies(&sweep.name, &hash, j / sweep.verify_block(), sweep.verify)
-        })
+        sweep
+            .job_index(id)
+            .is_some_and(|j| secret.verifies(&sweep.name, &hash, j, sweep.verify))
     };
     let should_be_caught: BTreeSet<String> = corrupted
         .iter()

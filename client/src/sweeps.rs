@@ -569,14 +569,6 @@ pub fn status(args: &StatusArgs) -> Result<()> {
                 println!("paused: {reason}");
             }
             for s in &sweeps {
-                if s.waiting_for_audit > 0 {
-                    println!(
-                        "{}: {} jobs wait for their scene audit (the coordinator rebuilds \
-                         each as its --audit-budget allows, or a second worker's result \
-                         must agree)",
-                        s.sweep, s.waiting_for_audit
-                    );
-                }
                 if !s.waiting_for_planners.is_empty() {
                     println!(
                         "{}: waiting for a worker that offers {} (tactbench-worker --planner-cmd NAME=COMMAND)",
@@ -608,10 +600,9 @@ pub fn status(args: &StatusArgs) -> Result<()> {
 /// The verification lines of `tactbench status`: counts, then one line per mismatch.
 fn print_verification(sweep: &str, v: &Verification) {
     println!(
-        "{sweep}: verify {}: {} jobs agreed on by two workers, {} waiting for another worker, {} mismatches",
+        "{sweep}: verify {}: {} jobs agreed on by two workers, {} mismatches",
         v.share,
         v.agreed_jobs,
-        v.waiting_jobs,
         v.mismatch_count.max(v.mismatches.len() as u64)
     );
     if v.mismatch_count > v.mismatches.len() as u64 {

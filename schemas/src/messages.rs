@@ -472,11 +472,6 @@ pub struct SweepStatus {
     /// worker started with `--planner-cmd` for each (absent when none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub waiting_for_planners: Vec<String>,
-    /// Jobs whose sampled scene is still to be audited, held until the coordinator
-    /// rebuilds it (as its audit budget allows) or a second worker's result agrees
-    /// (absent when none).
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub waiting_for_audit: u64,
 }
 
 /// How many failed jobs and mismatches a status carries (the manifest has them all).
@@ -489,10 +484,6 @@ pub struct FailedJobNote {
     pub error: String,
 }
 
-fn is_zero(n: &u64) -> bool {
-    *n == 0
-}
-
 /// Redundant verification of a sweep: the share of jobs run on two workers and compared.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct Verification {
@@ -500,8 +491,6 @@ pub struct Verification {
     pub share: f64,
     /// Verified jobs whose results two workers agreed on (stored).
     pub agreed_jobs: u64,
-    /// Verified jobs with a result in hand, waiting for another worker's.
-    pub waiting_jobs: u64,
     /// The last disagreements (at most [`LISTED`]; the manifest keeps every one).
     pub mismatches: Vec<Mismatch>,
     /// How many disagreements there were.

@@ -20,8 +20,8 @@
 //! ```
 //!
 //! `verify = 0.02` (optional) runs that share of the jobs twice, on different workers, and
-//! compares the results. Which jobs is the coordinator's secret (chosen in blocks of
-//! [`Sweep::verify_block`] jobs): nothing here lets a worker tell.
+//! compares the results. Which jobs is the coordinator's secret (a keyed draw for each
+//! job on its own): nothing here lets a worker tell.
 //!
 //! Scene seeds: `scene_seed(seed, point, trial)` = SplitMix64-finalise(seed ⊕
 //! SplitMix64-finalise(point · 2^32 + trial)), so every (point, trial) has its own stream.
@@ -545,12 +545,6 @@ impl Sweep {
         }
         self.map_texts.insert(hash.clone(), text);
         Some(hash)
-    }
-
-    /// Verified jobs come in blocks of this many consecutive jobs (jobs / 4,096, from 1
-    /// to 64), so that a large sweep checks them in leases of several jobs.
-    pub fn verify_block(&self) -> u64 {
-        (self.jobs() / 4096).clamp(1, 64)
     }
 
     /// Number of grid points (all grids).

@@ -56,8 +56,9 @@ const ALLOWANCE_UNITS: u64 = 50_000_000 / NS_PER_UNIT;
 pub const MAX_PAUSE_UNITS: u64 = 20_000_000 / NS_PER_UNIT;
 
 /// The most work a rebuild off the loop (on a thread of its own, one at a time) may be
-/// priced at (6 s): a larger scene waits for a second worker's result.
-pub const MAX_BACKGROUND_UNITS: u64 = 6_000_000_000 / NS_PER_UNIT;
+/// priced at (1 s; a scene of that many cells takes about 400 MB to rebuild): a larger
+/// scene waits for a second worker's result.
+pub const MAX_BACKGROUND_UNITS: u64 = 1_000_000_000 / NS_PER_UNIT;
 
 /// What a rebuild says of a row (see [`audit_row`]) and the draws it took.
 type RowVerdict = (Option<Option<&'static str>>, u64);
@@ -446,12 +447,7 @@ fn point_at(batch: &RecordBatch, name: &str, row: usize) -> Option<Vec<u32>> {
 /// Builds job `index`'s scene again and compares it with scenes row `row`: `None` when
 /// it was not audited (a scene that cannot be built here), `Some(None)` when it matches,
 /// `Some(Some(field))` naming the first column that does not; and the draws it took.
-fn audit_row(
-    sweep: &Sweep,
-    index: u64,
-    batch: &RecordBatch,
-    row: usize,
-) -> RowVerdict {
+fn audit_row(sweep: &Sweep, index: u64, batch: &RecordBatch, row: usize) -> RowVerdict {
     match sweep.job(index) {
         Some(job) => audit_job(&sweep.name, &job, batch, row),
         None => (None, 0),
@@ -459,12 +455,7 @@ fn audit_row(
 }
 
 /// [`audit_row`] of a job already looked up (what a background rebuild owns).
-fn audit_job(
-    sweep: &str,
-    job: &JobSpec,
-    batch: &RecordBatch,
-    row: usize,
-) -> RowVerdict {
+fn audit_job(sweep: &str, job: &JobSpec, batch: &RecordBatch, row: usize) -> RowVerdict {
     let key = JobKey {
         sweep: sweep.to_string(),
         job_id: job.job_id.clone(),

@@ -33,6 +33,8 @@ pub struct Metrics {
     pub quarantined_workers: AtomicU64,
     /// Nanoseconds of CPU the scene audits took.
     pub audit_units: AtomicU64,
+    /// Jobs whose results are held (for verification or a scene audit), all sweeps.
+    pub held_jobs: AtomicU64,
     pub active_workers: AtomicU64,
     pub paused: AtomicU64,
     flushes: Mutex<Histogram>,
@@ -139,6 +141,11 @@ impl Metrics {
                 "tactbench_active_workers",
                 "Workers that asked for work in the last 10 s.",
                 &self.active_workers,
+            ),
+            (
+                "tactbench_held_jobs",
+                "Jobs whose results are held, not stored: waiting for a second worker (verification) or a scene audit. Status counts them as done, so workers cannot tell.",
+                &self.held_jobs,
             ),
             (
                 "tactbench_paused",

@@ -101,10 +101,10 @@ impl Secret {
         lease.epoch <= self.epoch && self.lease_mac(lease, worker).verify_slice(&tag).is_ok()
     }
 
-    /// Whether block `block` of the sweep named `sweep` (text hash `hash`) is verified at
+    /// Whether job `job` of the sweep named `sweep` (text hash `hash`) is verified at
     /// `share`: a keyed hash of the three below `share` · 2^64.
-    pub fn verifies(&self, sweep: &str, hash: &str, block: u64, share: f64) -> bool {
-        self.picks("verify", sweep, hash, block, share)
+    pub fn verifies(&self, sweep: &str, hash: &str, job: u64, share: f64) -> bool {
+        self.picks("verify", sweep, hash, job, share)
     }
 
     /// The audit draws of one sweep (named `sweep`, text hash `hash`): see [`AuditDraws`].

@@ -17,8 +17,10 @@
 //! What is held is only in memory: after a restart the job is simply not done and runs
 //! again. The coordinator stops leasing a sweep's fresh jobs while [`MAX_HELD`] of its
 //! jobs wait for a second worker, so memory stays bounded when there is only one.
-//! Verified jobs come in blocks of `Sweep::verify_block` jobs, picked under the
-//! coordinator's secret.
+//! Which jobs are verified is a keyed draw for each job on its own, under the
+//! coordinator's secret; a hand-in of held results is answered with the next flush, as a
+//! buffered one is, and status counts held jobs as done, so a worker learns nothing of
+//! which of its jobs were held.
 //!
 //! [`Secret::verifies`]: crate::secret::Secret::verifies
 

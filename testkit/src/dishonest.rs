@@ -43,7 +43,8 @@ pub fn old_verifies(sweep: &Sweep, index: u64) -> bool {
     if sweep.verify <= 0.0 {
         return false;
     }
-    let block = index / sweep.verify_block();
+    // The old scheme picked blocks of consecutive jobs.
+    let block = index / (sweep.jobs() / 4096).clamp(1, 64);
     let draw = splitmix_finalise(sweep.seed ^ splitmix_finalise(block));
     (draw as f64) < sweep.verify * 18_446_744_073_709_551_616.0
 }

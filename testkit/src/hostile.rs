@@ -243,3 +243,57 @@ pub fn hoard(
         leased
     })
 }
+
+/// A hoarder: asks for work as `worker` (claiming `u32::MAX` threads) until it gets no
+/// more, then renews every lease it holds every 200 ms, handing nothing in, until `stop`
+/// says so. Returns the jobs it was leased in all and those it still held at the end
+/// (by the last renewal's count of leases renewed, weighted by their jobs).
+pub fn hoard_and_renew(
+    deployment: &Deployment,
+    worker: &str,
+    credentials: &Credentials,
+    stop: &std::sync::atomic::AtomicBool,
+    limit: Duration,
+) -> (u64, u64) {
+    use tactbench_schemas::messages::{decode, RenewReply, RenewRequest, WorkRequest};
+    let started = std::time::Instant::now();
+    runtime().block_on(async {
+        let (peer, keys, _token) =
+            crate::forge::worker_session(deployment, worker, credentials).await;
+        let ask = encode(&WorkRequest {
+            v: PROTOCOL_VERSION,
+            worker: worker.into(),
+            host: "h".into(),
+            threads: u32::MAX,
+            planners: Vec::new(),
+        });
+        let mut held = Vec::new();
+        loop {
+            let leases = ask_for_work(&peer, &keys, worker, &ask).await;
+            if leases.is_empty() {
+                break;
+            }
+            held.extend(leases);
+        }
+        let leased = held.iter().map(|l| l.jobs()).sum::<u64>();
+        let mut still = leased;
+        while !stop.load(std::sync::atomic::Ordering::Relaxed) && started.elapsed() < limit {
+            let renew = encode(&RenewRequest {
+                v: PROTOCOL_VERSION,
+                worker: worker.into(),
+                leases: held.clone(),
+            });
+            let reply = peer
+                .request(&keys.jobs_renew(worker), renew, Duration::from_secs(10))
+                .await
+                .unwrap();
+            let renewed = decode::<RenewReply>(&reply).unwrap().renewed as usize;
+            // The coordinator renews a prefix of the list (the rest is its excess).
+            held.truncate(renewed.min(held.len()));
+            still = held.iter().map(|l| l.jobs()).sum();
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+        peer.close(Duration::from_secs(2)).await;
+        (leased, still)
+    })
+}

@@ -30,6 +30,10 @@ pub(super) struct Active {
     /// Scenes rows that were outvoted on a job whose audit was owed (job, worker, row):
     /// rebuilt here to decide whether their worker made them up.
     pub(super) suspects: Vec<(u64, String, arrow_array::RecordBatch)>,
+    /// Since when results were held (for verification or an audit) that no flush has
+    /// carried yet: their hand-ins are answered with the next flush, as buffered ones are,
+    /// so that no worker can tell from the answer what became of its jobs.
+    pub(super) held_since: Option<Instant>,
     /// Whether this sweep's `verify` share is verified here.
     pub(super) verifying: bool,
     /// Observed thread-nanoseconds per job (moving average), once known.
@@ -52,6 +56,7 @@ impl Active {
             verifier: Verifier::default(),
             audit_owed: Default::default(),
             suspects: Vec::new(),
+            held_since: None,
             verifying: verify && sweep.verify > 0.0,
             done: JobSet::new(sweep.jobs()),
             hash: content_hash(&toml),
@@ -146,12 +151,12 @@ impl Active {
         self.is_pending(job) || self.verifier.is_held(job)
     }
 
-    /// Whether a result of `job` goes to verification rather than to the buffer: its
-    /// block is among the share `secret` picks (decided when the result comes in; no
-    /// worker can tell beforehand).
+    /// Whether a result of `job` goes to verification rather than to the buffer: it is
+    /// among the share `secret` picks, a keyed draw for each job on its own (decided
+    /// when the result comes in; no worker can tell beforehand, and one job's draw says
+    /// nothing of another's).
     pub(super) fn is_verified(&self, job: u64, secret: &Secret) -> bool {
-        let block = job / self.sweep.verify_block();
-        self.verifying && secret.verifies(&self.sweep.name, &self.hash, block, self.sweep.verify)
+        self.verifying && secret.verifies(&self.sweep.name, &self.hash, job, self.sweep.verify)
     }
 
     /// The end of the run of open jobs from `from`, at most `limit`.
@@ -206,7 +211,9 @@ impl Active {
             sweep: self.sweep.name.clone(),
             state: self.manifest.state,
             total_jobs: self.manifest.total_jobs,
-            done_jobs: self.manifest.done_jobs,
+            // Held jobs count as done, so that no status tells a worker which of its jobs
+            // are verified or audited (the metrics' `tactbench_held_jobs` says how many).
+            done_jobs: self.manifest.done_jobs + self.verifier.held_jobs() as u64,
             leased_jobs: self.book.leased_jobs(None),
             failed_runs: self.manifest.failed_runs,
             runs_per_second: if elapsed > 0.0 {
@@ -221,7 +228,6 @@ impl Active {
             verification: self.verifying.then(|| Verification {
                 share: self.sweep.verify,
                 agreed_jobs: self.manifest.verified_jobs,
-                waiting_jobs: self.verifier.held_jobs() as u64,
                 mismatches: last(&self.manifest.mismatches, LISTED).to_vec(),
                 mismatch_count: self.manifest.mismatches.len() as u64,
             }),
@@ -239,7 +245,6 @@ impl Active {
             disputed_jobs: self.manifest.disputed_jobs.len() as u64,
             quarantined: self.manifest.quarantined.clone(),
             waiting_for_planners: Vec::new(),
-            waiting_for_audit: self.audit_owed.len() as u64,
         }
     }
 }

@@ -23,6 +23,8 @@ impl Coordinator {
     pub fn flush_due(&self) -> bool {
         self.sweeps.values().any(|a| {
             a.manifest_dirty
+                || a.held_since
+                    .is_some_and(|t| t.elapsed() >= self.settings.flush_interval)
                 || a.buffer.run_rows() >= self.settings.flush_rows
                 || a.buffered_since
                     .is_some_and(|t| t.elapsed() >= self.settings.flush_interval)
@@ -37,7 +39,7 @@ impl Coordinator {
     pub fn has_buffered(&self) -> bool {
         self.sweeps
             .values()
-            .any(|a| a.buffered_jobs > 0 || a.manifest_dirty)
+            .any(|a| a.buffered_jobs > 0 || a.manifest_dirty || a.held_since.is_some())
     }
 
     /// Writes every buffered result to Parquet and commits the manifests; compacts the
@@ -61,7 +63,7 @@ impl Coordinator {
         }
         let mut sweeps = Vec::new();
         for active in self.sweeps.values_mut() {
-            if active.buffered_jobs > 0 || active.manifest_dirty {
+            if active.buffered_jobs > 0 || active.manifest_dirty || active.held_since.is_some() {
                 sweeps.push(take_buffer(active));
             }
         }
@@ -226,6 +228,7 @@ impl Coordinator {
 /// Moves a sweep's buffer into a flush, with the manifest that will commit it.
 pub(super) fn take_buffer(active: &mut Active) -> SweepFlush {
     active.manifest_dirty = false;
+    active.held_since = None;
     let buffer = std::mem::take(&mut active.buffer);
     let mut manifest = active.manifest.clone();
     let purge = (!active.purge.is_empty()).then(|| (active.sweep.clone(), active.purge.clone()));

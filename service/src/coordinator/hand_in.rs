@@ -43,6 +43,7 @@ impl Coordinator {
         }
         let (worker, lease) = (hand_in.header.worker.clone(), hand_in.header.lease.clone());
         let outcome = self.take_in(hand_in, now);
+        self.count_held();
         match &outcome {
             Ok(accepted) => Metrics::add(&self.metrics.duplicate_jobs, accepted.duplicates),
             Err(Refusal::Cancelled(_)) => {}
@@ -145,6 +146,12 @@ impl Coordinator {
         }
     }
 
+    /// Sets the held-jobs gauge.
+    pub(super) fn count_held(&self) {
+        let held: usize = self.sweeps.values().map(|a| a.verifier.held_jobs()).sum();
+        (self.metrics.held_jobs).store(held as u64, std::sync::atomic::Ordering::Relaxed);
+    }
+
     /// Quarantines `worker` for sweep `sweep` (caught fabricating) and counts it.
     pub(super) fn caught(&mut self, sweep: &str, worker: &str, reason: &str) {
         if let Some(active) = self.sweeps.get_mut(sweep) {
@@ -183,6 +190,7 @@ impl Coordinator {
             wait_for_flush: false,
         };
         active.book.end_within(lease.start, lease.end);
+        let mut any_held = false;
         if fresh > 0 {
             record_job_time(active, header.busy_ns, lease.jobs());
             // A failed job is a claim too: where several workers serve, another one must
@@ -190,29 +198,20 @@ impl Coordinator {
             let failed_here = failed_in_lease(header);
             let secret = &self.secret;
             let confirm_failures = self.settings.verify;
-            // One keyed draw per verified block, not per job.
-            let mut block: Option<(u64, bool)> = None;
-            let mut block_verified = |j: u64| {
-                let b = j / active.sweep.verify_block();
-                match block {
-                    Some((known, verdict)) if known == b => verdict,
-                    _ => {
-                        let verdict = active.is_verified(j, secret);
-                        block = Some((b, verdict));
-                        verdict
-                    }
-                }
-            };
             let verified: Vec<bool> = (lease.start..lease.end)
                 .zip(&open)
                 .zip(&failed_here)
                 .map(|((j, &o), &failed)| {
                     let audit_owed = owed.contains(&j) || active.audit_owed.contains(&j);
                     let held = active.verifier.is_held(j);
-                    o && (held || audit_owed || block_verified(j) || (confirm_failures && failed))
+                    o && (held
+                        || audit_owed
+                        || active.is_verified(j, secret)
+                        || (confirm_failures && failed))
                 })
                 .collect();
             active.audit_owed.extend(owed.iter().copied());
+            any_held = verified.contains(&true);
             let to_buffer: Vec<bool> = open.iter().zip(&verified).map(|(&o, &v)| o && !v).collect();
             let (rows, held) = if fresh == lease.jobs() && !verified.contains(&true) {
                 (checked, BTreeMap::new())
@@ -279,7 +278,13 @@ impl Coordinator {
                 }
             }
         }
-        accepted.wait_for_flush = (lease.start..lease.end).any(|j| active.is_pending(j));
+        // Every hand-in that brought results is answered with the next flush, whether
+        // its jobs were buffered or held: the answer says nothing of which.
+        if any_held {
+            active.held_since.get_or_insert_with(Instant::now);
+        }
+        accepted.wait_for_flush =
+            (lease.start..lease.end).any(|j| active.is_pending(j)) || any_held;
         Ok(accepted)
     }
 }

@@ -178,11 +178,27 @@ pub(super) const ENDED_KEPT: usize = 4096;
 pub const MAX_CLAIMED_THREADS: u32 = 1024;
 
 impl Coordinator {
-    /// Threads of the workers that asked for work recently.
-    fn active_threads(&self) -> u64 {
-        self.workers
+    /// The workers present: those that asked for work or renewed recently, and those
+    /// that hold a lease of any sweep (a worker busy with long jobs asks for nothing).
+    fn present_workers(&self) -> Vec<&WorkerStats> {
+        let holders: std::collections::BTreeSet<String> = self
+            .sweeps
             .values()
-            .filter(|w| w.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER))
+            .flat_map(|a| a.book.holders())
+            .collect();
+        self.workers
+            .iter()
+            .filter(|(name, w)| {
+                w.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER) || holders.contains(*name)
+            })
+            .map(|(_, w)| w)
+            .collect()
+    }
+
+    /// Threads of the workers present.
+    fn active_threads(&self) -> u64 {
+        self.present_workers()
+            .iter()
             .map(|w| w.threads)
             .sum::<u64>()
             .max(1)
@@ -214,15 +230,11 @@ impl Coordinator {
     }
 
     /// The most jobs of a sweep one worker may hold: the open jobs (not stored, leased
-    /// or not) split equally among the workers that asked for work recently, and at
-    /// least one.
+    /// or not) split equally among the workers present, and at least one. Enforced when
+    /// leasing and when renewing: a worker's leases beyond it are not renewed, so they
+    /// run out within one lease time and go to others.
     fn fair_share(&self, active: &Active) -> u64 {
-        let present = self
-            .workers
-            .values()
-            .filter(|w| w.last_seen.is_some_and(|t| t.elapsed() < ACTIVE_WORKER))
-            .count()
-            .max(1) as u64;
+        let present = self.present_workers().len().max(1) as u64;
         let open = active.unleased() + active.book.leased_jobs(None);
         open.div_ceil(present).max(1)
     }
@@ -315,12 +327,29 @@ impl Coordinator {
     pub fn renew(&mut self, worker: &str, leases: &[Lease]) -> u64 {
         let deadline = Instant::now() + self.settings.lease;
         let mut renewed = 0;
+        // Jobs renewed so far per sweep, against the sweep's fair share: leases are
+        // renewed in the order given as long as the worker stays within its share.
+        let mut kept: BTreeMap<String, (u64, u64)> = BTreeMap::new();
         for lease in leases {
-            let Some(active) = self.sweeps.get_mut(&lease.sweep) else {
+            let Some(active) = self.sweeps.get(&lease.sweep) else {
                 continue;
             };
+            let fair = self.fair_share(active);
+            let (held, share) = kept.entry(lease.sweep.clone()).or_insert((0, fair));
+            if *held + lease.jobs() > *share {
+                tracing::info!(
+                    worker,
+                    sweep = lease.sweep,
+                    start = lease.start,
+                    end = lease.end,
+                    "not renewed: the worker holds its fair share ({share} jobs) already"
+                );
+                continue;
+            }
+            let active = self.sweeps.get_mut(&lease.sweep).expect("found above");
             if active.book.renew(lease.start, lease.end, worker, deadline) {
                 renewed += 1;
+                *held += lease.jobs();
             }
         }
         if let Some(stats) = self.workers.get_mut(worker) {
@@ -346,6 +375,7 @@ impl Coordinator {
         let moved = self.requeue_leases(|g| g.deadline <= now);
         self.audit_held(now);
         self.settle_disputes(now);
+        self.count_held();
         moved
     }
 

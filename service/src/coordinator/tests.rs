@@ -129,12 +129,12 @@ fn verified_jobs_are_stored_only_when_two_workers_agree_and_a_third_run_decides(
     f.c.flush().unwrap();
     let status = &f.c.status(Some("unit")).unwrap()[0];
     assert_eq!(
-        status.done_jobs,
+        f.c.sweeps["unit"].manifest.done_jobs,
         6 - verified.len() as u64,
         "the others are stored"
     );
-    let verification = status.verification.as_ref().unwrap();
-    assert_eq!(verification.waiting_jobs, verified.len() as u64);
+    assert_eq!(status.done_jobs, 6, "status counts held jobs as done");
+    assert_eq!(f.c.sweeps["unit"].verifier.held_jobs(), verified.len());
     assert!(
         f.c.lease("w1", "h", 1).is_empty(),
         "w1 never verifies itself"
@@ -147,7 +147,7 @@ fn verified_jobs_are_stored_only_when_two_workers_agree_and_a_third_run_decides(
     let ack =
         f.c.accept(hand_in_as(&f.c, &second[0], "w2", true))
             .unwrap();
-    assert_eq!((ack.stored, ack.wait_for_flush), (checked, false));
+    assert_eq!((ack.stored, ack.wait_for_flush), (checked, true));
     f.c.flush().unwrap();
     let status = &f.c.status(Some("unit")).unwrap()[0];
     let mismatches = &status.verification.as_ref().unwrap().mismatches;
@@ -155,7 +155,10 @@ fn verified_jobs_are_stored_only_when_two_workers_agree_and_a_third_run_decides(
     assert_eq!(mismatches[0].workers, ["w1".to_string(), "w2".to_string()]);
     assert_eq!(mismatches[0].field, "runs.sensed_cubes");
     assert_eq!(mismatches[0].kept, None);
-    assert_eq!(status.done_jobs, 6 - verified.len() as u64);
+    assert_eq!(
+        f.c.sweeps["unit"].manifest.done_jobs,
+        6 - verified.len() as u64
+    );
     // w3 runs every verified job; it agrees with w1, which is kept.
     while let Some(lease) = f.c.lease("w3", "h", 1).pop() {
         assert!((lease.start..lease.end).all(|j| verified.contains(&j)));
@@ -334,7 +337,9 @@ fn a_failed_job_is_stored_only_once_a_second_worker_fails_it_too() {
     assert_eq!(ack.stored, 6);
     f.c.flush().unwrap();
     let status = &f.c.status(Some("unit")).unwrap()[0];
-    assert_eq!((status.done_jobs, status.failed_jobs), (4, 0), "held");
+    let stored = f.c.sweeps["unit"].manifest.done_jobs;
+    assert_eq!((stored, status.failed_jobs), (4, 0), "held");
+    assert_eq!(status.done_jobs, 6, "status counts held jobs as done");
     assert!(
         f.c.lease("w", "h", 64).is_empty(),
         "not back to the same worker"
