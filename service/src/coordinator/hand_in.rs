@@ -193,6 +193,8 @@ impl Coordinator {
         let mut any_held = false;
         if fresh > 0 {
             record_job_time(active, header.busy_ns, lease.jobs());
+            let stats = self.workers.entry(header.worker.clone()).or_default();
+            stats.largest_hand_in = stats.largest_hand_in.max(lease.jobs());
             // A failed job is a claim too: where several workers serve, another one must
             // fail it as well before it is stored as failed.
             let failed_here = failed_in_lease(header);

@@ -328,14 +328,18 @@ impl Coordinator {
         let deadline = Instant::now() + self.settings.lease;
         let mut renewed = 0;
         // Jobs renewed so far per sweep, against the sweep's fair share: leases are
-        // renewed in the order given as long as the worker stays within its share.
+        // renewed in the order given as long as the worker stays within its share, plus
+        // the most it has handed in at once (at least one job): an honest worker whose
+        // share shrinks as the sweep ends keeps the lease it is running; a worker that
+        // hands nothing in keeps its share and no more.
+        let slack = (self.workers.get(worker)).map_or(1, |w| w.largest_hand_in.max(1));
         let mut kept: BTreeMap<String, (u64, u64)> = BTreeMap::new();
         for lease in leases {
             let Some(active) = self.sweeps.get(&lease.sweep) else {
                 continue;
             };
             let fair = self.fair_share(active);
-            let (held, share) = kept.entry(lease.sweep.clone()).or_insert((0, fair));
+            let (held, share) = kept.entry(lease.sweep.clone()).or_insert((0, fair + slack));
             if *held + lease.jobs() > *share {
                 tracing::info!(
                     worker,

@@ -124,6 +124,9 @@ struct WorkerStats {
     rejected: u64,
     /// The external planners it offers (`--planner-cmd` on the worker).
     offers: Vec<String>,
+    /// The most jobs it has handed in at once: what it may hold beyond its fair share
+    /// and still have renewed (a lease it is running when the share shrinks).
+    largest_hand_in: u64,
 }
 
 /// The planners of a sweep that are not built in: only workers that offer them all get
