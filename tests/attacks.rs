@@ -177,6 +177,99 @@ fn scenes_too_large_to_rebuild_here_are_checked_by_a_second_worker() {
     );
 }
 
+const PROBED: &str = r#"
+name = "probed"
+seed = 9
+trials = 128
+planners = ["bfs", "makepath"]
+verify = 0.25
+
+[[grid]]
+dim = 2
+side = 6
+generator = "uniform"
+density = 0.2
+"#;
+
+/// Attack 3. Verified jobs came in blocks of 64, and a hand-in of held jobs was answered
+/// at once while a buffered one waited for the flush (and `waiting_jobs` rose): a worker
+/// that probed the first job of each block and cheated on the blocks that looked
+/// unverified got 145 made-up rows stored with no mismatch. Now every job is drawn on
+/// its own, every answer waits for the next flush, and status counts held jobs as done:
+/// the probe learns nothing, and its made-up rows are compared as often as any.
+#[test]
+fn a_worker_cannot_tell_which_of_its_jobs_are_verified() {
+    let dir = TempDir::new("attack-probe");
+    let deployment = Deployment::new("attack-probe", dir.join("results"));
+    let _service = deployment.service();
+    let probed_sweep = dir.file("probed.toml", PROBED);
+    assert!(deployment
+        .client(&["submit", &probed_sweep])
+        .status
+        .success());
+    let credentials = deployment.credentials("w1");
+    let limit = Duration::from_secs(150);
+    let probed = probing_worker(&deployment, "w1", &credentials, ("probed", 128), limit);
+    assert_eq!(probed.len(), 128, "one job a lease");
+    // What status said after each answer: one more job done, held or not.
+    let done: Vec<(u64, u64)> = probed.iter().map(|p| p.done).collect();
+    assert!(
+        probed.iter().all(|p| p.done.1 == p.done.0 + 1),
+        "done_jobs told held and buffered jobs apart: {done:?}"
+    );
+    let secret = tactbench_service::secret::Secret::read(&deployment.results).unwrap();
+    let text = std::fs::read_to_string(&probed_sweep).unwrap();
+    let hash = tactbench_schemas::sweep::content_hash(&text);
+    let verified = |job: u64| secret.verifies("probed", &hash, job, 0.25);
+    let corrupted: Vec<u64> = probed
+        .iter()
+        .filter(|p| p.corrupted)
+        .map(|p| p.job)
+        .collect();
+    let caught = corrupted.iter().filter(|&&j| verified(j)).count();
+    assert!(
+        corrupted.len() >= 63 && caught >= 1,
+        "{} jobs corrupted, {caught} of them verified",
+        corrupted.len()
+    );
+    let _honest = [deployment.worker("honest"), deployment.worker("steady")];
+    wait_for(
+        Duration::from_secs(120),
+        "the probed sweep completes",
+        || deployment.state("probed") == "completed",
+    );
+    let status = &deployment.status(Some("probed")).unwrap()[0];
+    let mismatches = status["verification"]["mismatch_count"]
+        .as_u64()
+        .unwrap_or(0);
+    assert!(mismatches >= caught as u64, "{status}");
+    // No row of a verified job the prober corrupted was stored as its.
+    let runs = read_table(&deployment.results, "runs", "probed");
+    for row in runs.iter().filter(|r| r["worker"] == "w1") {
+        let id = row["job_id"].as_str();
+        let job = tactbench_schemas::sweep::Sweep::parse(&text, &|_| Ok(()))
+            .unwrap()
+            .job_index(id)
+            .unwrap();
+        assert!(
+            !(verified(job) && corrupted.contains(&job)),
+            "{id} stored corrupted"
+        );
+    }
+    let (held, plain): (Vec<&Probed>, Vec<&Probed>) = probed.iter().partition(|p| verified(p.job));
+    let median = |mut v: Vec<Duration>| {
+        v.sort();
+        v.get(v.len() / 2).copied().unwrap_or_default()
+    };
+    eprintln!(
+        "attack 3: {} jobs corrupted, {caught} verified and caught ({mismatches} mismatches); \
+         answers: held median {:?}, buffered median {:?}",
+        corrupted.len(),
+        median(held.iter().map(|p| p.answered_in).collect()),
+        median(plain.iter().map(|p| p.answered_in).collect()),
+    );
+}
+
 const SHARED: &str = r#"
 name = "shared"
 seed = 8

@@ -9,6 +9,7 @@
 //! - [`dishonest`]: a worker that drops leases as failed and makes up consistent scenes
 //!   where the old, public verification would not have looked;
 //! - [`fabricator`]: a worker that makes up every scene of the sweeps it targets;
+//! - [`prober`]: a worker that probes which jobs are verified and cheats on the others;
 //! - [`hostile`]: raw submits and decompression bombs, and a process's peak memory.
 
 pub mod deployment;
@@ -16,6 +17,7 @@ pub mod dishonest;
 pub mod fabricator;
 pub mod forge;
 pub mod hostile;
+pub mod prober;
 pub mod process;
 pub mod tables;
 
@@ -24,6 +26,7 @@ pub use dishonest::*;
 pub use fabricator::*;
 pub use forge::*;
 pub use hostile::*;
+pub use prober::*;
 pub use process::*;
 pub use tables::*;
 

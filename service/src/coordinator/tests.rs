@@ -113,6 +113,26 @@ fn hand_in_as(c: &Coordinator, lease: &Lease, worker: &str, corrupt: bool) -> Ha
 }
 
 #[test]
+fn which_jobs_are_verified_is_drawn_for_each_job_on_its_own() {
+    // 300,000 jobs: blocks would have been of 64 consecutive jobs.
+    let mut f = fixture("independent", Duration::from_secs(60));
+    f.c.submit(&SWEEP.replace("trials = 3", "trials = 150000\nverify = 0.1"))
+        .unwrap();
+    let active = &f.c.sweeps["unit"];
+    let jobs = active.sweep.jobs();
+    assert!(jobs >= 262_144, "{jobs} jobs");
+    let verified: Vec<bool> = (0..jobs)
+        .map(|j| active.is_verified(j, &f.c.secret))
+        .collect();
+    let share = verified.iter().filter(|&&v| v).count() as f64 / jobs as f64;
+    let pairs = verified.windows(2).filter(|w| w[0]).count() as f64;
+    let both = verified.windows(2).filter(|w| w[0] && w[1]).count() as f64;
+    assert!((share - 0.1).abs() < 0.01, "share {share}");
+    // Independent draws: the job after a verified one is verified one time in ten.
+    assert!((both / pairs - 0.1).abs() < 0.02, "{both} of {pairs}");
+}
+
+#[test]
 fn verified_jobs_are_stored_only_when_two_workers_agree_and_a_third_run_decides() {
     let mut f = fixture("verify", Duration::from_secs(60));
     f.c.submit(&SWEEP.replace("trials = 3", "trials = 3\nverify = 0.5"))
