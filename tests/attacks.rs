@@ -343,6 +343,66 @@ fn a_hoarder_that_renews_keeps_only_its_fair_share() {
     eprintln!("attack 4: the hoarder took {leased} jobs and kept {still} by renewing");
 }
 
+/// Open descriptors of process `pid`.
+fn open_files(pid: u32) -> usize {
+    std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count())
+}
+
+/// Attack 10. 1,100 idle connections to the unauthenticated metrics port took the
+/// service's descriptors: it paused ("Too many open files") 69 times and its throughput
+/// fell from 4,200 to 720 jobs/s. The metrics server now serves at most 16 connections at
+/// once (the rest wait in the kernel's backlog) and drops idle ones after 1 s.
+#[test]
+fn idle_metrics_connections_never_take_the_services_descriptors() {
+    // This test process opens 1,100 sockets: raise its own limit first.
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit and setrlimit only read and write the struct passed.
+    let raised = unsafe {
+        libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) == 0 && {
+            limit.rlim_cur = limit.rlim_max.min(8192);
+            libc::setrlimit(libc::RLIMIT_NOFILE, &limit) == 0
+        }
+    };
+    if !raised || limit.rlim_cur < 2048 {
+        premise_missing("this process may not open 2,048 files");
+        return;
+    }
+    let dir = TempDir::new("attack-metrics");
+    let mut deployment = Deployment::new("attack-metrics", dir.join("results"));
+    let address = format!("127.0.0.1:{}", free_port());
+    deployment
+        .service_flags
+        .extend(["--metrics".to_string(), address.clone()]);
+    let service = deployment.service();
+    let pid = service.child.id();
+    let before = open_files(pid);
+    let crowd: Vec<std::net::TcpStream> = (0..1100)
+        .filter_map(|_| std::net::TcpStream::connect(&address).ok())
+        .collect();
+    assert!(crowd.len() >= 1000, "{} connections", crowd.len());
+    let victim = dir.file("victim.toml", VICTIM);
+    assert!(deployment.client(&["submit", &victim]).status.success());
+    let during = open_files(pid);
+    let _worker = deployment.worker("w1");
+    wait_for(Duration::from_secs(60), "the victim completes", || {
+        deployment.state("victim") == "completed"
+    });
+    let most = open_files(pid).max(during);
+    drop(crowd);
+    assert!(
+        most <= before + 16 + 32,
+        "{before} descriptors before the crowd, {most} with it"
+    );
+    assert_exact_of(&deployment.results, "victim", 400, 1);
+    wait_for(Duration::from_secs(30), "metrics answer again", || {
+        scrape(&address).contains_key("tactbench_jobs_leased_total")
+    });
+    eprintln!("attack 10: 1,100 idle metrics connections; service descriptors {before} → {most}");
+}
+
 fn small_sweep(name: &str, planners: &str) -> String {
     format!(
         "name = \"{name}\"\nseed = 1\ntrials = 2\nplanners = [{planners}]\n\n[[grid]]\ndim = 2\n\

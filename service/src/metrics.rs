@@ -200,9 +200,22 @@ impl Metrics {
     }
 }
 
+/// The most metrics connections served at once: the others wait in the kernel's
+/// backlog, so an idle crowd can never take the descriptors the store needs.
+pub const MAX_METRICS_CONNECTIONS: usize = 16;
+
+/// How long a metrics connection may take to send its request, and to take the answer.
+const METRICS_IDLE: Duration = Duration::from_secs(1);
+
 /// Serves `GET /metrics` on `listener` until the task is dropped; anything else is a 404.
+/// At most [`MAX_METRICS_CONNECTIONS`] at once, each dropped after [`METRICS_IDLE`]
+/// without a request.
 pub async fn serve(listener: TcpListener, metrics: std::sync::Arc<Metrics>) {
+    let slots = std::sync::Arc::new(tokio::sync::Semaphore::new(MAX_METRICS_CONNECTIONS));
     loop {
+        let Ok(slot) = slots.clone().acquire_owned().await else {
+            return;
+        };
         let mut stream = match listener.accept().await {
             Ok((stream, _)) => stream,
             Err(e) => {
@@ -214,9 +227,9 @@ pub async fn serve(listener: TcpListener, metrics: std::sync::Arc<Metrics>) {
         };
         let metrics = metrics.clone();
         tokio::spawn(async move {
+            let _slot = slot;
             let mut request = vec![0u8; 4096];
-            let read =
-                tokio::time::timeout(Duration::from_secs(5), stream.read(&mut request)).await;
+            let read = tokio::time::timeout(METRICS_IDLE, stream.read(&mut request)).await;
             let Ok(Ok(n)) = read else { return };
             let head = String::from_utf8_lossy(&request[..n]);
             let response = if head.starts_with("GET /metrics ") || head.starts_with("GET /metrics?")
@@ -230,7 +243,7 @@ pub async fn serve(listener: TcpListener, metrics: std::sync::Arc<Metrics>) {
                 "HTTP/1.1 404 Not Found\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
                     .to_string()
             };
-            let _ = stream.write_all(response.as_bytes()).await;
+            let _ = tokio::time::timeout(METRICS_IDLE, stream.write_all(response.as_bytes())).await;
         });
     }
 }
