@@ -343,6 +343,42 @@ fn a_hoarder_that_renews_keeps_only_its_fair_share() {
     eprintln!("attack 4: the hoarder took {leased} jobs and kept {still} by renewing");
 }
 
+/// Attack 6. A worker that handed in one lease saying it took 1 ns, claiming 1,024
+/// threads, was leased 100,000 jobs, and a hand-in of that lease declaring 2.6 GB took
+/// the service from 34 to 2,513 MiB: the cap on decompressed bytes grew with the lease.
+/// Leases are now sized so that their rows fit 128 MiB and no stream may declare more
+/// than 256 MiB, whatever the worker claims.
+#[test]
+fn a_big_lease_does_not_make_a_big_bomb() {
+    let dir = TempDir::new("attack-big-lease");
+    let deployment = Deployment::new("attack-big-lease", dir.join("results"));
+    let service = deployment.service();
+    let many = dir.file(
+        "many.toml",
+        "name = \"many\"\nseed = 2\ntrials = 200000\nplanners = [\"bfs\"]\n\n[[grid]]\n\
+         dim = 2\nside = 4\ngenerator = \"empty\"\n",
+    );
+    assert!(deployment.client(&["submit", &many]).status.success());
+    let credentials = deployment.credentials("w1");
+    let (jobs, refused, size) = big_lease_bomb(&deployment, "many", "w1", &credentials);
+    let peak = peak_rss_mib(service.child.id());
+    assert!(jobs <= 16_384, "a lease of {jobs} jobs");
+    let (code, message) = refused.expect("the bomb is refused");
+    assert!(
+        matches!(code, ErrorCode::Invalid | ErrorCode::Malformed),
+        "{code:?}: {message}"
+    );
+    assert!(peak < 500.0, "the service peaked at {peak:.0} MiB");
+    assert!(
+        deployment.status(Some("many")).is_some(),
+        "the service stopped answering"
+    );
+    eprintln!(
+        "attack 6: a second lease of {jobs} jobs, a {size}-byte hand-in declaring its rows' \
+         most; service peak {peak:.0} MiB"
+    );
+}
+
 /// Open descriptors of process `pid`.
 fn open_files(pid: u32) -> usize {
     std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count())

@@ -139,12 +139,25 @@ pub(crate) const MAX_DECODED_ROW_BYTES: u64 = 8 << 10;
 /// Bytes a batch may take decoded beyond its rows (validity bitmaps, offsets, padding).
 const MAX_DECODED_BATCH_OVERHEAD: u64 = 64 << 10;
 
+/// The most one stream of a hand-in may take decompressed, whatever its lease: leases
+/// are sized so that their rows fit ([`max_lease_jobs`]), and a stream declaring more is
+/// refused before it is decompressed. This bounds the memory of a hand-in by a constant.
+pub(crate) const MAX_DECODED_STREAM_BYTES: u64 = 256 << 20;
+
 /// The most a hand-in's stream of `rows` rows in `batches` batches may take decompressed;
 /// anything declaring more is refused before it is decompressed.
 fn max_decoded_bytes(rows: u64, batches: usize) -> u64 {
     let batches = (batches as u64).clamp(1, 64);
     rows.saturating_mul(MAX_DECODED_ROW_BYTES)
         .saturating_add(batches.saturating_mul(MAX_DECODED_BATCH_OVERHEAD))
+        .min(MAX_DECODED_STREAM_BYTES)
+}
+
+/// The most jobs one lease of a sweep of `planners` planners may hold: its runs rows
+/// fit [`MAX_DECODED_STREAM_BYTES`] at the most a row may take.
+pub(crate) fn max_lease_jobs(planners: usize) -> u64 {
+    let per_job = MAX_DECODED_ROW_BYTES.saturating_mul(planners.max(1) as u64);
+    (MAX_DECODED_STREAM_BYTES / 2 / per_job).max(1)
 }
 
 /// Checks that a lease names this sweep's text and a range of its jobs.

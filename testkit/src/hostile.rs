@@ -82,7 +82,6 @@ pub fn hand_in_bomb(
     lease_it: bool,
 ) -> (Refused, usize) {
     use tactbench_schemas::messages::Lease;
-    use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
     runtime().block_on(async {
         let (peer, keys, _token) =
             crate::forge::worker_session(deployment, worker, credentials).await;
@@ -108,45 +107,117 @@ pub fn hand_in_bomb(
                 ..Lease::default()
             }
         };
-        let planners = sweep_planners(&sweep);
-        let noise = incompressible_letters(ERROR_TEXT_BYTES);
-        let outputs: Vec<_> = (lease.start..lease.end)
-            .map(|j| {
-                let mut output = execute(&sweep, j, &planners, worker, "h");
-                output
-                    .runs
-                    .iter_mut()
-                    .for_each(|r| r.error = Some(noise.clone()));
-                output
-            })
-            .collect();
-        let mut packed = pack(lease.start, &outputs, 1, Compression::Zstd).unwrap();
-        let (at, length) = largest_buffer(&packed.runs);
-        let bomb = zstd_bomb(1 << 30);
-        assert!(
-            bomb.len() + 8 <= length,
-            "{} bytes into {length}",
-            bomb.len()
-        );
-        packed.runs[at..at + 8].copy_from_slice(&(1i64 << 30).to_le_bytes());
-        packed.runs[at + 8..at + 8 + bomb.len()].copy_from_slice(&bomb);
-        // The rest of the buffer: one skippable ZSTD frame, so the whole buffer is valid.
-        let rest = length - 8 - bomb.len();
-        assert!(rest >= 8, "room for a skippable frame");
-        let skip = at + 8 + bomb.len();
-        packed.runs[skip..skip + 4].copy_from_slice(&0x184D_2A50u32.to_le_bytes());
-        packed.runs[skip + 4..skip + 8].copy_from_slice(&((rest - 8) as u32).to_le_bytes());
-        let message = packed.into_hand_in(worker, "h", lease).encode();
-        let size = message.len();
-        let outcome = peer
-            .request(
-                &keys.results_submit(worker),
-                message,
-                Duration::from_secs(30),
-            )
-            .await;
+        let outcome = bomb(&peer, &keys, &sweep, worker, lease, 1 << 30).await;
         peer.close(Duration::from_secs(2)).await;
-        (refusal(outcome), size)
+        outcome
+    })
+}
+
+/// Hands in `lease` of `sweep` as `worker` with a runs stream whose largest buffer is a
+/// ZSTD frame that declares and expands to `declared` bytes; the refusal and the
+/// hand-in's size in bytes. Only the first run carries an incompressible `error` text
+/// (the room for the frame), so a lease of many jobs stays small.
+async fn bomb(
+    peer: &tactbench_bus::Peer,
+    keys: &tactbench_bus::Keys,
+    sweep: &tactbench_schemas::sweep::Sweep,
+    worker: &str,
+    lease: tactbench_schemas::messages::Lease,
+    declared: usize,
+) -> (Refused, usize) {
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
+    let planners = sweep_planners(sweep);
+    let noise = incompressible_letters(ERROR_TEXT_BYTES);
+    let mut outputs: Vec<_> = (lease.start..lease.end)
+        .map(|j| execute(sweep, j, &planners, worker, "h"))
+        .collect();
+    if let Some(run) = outputs.first_mut().and_then(|o| o.runs.first_mut()) {
+        run.error = Some(noise);
+    }
+    let mut packed = pack(lease.start, &outputs, 1, Compression::Zstd).unwrap();
+    let (at, length) = largest_buffer(&packed.runs);
+    let frame = zstd_bomb(declared);
+    assert!(
+        frame.len() + 8 <= length,
+        "{} bytes into {length}",
+        frame.len()
+    );
+    packed.runs[at..at + 8].copy_from_slice(&(declared as i64).to_le_bytes());
+    packed.runs[at + 8..at + 8 + frame.len()].copy_from_slice(&frame);
+    // The rest of the buffer: one skippable ZSTD frame, so the whole buffer is valid.
+    let rest = length - 8 - frame.len();
+    assert!(rest >= 8, "room for a skippable frame");
+    let skip = at + 8 + frame.len();
+    packed.runs[skip..skip + 4].copy_from_slice(&0x184D_2A50u32.to_le_bytes());
+    packed.runs[skip + 4..skip + 8].copy_from_slice(&((rest - 8) as u32).to_le_bytes());
+    let message = packed.into_hand_in(worker, "h", lease).encode();
+    let size = message.len();
+    let outcome = peer
+        .request(
+            &keys.results_submit(worker),
+            message,
+            Duration::from_secs(60),
+        )
+        .await;
+    (refusal(outcome), size)
+}
+
+/// The attack of a big lease: as `worker`, claiming 1,024 threads, takes a lease of
+/// sweep `name`, hands it in honestly saying it took 1 ns, takes the (larger) lease that
+/// earns, and hands that in with a runs stream declaring as many bytes as the lease's
+/// rows may take (at most 2.5 GB). The second lease's jobs, the refusal and the
+/// hand-in's size.
+pub fn big_lease_bomb(
+    deployment: &Deployment,
+    name: &str,
+    worker: &str,
+    credentials: &Credentials,
+) -> (u64, Refused, usize) {
+    use tactbench_schemas::messages::WorkRequest;
+    use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
+    runtime().block_on(async {
+        let (peer, keys, _token) =
+            crate::forge::worker_session(deployment, worker, credentials).await;
+        let (_, sweep) = crate::forge::sweep_named(&peer, &keys, name).await;
+        let ask = encode(&WorkRequest {
+            v: PROTOCOL_VERSION,
+            worker: worker.into(),
+            host: "h".into(),
+            threads: 1024,
+            planners: Vec::new(),
+        });
+        let mut first = None;
+        for _ in 0..100 {
+            first = ask_for_work(&peer, &keys, worker, &ask).await.pop();
+            if first.is_some() {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+        let first = first.expect("a lease within 5 s");
+        let planners = sweep_planners(&sweep);
+        let outputs: Vec<_> = (first.start..first.end)
+            .map(|j| execute(&sweep, j, &planners, worker, "h"))
+            .collect();
+        let packed = pack(first.start, &outputs, 1, Compression::Zstd).unwrap();
+        let message = packed.into_hand_in(worker, "h", first).encode();
+        peer.request(
+            &keys.results_submit(worker),
+            message,
+            Duration::from_secs(60),
+        )
+        .await
+        .expect("the honest lease is taken");
+        let big = ask_for_work(&peer, &keys, worker, &ask)
+            .await
+            .pop()
+            .expect("a second lease");
+        let jobs = big.jobs();
+        let rows = jobs as usize * sweep.planners.len();
+        let declared = (rows * (8 << 10)).min(2_500 << 20);
+        let (refused, size) = bomb(&peer, &keys, &sweep, worker, big, declared).await;
+        peer.close(Duration::from_secs(2)).await;
+        (jobs, refused, size)
     })
 }
 

@@ -35,7 +35,8 @@ use crate::sink::write_compacted;
 use crate::sink::Buffered;
 use crate::store::{self, save_manifest, save_sweep_text, unix_now, Manifest};
 use crate::validate::{
-    check, check_fixed, check_header_strings, check_lease, error_runs, Checked, Invalid,
+    check, check_fixed, check_header_strings, check_lease, error_runs, max_lease_jobs, Checked,
+    Invalid,
 };
 use crate::verify::{first_scene_difference, summary, JobResult, Verdict, Verifier, MAX_HELD};
 use arrow_array::RecordBatch;
