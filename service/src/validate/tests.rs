@@ -1,0 +1,245 @@
+//! The hand-in checks held to their reference ([`super::reference`]) on honest and
+//! damaged hand-ins.
+
+use super::*;
+use arrow_array::types::UInt32Type;
+use arrow_array::ArrayRef;
+use tactbench_schemas::sweep::Sweep;
+use tactbench_tables::ipc::Compression;
+use tactbench_worker::job::{execute, pack, sweep_planners, JobOutput};
+use tactbench_worker::planners::check_spec;
+
+const SWEEP: &str = r#"
+name = "equal"
+seed = 5
+trials = 4
+planners = ["bfs", "makepath", "makepath:backtrack=tree", "bug2"]
+[[grid]]
+dim = [2, 3]
+side = 5
+generator = ["empty", "uniform", "maze"]
+density = 0.25
+"#;
+
+/// What a check says, comparable across the two implementations: what it accepts,
+/// or why it refuses (in each one's own words, which are not compared).
+type Verdict = Result<reference::Accepted, String>;
+
+fn ours(sweep: &Sweep, hand_in: &HandIn) -> Verdict {
+    check(sweep, "hash", hand_in)
+        .map(|c| (c.runs, c.scenes, c.failed_runs))
+        .map_err(|e| e.0)
+}
+
+fn reference(sweep: &Sweep, hand_in: &HandIn) -> Verdict {
+    reference::check(sweep, "hash", hand_in)
+}
+
+/// Whether two verdicts agree: the same batches and count accepted, or both refused.
+fn agree(a: &Verdict, b: &Verdict) -> bool {
+    match (a, b) {
+        (Ok(a), Ok(b)) => a == b,
+        (Err(_), Err(_)) => true,
+        _ => false,
+    }
+}
+
+/// The honest hand-in of jobs `start..end`, job `failed` failed as a whole.
+fn honest(sweep: &Sweep, start: u64, end: u64, failed: u64) -> HandIn {
+    let planners = sweep_planners(sweep);
+    let outputs: Vec<JobOutput> = (start..end)
+        .map(|job| match job == failed {
+            true => JobOutput {
+                scene: None,
+                runs: Vec::new(),
+                error: Some("no scene".into()),
+            },
+            false => execute(sweep, job, &planners, "w", "h"),
+        })
+        .collect();
+    let lease = Lease {
+        sweep: sweep.name.clone(),
+        sweep_hash: "hash".into(),
+        start,
+        end,
+        ..Lease::default()
+    };
+    pack(start, &outputs, 1, Compression::None)
+        .unwrap()
+        .into_hand_in("w", "h", lease)
+}
+
+/// `array` with row `row` changed in every way its type allows: another value, null
+/// (where the field may be), and for lists a longer list and a null entry.
+fn variants(array: &ArrayRef, row: usize, nullable: bool) -> Vec<ArrayRef> {
+    fn each<T, A>(values: impl Iterator<Item = Option<T>>, row: usize, to: Option<T>) -> A
+    where
+        A: FromIterator<Option<T>>,
+    {
+        let mut to = Some(to);
+        values
+            .enumerate()
+            .map(|(i, v)| if i == row { to.take().unwrap() } else { v })
+            .collect()
+    }
+    let mut out: Vec<ArrayRef> = Vec::new();
+    let any = array.as_any();
+    if let Some(a) = any.downcast_ref::<UInt32Array>() {
+        let v = a.is_valid(row).then(|| a.value(row));
+        out.push(Arc::new(each::<_, UInt32Array>(
+            a.iter(),
+            row,
+            Some(v.unwrap_or(0).wrapping_add(1)),
+        )));
+        out.push(Arc::new(each::<_, UInt32Array>(a.iter(), row, None)));
+    } else if let Some(a) = any.downcast_ref::<UInt64Array>() {
+        let v = a.is_valid(row).then(|| a.value(row));
+        out.push(Arc::new(each::<_, UInt64Array>(
+            a.iter(),
+            row,
+            Some(v.unwrap_or(0).wrapping_add(1)),
+        )));
+        out.push(Arc::new(each::<_, UInt64Array>(a.iter(), row, None)));
+    } else if let Some(a) = any.downcast_ref::<Int64Array>() {
+        out.push(Arc::new(each::<_, Int64Array>(
+            a.iter(),
+            row,
+            Some(a.value(row) - 1),
+        )));
+        out.push(Arc::new(each::<_, Int64Array>(a.iter(), row, None)));
+    } else if let Some(a) = any.downcast_ref::<Float64Array>() {
+        let v = a.is_valid(row).then(|| a.value(row));
+        out.push(Arc::new(each::<_, Float64Array>(
+            a.iter(),
+            row,
+            Some(v.unwrap_or(0.0) + 0.5),
+        )));
+        out.push(Arc::new(each::<_, Float64Array>(a.iter(), row, None)));
+    } else if let Some(a) = any.downcast_ref::<BooleanArray>() {
+        let v = a.is_valid(row).then(|| a.value(row));
+        out.push(Arc::new(each::<_, BooleanArray>(
+            a.iter(),
+            row,
+            Some(!v.unwrap_or(false)),
+        )));
+        out.push(Arc::new(each::<_, BooleanArray>(a.iter(), row, None)));
+    } else if let Some(a) = any.downcast_ref::<StringArray>() {
+        let strings = || a.iter().map(|v| v.map(str::to_string));
+        let changed = format!("{}x", a.value(row));
+        out.push(Arc::new(each::<_, StringArray>(
+            strings(),
+            row,
+            Some(changed),
+        )));
+        out.push(Arc::new(each::<_, StringArray>(strings(), row, None)));
+    } else if let Some(a) = any.downcast_ref::<ListArray>() {
+        let lists = || {
+            (0..a.len()).map(|i| {
+                let values = a.value(i);
+                let values = values.as_any().downcast_ref::<UInt32Array>().unwrap();
+                Some(values.iter().collect::<Vec<_>>())
+            })
+        };
+        let mut longer: Vec<Vec<Option<u32>>> = lists().map(Option::unwrap).collect();
+        let mut first_up = longer.clone();
+        let mut with_null = longer.clone();
+        longer[row].push(Some(0));
+        if let Some(first) = first_up[row].first_mut() {
+            *first = first.map(|v| v + 1);
+        }
+        with_null[row].push(None);
+        for rows in [longer, first_up, with_null] {
+            out.push(Arc::new(
+                ListArray::from_iter_primitive::<UInt32Type, _, _>(rows.into_iter().map(Some)),
+            ));
+        }
+    } else {
+        panic!("no variants for {}", array.data_type());
+    }
+    if !nullable {
+        out.retain(|v| v.null_count() == 0);
+    }
+    out
+}
+
+/// `hand_in` with its `table` stream replaced by `batches`.
+fn with_stream(hand_in: &HandIn, table: &str, batches: &[RecordBatch]) -> HandIn {
+    let schema = batches[0].schema();
+    let bytes = ipc::encode(&schema, batches, Compression::None).unwrap();
+    let mut changed = hand_in.clone();
+    match table {
+        "runs" => (changed.header.runs_bytes, changed.runs) = (bytes.len() as u64, bytes.into()),
+        _ => (changed.header.scenes_bytes, changed.scenes) = (bytes.len() as u64, bytes.into()),
+    }
+    changed
+}
+
+/// Every one-value damage of every column of both streams, at the first, a middle
+/// and the last row of each batch.
+fn damaged(hand_in: &HandIn) -> Vec<HandIn> {
+    let mut out = Vec::new();
+    for (table, bytes, schema) in [
+        ("runs", &hand_in.runs, run_schema()),
+        ("scenes", &hand_in.scenes, scene_schema()),
+    ] {
+        let batches = ipc::decode("t", bytes, &schema).unwrap();
+        for (b, batch) in batches.iter().enumerate() {
+            let rows = batch.num_rows();
+            for column in 0..batch.num_columns() {
+                let nullable = schema.field(column).is_nullable();
+                for row in [0, rows / 2, rows - 1] {
+                    for variant in variants(batch.column(column), row, nullable) {
+                        let mut columns = batch.columns().to_vec();
+                        columns[column] = variant;
+                        let mut all = batches.clone();
+                        all[b] = RecordBatch::try_new(batch.schema(), columns).unwrap();
+                        out.push(with_stream(hand_in, table, &all));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_checks_say_what_the_reference_says_of_honest_and_damaged_hand_ins() {
+    let sweep = Sweep::parse(SWEEP, &check_spec).unwrap();
+    let honest = honest(&sweep, 4, 20, 9);
+    let accepted = ours(&sweep, &honest);
+    assert!(accepted.is_ok(), "{:?}", accepted.err());
+    let expected = reference(&sweep, &honest);
+    assert!(agree(&accepted, &expected), "{:?}", expected.err());
+    let mut header_damage = Vec::new();
+    for edit in [
+        |h: &mut HandIn| h.header.worker = "x".into(),
+        |h: &mut HandIn| h.header.lease.end += 1,
+        |h: &mut HandIn| h.header.failed.clear(),
+        |h: &mut HandIn| h.header.runs_dims.reverse(),
+        |h: &mut HandIn| h.header.scenes_dims[0] = 65,
+    ] {
+        let mut changed = honest.clone();
+        edit(&mut changed);
+        header_damage.push(changed);
+    }
+    let all = damaged(&honest);
+    assert!(all.len() > 300, "{} damaged hand-ins", all.len());
+    let mut refused = 0;
+    for (i, hand_in) in all.iter().chain(&header_damage).enumerate() {
+        let verdict = ours(&sweep, hand_in);
+        refused += usize::from(verdict.is_err());
+        let expected = reference(&sweep, hand_in);
+        assert!(
+            agree(&verdict, &expected),
+            "damaged hand-in {i}: {:?}, the reference says {:?}",
+            verdict.map(|v| v.2),
+            expected.map(|v| v.2)
+        );
+    }
+    // Columns that no check can judge (timings, counts of cubes) change freely.
+    assert!(
+        refused > all.len() / 2,
+        "{refused} of {} refused",
+        all.len()
+    );
+}
