@@ -48,8 +48,9 @@ use tactbench_worker::run::{run_spec_metered, JobKey};
 /// one core, into units per second; what a rebuild really takes is never measured.
 pub const NS_PER_UNIT: u64 = 60;
 
-/// Work allowed beyond the budget's share, so the first audits run at once (50 ms).
-const ALLOWANCE_UNITS: u64 = 50_000_000 / NS_PER_UNIT;
+/// Work allowed beyond the budget's share, so that bursts of hand-ins are audited at
+/// once rather than held (250 ms; over a long run the share bounds the work).
+const ALLOWANCE_UNITS: u64 = 250_000_000 / NS_PER_UNIT;
 
 /// The most work one rebuild on the coordinator's loop may be priced at (20 ms):
 /// renewals and hand-ins wait meanwhile.
@@ -318,16 +319,6 @@ impl Auditor {
         built.is_ok()
     }
 
-    /// Whether this sweep's secret sample takes job `index`.
-    fn samples(&mut self, sweep: &Sweep, hash: &str, secret: &Secret, index: u64) -> bool {
-        let key = (sweep.name.clone(), hash.to_string());
-        let draws = self
-            .draws
-            .entry(key)
-            .or_insert_with(|| secret.audit_draws(&sweep.name, hash));
-        draws.audits(index, self.share)
-    }
-
     /// Audits the sampled scenes rows of a checked hand-in of sweep `sweep` (text hash
     /// `hash`) at `now`: the first fabricated one is returned; otherwise the sampled
     /// jobs that were not rebuilt now (over budget or too large), which must be held
@@ -344,6 +335,25 @@ impl Auditor {
         if !self.on() {
             return Ok(owed);
         }
+        // The sweep's draws, looked up once per hand-in (not per row).
+        let key = (sweep.name.clone(), hash.to_string());
+        let mut draws = match self.draws.remove(&key) {
+            Some(draws) => draws,
+            None => secret.audit_draws(&sweep.name, hash),
+        };
+        let outcome = self.audit_with(sweep, &mut draws, checked, now, &mut owed);
+        self.draws.insert(key, draws);
+        outcome.map(|()| owed)
+    }
+
+    fn audit_with(
+        &mut self,
+        sweep: &Sweep,
+        draws: &mut AuditDraws,
+        checked: &Checked,
+        now: Instant,
+        owed: &mut Vec<u64>,
+    ) -> Result<(), Fabricated> {
         for (_, batch) in &checked.scenes {
             let Some(ids) = string_column(batch, "job_id") else {
                 continue;
@@ -353,7 +363,7 @@ impl Auditor {
                 let Some(index) = sweep.job_index(id) else {
                     continue;
                 };
-                if !self.samples(sweep, hash, secret, index) {
+                if !draws.audits(index, self.share) {
                     continue;
                 }
                 match self.audit_scene(sweep, index, batch, row, now) {
@@ -371,7 +381,7 @@ impl Auditor {
                 }
             }
         }
-        Ok(owed)
+        Ok(())
     }
 
     /// Rebuilds job `index`'s scene, if affordable at `now`, and compares it with scenes

@@ -11,9 +11,9 @@ pub(super) struct Active {
     pub(super) manifest: Manifest,
     pub(super) done: JobSet,
     /// Buffered (accepted, not yet durable) job ranges.
-    pub(super) pending: Vec<(u64, u64)>,
+    pub(super) pending: JobRanges,
     /// Job ranges of the flush being written (not yet durable either).
-    pub(super) flushing: Vec<(u64, u64)>,
+    pub(super) flushing: JobRanges,
     pub(super) book: LeaseBook,
     /// Hand-ins refused as invalid in this session, by worker.
     pub(super) rejected: BTreeMap<String, u64>,
@@ -63,8 +63,8 @@ impl Active {
             sweep,
             toml,
             manifest,
-            pending: Vec::new(),
-            flushing: Vec::new(),
+            pending: JobRanges::default(),
+            flushing: JobRanges::default(),
             book: LeaseBook::default(),
             rejected: BTreeMap::new(),
             buffer: Buffered::default(),
@@ -120,7 +120,7 @@ impl Active {
     /// Buffers a disputed job: no rows, no worker credited; the flush stores it as done
     /// (the manifest names it disputed).
     pub(super) fn buffer_disputed(&mut self, job: u64) {
-        self.pending.push((job, job + 1));
+        self.pending.insert(job, job + 1);
         self.buffered_jobs += 1;
         self.buffered_since.get_or_insert_with(Instant::now);
     }
@@ -133,12 +133,11 @@ impl Active {
     }
 
     pub(super) fn flushing_jobs(&self) -> u64 {
-        self.flushing.iter().map(|(s, e)| e - s).sum()
+        self.flushing.jobs()
     }
 
     pub(super) fn is_pending(&self, job: u64) -> bool {
-        let within = |&(s, e): &(u64, u64)| (s..e).contains(&job);
-        self.pending.iter().any(within) || self.flushing.iter().any(within)
+        self.pending.contains(job) || self.flushing.contains(job)
     }
 
     /// Not stored, not buffered.

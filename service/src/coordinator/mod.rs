@@ -105,6 +105,7 @@ mod active;
 mod buffer;
 mod hand_in;
 mod leases;
+mod ranges;
 #[cfg(test)]
 mod tests;
 
@@ -114,6 +115,7 @@ pub use hand_in::Accepted;
 use hand_in::Taken;
 use leases::LeaseBook;
 pub use leases::MAX_CLAIMED_THREADS;
+use ranges::JobRanges;
 
 #[derive(Default)]
 struct WorkerStats {

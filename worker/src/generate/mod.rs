@@ -44,9 +44,8 @@ pub fn generate(spec: &SceneSpec) -> Result<Scene, SpecError> {
     generate_metered(spec).0
 }
 
-/// [`generate`], and the 64-bit random draws it took to place the endpoints and the
-/// obstacles, counted whether or not it succeeds: the part of a scene's cost that its
-/// cells do not bound (a random placement may draw up to [`MAX_PLACEMENT_DRAWS`]
+/// [`generate`], and the 64-bit random draws it took to place the endpoints, counted
+/// whether or not it succeeds: the part of a scene's cost that its cells do not bound (a random placement may draw up to [`MAX_PLACEMENT_DRAWS`]
 /// points, of `dim` draws each, before it gives up). What an audit charges.
 pub fn generate_metered(spec: &SceneSpec) -> (Result<Scene, SpecError>, u64) {
     let mut draws = 0;
@@ -88,9 +87,7 @@ fn build(spec: &SceneSpec, draws: &mut u64) -> Result<Scene, SpecError> {
     *draws = draws_of(&rng);
     let (start, goal) = endpoints?;
     let mut scene = Scene::empty(&spec.sides, spec.boundary, &start, &goal)?;
-    let obstacles = draw_obstacles(&mut scene, &spec.generator, &start, &goal, &mut rng);
-    *draws = draws_of(&rng);
-    obstacles?;
+    draw_obstacles(&mut scene, &spec.generator, &start, &goal, &mut rng)?;
     let (s, g) = (scene.start(), scene.goal());
     scene.set_blocked(s, false);
     scene.set_blocked(g, false);
