@@ -379,6 +379,53 @@ fn a_big_lease_does_not_make_a_big_bomb() {
     );
 }
 
+/// Attack 9. 64 sweeps naming a planner nobody offers, all from one client, stayed
+/// running and the next client's submit was refused `unavailable`. A client may have at
+/// most `--max-sweeps-per-client` sweeps running, and a sweep no worker present can
+/// serve does not count against the coordinator's limit.
+#[test]
+fn one_client_cannot_lock_the_others_out() {
+    if with_auth() {
+        premise_missing("two client users are needed; the deployment's users file has one");
+        return;
+    }
+    let dir = TempDir::new("attack-lockout");
+    let mut deployment = Deployment::new("attack-lockout", dir.join("results"));
+    deployment.service_flags.extend(
+        ["--max-running-sweeps", "4", "--max-sweeps-per-client", "4"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    let _service = deployment.service();
+    let client = deployment.credentials("tester");
+    let nobody = |i: usize| small_sweep(&format!("nobody-{i}"), "\"nobodys-planner\"");
+    for i in 0..4 {
+        assert_eq!(
+            raw_submit_as(&deployment, &client, "mallory", &nobody(i)),
+            None
+        );
+    }
+    let (code, message) =
+        raw_submit_as(&deployment, &client, "mallory", &nobody(4)).expect("refused");
+    assert_eq!(code, ErrorCode::Unavailable);
+    assert!(message.contains("--max-sweeps-per-client"), "{message}");
+    // Mallory's sweeps wait for a planner nobody offers: they do not count against the
+    // coordinator's four, so Alice runs four of her own.
+    for i in 0..4 {
+        let mine = small_sweep(&format!("alice-{i}"), "\"bfs\"");
+        assert_eq!(
+            raw_submit_as(&deployment, &client, "alice", &mine),
+            None,
+            "alice {i}"
+        );
+    }
+    let (code, message) =
+        raw_submit_as(&deployment, &client, "bob", &small_sweep("bob", "\"bfs\""))
+            .expect("the fifth servable sweep is refused");
+    assert_eq!(code, ErrorCode::Unavailable);
+    assert!(message.contains("--max-running-sweeps"), "{message}");
+}
+
 /// Open descriptors of process `pid`.
 fn open_files(pid: u32) -> usize {
     std::fs::read_dir(format!("/proc/{pid}/fd")).map_or(0, |d| d.count())

@@ -77,6 +77,10 @@ struct Args {
     /// The most sweeps running at once; a submit beyond it is refused until one ends.
     #[arg(long, default_value_t = 64)]
     max_running_sweeps: usize,
+    /// The most sweeps one client may have running at once (so that no client's
+    /// submits can refuse another's).
+    #[arg(long, default_value_t = 16)]
+    max_sweeps_per_client: usize,
 }
 
 /// The usrpwd dictionary Zenoh reads, in a file with no name (`O_TMPFILE`, mode 0600)
@@ -190,6 +194,7 @@ fn run(args: Args) -> Result<()> {
         settings.audit_share = args.audit_share;
         settings.audit_budget = args.audit_budget;
         settings.max_running_sweeps = args.max_running_sweeps.max(1);
+        settings.max_sweeps_per_client = args.max_sweeps_per_client.max(1);
         settings.admins = admins(&args)?;
         let coordinator = Coordinator::open(settings)?;
         if let Some(address) = args.metrics {

@@ -37,6 +37,27 @@ pub fn raw_submit(
     toml: &str,
     maps: Vec<MapText>,
 ) -> Refused {
+    raw_submit_named(deployment, credentials, toml, maps, None)
+}
+
+/// [`raw_submit`] on the submit key of client `client` (without users, anyone may
+/// claim any name; with users, only its own).
+pub fn raw_submit_as(
+    deployment: &Deployment,
+    credentials: &Credentials,
+    client: &str,
+    toml: &str,
+) -> Refused {
+    raw_submit_named(deployment, credentials, toml, Vec::new(), Some(client))
+}
+
+fn raw_submit_named(
+    deployment: &Deployment,
+    credentials: &Credentials,
+    toml: &str,
+    maps: Vec<MapText>,
+    as_client: Option<&str>,
+) -> Refused {
     runtime().block_on(async {
         let (peer, keys) = open(deployment, credentials).await;
         let ask = encode(&SubmitRequest {
@@ -48,7 +69,7 @@ pub fn raw_submit(
             .user
             .as_ref()
             .map_or("local", |(user, _)| user.as_str());
-        let key = keys.sweeps_submit(client);
+        let key = keys.sweeps_submit(as_client.unwrap_or(client));
         let outcome = (peer.request(&key, ask, Duration::from_secs(10))).await;
         peer.close(Duration::from_secs(2)).await;
         refusal(outcome)

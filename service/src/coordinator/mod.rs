@@ -78,8 +78,12 @@ pub struct Settings {
     pub audit_budget: f64,
     /// Clients that may cancel any sweep (the `admin` role); others cancel only their own.
     pub admins: std::collections::BTreeSet<String>,
-    /// The most sweeps running at once; a submit beyond it is refused.
+    /// The most sweeps running at once that some worker present can serve (a sweep
+    /// waiting for a planner nobody offers does not count); a submit beyond it is
+    /// refused.
     pub max_running_sweeps: usize,
+    /// The most sweeps one client may have running at once, servable or not.
+    pub max_sweeps_per_client: usize,
 }
 
 impl Settings {
@@ -97,6 +101,7 @@ impl Settings {
             audit_budget: 0.05,
             admins: Default::default(),
             max_running_sweeps: 64,
+            max_sweeps_per_client: 16,
         }
     }
 }
@@ -287,7 +292,17 @@ impl Coordinator {
                 )))
             };
         }
-        let running = self.sweeps.values().filter(|a| a.running()).count();
+        let mine = (self.sweeps.values())
+            .filter(|a| a.running() && a.manifest.submitter == client)
+            .count();
+        if mine >= self.settings.max_sweeps_per_client {
+            return Err(Refusal::Unavailable(format!(
+                "client {client:?} has {mine} sweeps running, the most one client may \
+                 (--max-sweeps-per-client); submit again when one has ended"
+            )));
+        }
+        let servable = |a: &&Active| a.running() && self.planners_nobody_offers(a).is_empty();
+        let running = self.sweeps.values().filter(servable).count();
         if running >= self.settings.max_running_sweeps {
             return Err(Refusal::Unavailable(format!(
                 "{running} sweeps are running, the most this coordinator runs at once \
