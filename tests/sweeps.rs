@@ -624,9 +624,14 @@ fn leases_of_jobs_longer_than_the_lease_time_are_renewed_and_never_run_twice() {
     const SLOW: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/slow.toml");
     let dir = TempDir::new("renew");
     let mut deployment = Deployment::new("renew", dir.join("results"));
-    deployment
-        .service_flags
-        .extend(["--lease-seconds".into(), "1".into()]);
+    // No audits: a sampled 16 M-cell scene is rebuilt by the coordinator on this 2-core
+    // machine beside the two workers, and a 1 s lease leaves no room for a renewal
+    // that a busy core delays. This test is about renewal.
+    deployment.service_flags.extend(
+        ["--lease-seconds", "1", "--audit-share", "0"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
     let _service = deployment.service();
     let workers: Vec<Process> = ["a", "b"]
         .iter()

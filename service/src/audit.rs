@@ -250,6 +250,11 @@ impl Auditor {
         let spawned = std::thread::Builder::new()
             .name("audit".into())
             .spawn(move || {
+                // The lowest priority: on a machine shared with workers, a rebuild
+                // waits for their cores rather than delaying their renewals.
+                // SAFETY: setpriority only reads its arguments; on Linux `who = 0`
+                // with PRIO_PROCESS names the calling thread.
+                let _ = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 19) };
                 let _ = send.send(audit_job(&name, &job, &batch, 0));
             });
         if spawned.is_err() {
