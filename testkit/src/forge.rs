@@ -10,12 +10,17 @@ use tactbench_schemas::messages::ErrorCode;
 
 /// The `WorkRequest` of a one-thread test worker on host `h`.
 pub(crate) fn work_request(worker: &str) -> Vec<u8> {
+    work_request_claiming(worker, 1)
+}
+
+/// The `WorkRequest` of a test worker on host `h` that claims `threads` threads.
+pub(crate) fn work_request_claiming(worker: &str, threads: u32) -> Vec<u8> {
     use tactbench_schemas::messages::{encode, WorkRequest, PROTOCOL_VERSION};
     encode(&WorkRequest {
         v: PROTOCOL_VERSION,
         worker: worker.into(),
         host: "h".into(),
-        threads: 1,
+        threads,
         planners: Vec::new(),
     })
 }

@@ -194,19 +194,12 @@ pub fn big_lease_bomb(
     worker: &str,
     credentials: &Credentials,
 ) -> (u64, Refused, usize) {
-    use tactbench_schemas::messages::WorkRequest;
     use tactbench_worker::job::{execute, pack, sweep_planners, Compression};
     runtime().block_on(async {
         let (peer, keys, _token) =
             crate::forge::worker_session(deployment, worker, credentials).await;
         let (_, sweep) = crate::forge::sweep_named(&peer, &keys, name).await;
-        let ask = encode(&WorkRequest {
-            v: PROTOCOL_VERSION,
-            worker: worker.into(),
-            host: "h".into(),
-            threads: 1024,
-            planners: Vec::new(),
-        });
+        let ask = crate::forge::work_request_claiming(worker, 1024);
         let mut first = None;
         for _ in 0..100 {
             first = ask_for_work(&peer, &keys, worker, &ask).await.pop();
@@ -314,17 +307,10 @@ pub fn hoard(
     credentials: &Credentials,
     requests: usize,
 ) -> u64 {
-    use tactbench_schemas::messages::WorkRequest;
     runtime().block_on(async {
         let (peer, keys, _token) =
             crate::forge::worker_session(deployment, worker, credentials).await;
-        let ask = encode(&WorkRequest {
-            v: PROTOCOL_VERSION,
-            worker: worker.into(),
-            host: "h".into(),
-            threads: u32::MAX,
-            planners: Vec::new(),
-        });
+        let ask = crate::forge::work_request_claiming(worker, u32::MAX);
         let mut leased = 0;
         for _ in 0..requests {
             let leases = ask_for_work(&peer, &keys, worker, &ask).await;
@@ -347,18 +333,12 @@ pub fn hoard_and_renew(
     stop: &std::sync::atomic::AtomicBool,
     limit: Duration,
 ) -> (u64, u64) {
-    use tactbench_schemas::messages::{decode, RenewReply, RenewRequest, WorkRequest};
+    use tactbench_schemas::messages::{decode, RenewReply, RenewRequest};
     let started = std::time::Instant::now();
     runtime().block_on(async {
         let (peer, keys, _token) =
             crate::forge::worker_session(deployment, worker, credentials).await;
-        let ask = encode(&WorkRequest {
-            v: PROTOCOL_VERSION,
-            worker: worker.into(),
-            host: "h".into(),
-            threads: u32::MAX,
-            planners: Vec::new(),
-        });
+        let ask = crate::forge::work_request_claiming(worker, u32::MAX);
         let mut held = Vec::new();
         loop {
             let leases = ask_for_work(&peer, &keys, worker, &ask).await;
