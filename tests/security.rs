@@ -256,7 +256,7 @@ fn progress_reaches_a_client(deployment: &Deployment, publisher: &Credentials) -
             .subscribe_latest(&keys.progress("e2e"), 64)
             .await
             .unwrap();
-        let fake = br#"{"v":11,"sweep":"e2e","state":"completed","total_jobs":520,"done_jobs":520,"leased_jobs":0,"failed_runs":0,"runs_per_second":0.0,"elapsed_seconds":0.0,"workers":["made-up"]}"#;
+        let fake = br#"{"v":12,"sweep":"e2e","state":"completed","total_jobs":520,"done_jobs":520,"leased_jobs":0,"failed_runs":0,"runs_per_second":0.0,"elapsed_seconds":0.0,"workers":["made-up"]}"#;
         tokio::time::sleep(Duration::from_millis(300)).await;
         let published = liar.publish(&keys.progress("e2e"), fake.to_vec()).await;
         let mut heard_fake = false;

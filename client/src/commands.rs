@@ -153,10 +153,18 @@ fn write_table(out: &mut impl Write, run: &SceneRun) -> Result<()> {
         s.surface_faces,
         2 * s.surface_faces + s.manhattan
     )?;
+    if let (Some(count), Some(perimeters), Some(line)) =
+        (s.obstacles, s.perimeters, s.line_perimeters)
+    {
+        writeln!(
+            out,
+            "obstacles {count}: perimeters Σp = {perimeters}, crossed by the line Σnp = {line}"
+        )?;
+    }
     writeln!(out)?;
     writeln!(
         out,
-        "{:<40} {:<14} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9}",
+        "{:<40} {:<14} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9}",
         "planner",
         "status",
         "correct",
@@ -168,6 +176,7 @@ fn write_table(out: &mut impl Write, run: &SceneRun) -> Result<()> {
         "sensed",
         "memory",
         "in bound",
+        "own bound",
         "ms"
     )?;
     let dash = |v: Option<u64>| v.map_or("-".to_string(), |v| v.to_string());
@@ -176,7 +185,7 @@ fn write_table(out: &mut impl Write, run: &SceneRun) -> Result<()> {
         let r = &output.record;
         writeln!(
             out,
-            "{:<40} {:<14} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9.2}",
+            "{:<40} {:<14} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9.2}",
             r.planner_spec,
             r.status.as_str(),
             flag(r.correct),
@@ -188,6 +197,7 @@ fn write_table(out: &mut impl Write, run: &SceneRun) -> Result<()> {
             r.sensed_cubes,
             r.memory_cubes,
             flag(r.within_bound),
+            flag(r.within_own_bound),
             r.wall_ns as f64 / 1e6
         )?;
         if let Some(error) = &r.error {

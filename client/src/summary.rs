@@ -22,6 +22,8 @@ struct Group {
     ratios: Vec<f64>,
     bound_known: u64,
     within: u64,
+    own_known: u64,
+    within_own: u64,
 }
 
 impl Group {
@@ -34,6 +36,8 @@ impl Group {
         self.ratios.append(&mut other.ratios);
         self.bound_known += other.bound_known;
         self.within += other.within;
+        self.own_known += other.own_known;
+        self.within_own += other.within_own;
     }
 }
 
@@ -81,13 +85,14 @@ fn median_f64(values: &mut [f64]) -> Option<f64> {
 }
 
 /// The columns the summary reads besides those it groups by.
-const COLUMNS: [&str; 6] = [
+const COLUMNS: [&str; 7] = [
     "planner_spec",
     "status",
     "correct",
     "moves",
     "shortest",
     "within_bound",
+    "within_own_bound",
 ];
 
 /// How `tactbench results` prints.
@@ -254,6 +259,7 @@ fn add_batch(
     let moves = column::<UInt64Array>(batch, "moves")?;
     let shortest = column::<UInt64Array>(batch, "shortest")?;
     let within = column::<BooleanArray>(batch, "within_bound")?;
+    let within_own = column::<BooleanArray>(batch, "within_own_bound")?;
     for i in 0..batch.num_rows() {
         if status.value(i) == Status::NotApplicable.as_str() {
             continue;
@@ -281,18 +287,23 @@ fn add_batch(
             g.bound_known += 1;
             g.within += u64::from(within.value(i));
         }
+        if within_own.is_valid(i) {
+            g.own_known += 1;
+            g.within_own += u64::from(within_own.value(i));
+        }
     }
     Ok(())
 }
 
 /// The metric columns: their names in machine formats, in tables, and decimals.
-const METRICS: [(&str, &str, usize); 6] = [
+const METRICS: [(&str, &str, usize); 7] = [
     ("runs", "runs", 0),
     ("reached_pct", "reached%", 1),
     ("correct_pct", "correct%", 1),
     ("median_moves", "median moves", 1),
     ("median_moves_per_shortest", "moves/shortest", 3),
     ("within_bound_pct", "within bound%", 1),
+    ("within_own_bound_pct", "within own bound%", 1),
 ];
 
 fn metrics(g: &mut Group) -> Vec<Option<f64>> {
@@ -304,6 +315,7 @@ fn metrics(g: &mut Group) -> Vec<Option<f64>> {
         median_u64(&mut g.moves),
         median_f64(&mut g.ratios),
         pct(g.within, g.bound_known),
+        pct(g.within_own, g.own_known),
     ]
 }
 

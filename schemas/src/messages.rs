@@ -6,7 +6,7 @@ use bytes::Bytes;
 use serde::{Deserialize, Serialize};
 
 /// The protocol version this build speaks.
-pub const PROTOCOL_VERSION: u32 = 11;
+pub const PROTOCOL_VERSION: u32 = 12;
 
 /// Why a message was refused before it was used.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -628,7 +628,7 @@ mod tests {
 
     #[test]
     fn unknown_versions_and_garbage_are_refused() {
-        assert!(check_version(br#"{"v":11}"#).is_ok());
+        assert!(check_version(br#"{"v":12}"#).is_ok());
         let old = check_version(br#"{"v":2,"x":1}"#).unwrap_err();
         assert_eq!(
             (old.code(), old),
@@ -638,7 +638,7 @@ mod tests {
             check_version(b"\xff\x00").unwrap_err().code(),
             ErrorCode::Malformed
         );
-        let partial = decode::<WorkRequest>(br#"{"v":11,"worker":"w"}"#).unwrap_err();
+        let partial = decode::<WorkRequest>(br#"{"v":12,"worker":"w"}"#).unwrap_err();
         assert!(
             partial.to_string().starts_with("malformed message"),
             "{partial}"

@@ -112,6 +112,12 @@ pub struct SceneStats {
     /// Exposed obstacle faces: faces between a blocked cube and a free cube the robot may
     /// stand in (section 2's "area" reading of S).
     pub surface_faces: u64,
+    /// Obstacles: connected sets of blocked cubes, touching by edge or face (2-D only).
+    pub obstacles: Option<u64>,
+    /// Σpᵢ: the face moves of a wall-following round of every obstacle (2-D only).
+    pub perimeters: Option<u64>,
+    /// Σnᵢpᵢ: each obstacle's perimeter times the line's crossings of it (2-D only).
+    pub line_perimeters: Option<u64>,
 }
 
 /// One row of the scenes table.
@@ -131,6 +137,9 @@ pub struct SceneRecord {
     pub surface_face: u64,
     pub surface_start: u64,
     pub surface_faces: u64,
+    pub obstacles: Option<u64>,
+    pub perimeters: Option<u64>,
+    pub line_perimeters: Option<u64>,
     pub gen_ns: u64,
 }
 
@@ -164,12 +173,21 @@ pub struct RunRecord {
     pub surface_face: u64,
     pub surface_start: u64,
     pub surface_faces: u64,
+    pub obstacles: Option<u64>,
+    pub perimeters: Option<u64>,
+    pub line_perimeters: Option<u64>,
     pub bound: u64,
     /// `moves − bound` (negative: under the bound).
     pub excess: i64,
     /// `excess ≤ 0`, for tactile planners: on finished runs; on limit runs only `false`
     /// (once moves exceed the bound), else null.
     pub within_bound: Option<bool>,
+    /// The worst case the planner's own source publishes, in moves, on this scene (Bug1
+    /// `d + 1.5·Σpᵢ` rounded down, Bug2 `d + ½·Σnᵢpᵢ`, Makepath `2S + d`); null where it
+    /// states none or the scene lacks its terms.
+    pub own_bound: Option<u64>,
+    /// `moves ≤ own_bound`, set as `within_bound` is (finished runs; limit runs once over).
+    pub within_own_bound: Option<bool>,
     /// Search moves into cubes that are not boundary cubes (counted by the harness from
     /// the scene; `None` where moves are not split).
     pub probe_moves: Option<u64>,
@@ -216,9 +234,14 @@ pub const RUN_COLUMNS: &[&str] = &[
     "surface_face",
     "surface_start",
     "surface_faces",
+    "obstacles",
+    "perimeters",
+    "line_perimeters",
     "bound",
     "excess",
     "within_bound",
+    "own_bound",
+    "within_own_bound",
     "probe_moves",
     "wall_ns",
     "worker",
@@ -295,9 +318,14 @@ mod tests {
             surface_face: 0,
             surface_start: 0,
             surface_faces: 0,
+            obstacles: None,
+            perimeters: None,
+            line_perimeters: None,
             bound: 4,
             excess: -4,
             within_bound: None,
+            own_bound: None,
+            within_own_bound: None,
             wall_ns: 1,
             worker: String::new(),
             host: String::new(),

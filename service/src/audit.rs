@@ -499,6 +499,9 @@ fn compare(
         ("surface_face", Some(built.surface_face)),
         ("surface_start", Some(built.surface_start)),
         ("surface_faces", Some(built.surface_faces)),
+        ("obstacles", built.obstacles),
+        ("perimeters", built.perimeters),
+        ("line_perimeters", built.line_perimeters),
     ];
     let differs = if fingerprint != built.scene.fingerprint {
         Some("fingerprint")

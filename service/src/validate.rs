@@ -451,6 +451,9 @@ struct SceneFacts {
     surface_face: u64,
     surface_start: u64,
     surface_faces: u64,
+    obstacles: Option<u64>,
+    perimeters: Option<u64>,
+    line_perimeters: Option<u64>,
 }
 
 fn check_scenes(
@@ -471,6 +474,9 @@ fn check_scenes(
     let surface_face: &UInt64Array = column(table, batch, "surface_face")?;
     let surface_start: &UInt64Array = column(table, batch, "surface_start")?;
     let surface_faces: &UInt64Array = column(table, batch, "surface_faces")?;
+    let obstacles: &UInt64Array = column(table, batch, "obstacles")?;
+    let perimeters: &UInt64Array = column(table, batch, "perimeters")?;
+    let line_perimeters: &UInt64Array = column(table, batch, "line_perimeters")?;
     for row in 0..batch.num_rows() {
         let id = scene.job_id.value(row);
         let (offset, job) = expected.of_row(table, row, id)?;
@@ -500,7 +506,11 @@ fn check_scenes(
             surface_face: surface_face.value(row),
             surface_start: surface_start.value(row),
             surface_faces: surface_faces.value(row),
+            obstacles: opt_u64(obstacles, row),
+            perimeters: opt_u64(perimeters, row),
+            line_perimeters: opt_u64(line_perimeters, row),
         };
+        let obstacle_terms = [fact.obstacles, fact.perimeters, fact.line_perimeters];
         let cells = scene.cells.value(row);
         let possible = [
             (
@@ -535,6 +545,24 @@ fn check_scenes(
             (
                 "surface_faces is zero but surface_face is not, or the other way round",
                 (fact.surface_faces == 0) == (fact.surface_face == 0),
+            ),
+            (
+                "obstacles, perimeters and line_perimeters are not set exactly in 2-D",
+                obstacle_terms.iter().all(|t| t.is_some() == (dim == 2)),
+            ),
+            (
+                "obstacles is more than the blocked cubes (and the walls) can make",
+                fact.obstacles
+                    .is_none_or(|o| o <= blocked.value(row) + u64::from(job.boundary == "walled")),
+            ),
+            (
+                "obstacles is zero but perimeters or line_perimeters is not",
+                fact.obstacles != Some(0)
+                    || (fact.perimeters == Some(0) && fact.line_perimeters == Some(0)),
+            ),
+            (
+                "line_perimeters is odd (every obstacle is crossed in and out)",
+                fact.line_perimeters.is_none_or(|l| l % 2 == 0),
             ),
         ];
         if let Some((what, _)) = possible.iter().find(|(_, ok)| !ok) {

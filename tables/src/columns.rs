@@ -149,6 +149,12 @@ pub fn run_batch(rows: &[&RunRecord]) -> Result<RecordBatch, TableError> {
         ("surface_face", u64s(rows.iter().map(|r| r.surface_face))),
         ("surface_start", u64s(rows.iter().map(|r| r.surface_start))),
         ("surface_faces", u64s(rows.iter().map(|r| r.surface_faces))),
+        ("obstacles", opt_u64s(rows.iter().map(|r| r.obstacles))),
+        ("perimeters", opt_u64s(rows.iter().map(|r| r.perimeters))),
+        (
+            "line_perimeters",
+            opt_u64s(rows.iter().map(|r| r.line_perimeters)),
+        ),
         ("bound", u64s(rows.iter().map(|r| r.bound))),
         (
             "excess",
@@ -157,6 +163,13 @@ pub fn run_batch(rows: &[&RunRecord]) -> Result<RecordBatch, TableError> {
         (
             "within_bound",
             Arc::new(BooleanArray::from_iter(rows.iter().map(|r| r.within_bound))) as ArrayRef,
+        ),
+        ("own_bound", opt_u64s(rows.iter().map(|r| r.own_bound))),
+        (
+            "within_own_bound",
+            Arc::new(BooleanArray::from_iter(
+                rows.iter().map(|r| r.within_own_bound),
+            )) as ArrayRef,
         ),
         ("probe_moves", opt_u64s(rows.iter().map(|r| r.probe_moves))),
         ("wall_ns", u64s(rows.iter().map(|r| r.wall_ns))),
@@ -190,6 +203,12 @@ pub fn scene_batch(rows: &[&SceneRecord]) -> Result<RecordBatch, TableError> {
         ("surface_face", u64s(rows.iter().map(|r| r.surface_face))),
         ("surface_start", u64s(rows.iter().map(|r| r.surface_start))),
         ("surface_faces", u64s(rows.iter().map(|r| r.surface_faces))),
+        ("obstacles", opt_u64s(rows.iter().map(|r| r.obstacles))),
+        ("perimeters", opt_u64s(rows.iter().map(|r| r.perimeters))),
+        (
+            "line_perimeters",
+            opt_u64s(rows.iter().map(|r| r.line_perimeters)),
+        ),
         ("gen_ns", u64s(rows.iter().map(|r| r.gen_ns))),
     ]);
     batch(columns)
@@ -210,6 +229,11 @@ const NULLABLE: &[&str] = &[
     "expanded",
     "shortest",
     "within_bound",
+    "obstacles",
+    "perimeters",
+    "line_perimeters",
+    "own_bound",
+    "within_own_bound",
 ];
 
 fn batch(columns: Vec<(&'static str, ArrayRef)>) -> Result<RecordBatch, TableError> {
@@ -267,9 +291,14 @@ pub(crate) fn sample_run(job_id: &str) -> RunRecord {
         surface_face: 0,
         surface_start: 0,
         surface_faces: 0,
+        obstacles: None,
+        perimeters: None,
+        line_perimeters: None,
         bound: 0,
         excess: 0,
         within_bound: None,
+        own_bound: None,
+        within_own_bound: None,
         wall_ns: 0,
         worker: String::new(),
         host: String::new(),

@@ -65,6 +65,9 @@ pub fn fabricate(output: &mut JobOutput) {
         scene.surface_start,
         scene.surface_faces,
     ) = (0, 0, 0, 0);
+    // No obstacles: in 2-D none, no perimeters, no crossings.
+    let none = scene.obstacles.map(|_| 0);
+    (scene.obstacles, scene.perimeters, scene.line_perimeters) = (none, none, none);
     let (columns, manhattan) = (scene.scene.clone(), scene.manhattan);
     for run in &mut output.runs {
         run.scene = columns.clone();
@@ -76,6 +79,9 @@ pub fn fabricate(output: &mut JobOutput) {
             run.surface_faces,
         ) = (Some(manhattan), 0, 0, 0, 0);
         run.bound = manhattan;
+        (run.obstacles, run.perimeters, run.line_perimeters) = (none, none, none);
+        // Every published bound is d on a scene without obstacles.
+        run.own_bound = run.own_bound.map(|_| manhattan);
         if run.status != Status::NotApplicable {
             (run.status, run.correct, run.error, run.moves) =
                 (Status::Reached, Some(true), None, manhattan);
@@ -86,6 +92,7 @@ pub fn fabricate(output: &mut JobOutput) {
                 run.probe_moves = Some(0);
             }
             run.within_bound = run.within_bound.map(|_| true);
+            run.within_own_bound = run.own_bound.map(|_| true);
         }
         run.excess = run.moves as i64 - run.bound as i64;
     }

@@ -136,6 +136,8 @@ pub fn forge_hand_ins(
                 run.longest_backtrack = run.longest_backtrack.map(|_| 0);
                 run.excess = 1 - run.bound as i64;
                 run.within_bound = run.within_bound.map(|_| run.moves <= run.bound);
+                run.within_own_bound = (run.within_own_bound)
+                    .map(|_| run.own_bound.is_some_and(|own| run.moves <= own));
             }
             hand_in(lease, outputs).await;
         }

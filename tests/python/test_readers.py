@@ -24,12 +24,14 @@ RUN_COLUMNS = [
     "density", "generator_params", "boundary", "placement", "planner", "planner_spec",
     "status", "correct", "error", "moves", "line_moves", "search_moves", "backtrack_moves",
     "backtracks", "longest_backtrack", "surface_searches", "sensed_cubes", "memory_cubes", "expanded", "manhattan", "shortest",
-    "surface", "surface_face", "surface_start", "surface_faces", "bound", "excess", "within_bound",
+    "surface", "surface_face", "surface_start", "surface_faces", "obstacles", "perimeters",
+    "line_perimeters", "bound", "excess", "within_bound", "own_bound", "within_own_bound",
     "probe_moves", "wall_ns", "worker", "host", "tactbench_version",
 ]
 SCENE_COLUMNS = RUN_COLUMNS[:12] + [
     "start", "goal", "blocked_cubes", "reachable", "shortest", "manhattan", "surface",
-    "surface_face", "surface_start", "surface_faces", "gen_ns",
+    "surface_face", "surface_start", "surface_faces", "obstacles", "perimeters",
+    "line_perimeters", "gen_ns",
 ]
 SWEEPS = {"e2e": 520, "readers-2": 40}  # jobs per sweep
 PLANNERS = 4

@@ -5,6 +5,7 @@
 //! - [`line`](mod@line): the digitised line both Makepath and Bug2 follow;
 //! - [`generate`], [`maps`], [`scene_file`]: scenes from specs, MovingAI maps and files;
 //! - [`stats`], [`search`]: BFS, reachability and boundary-cube counts (the oracle);
+//! - [`obstacles`]: 2-D obstacles, their perimeters and the line's crossings (own bounds);
 //! - [`planners`]: bfs, makepath, bug2 behind one trait, and their registry;
 //! - [`run`]: running planners on a scene into result rows;
 //! - [`job`]: running one sweep job (an assignment) into a job result.
@@ -19,6 +20,7 @@ pub mod job;
 pub mod line;
 pub mod maps;
 pub mod memory;
+pub mod obstacles;
 pub mod planners;
 pub mod rng;
 pub mod robot;

@@ -175,6 +175,9 @@ pub fn run_scene(
         surface_face: stats.surface_face,
         surface_start: stats.surface_start,
         surface_faces: stats.surface_faces,
+        obstacles: stats.obstacles,
+        perimeters: stats.perimeters,
+        line_perimeters: stats.line_perimeters,
         gen_ns,
         scene: columns,
     };
@@ -227,6 +230,7 @@ pub fn run_planner(
         _ => None,
     };
     let bound = 2 * stats.surface + stats.manhattan;
+    let own_bound = (planner.describe().bound).and_then(|b| b.moves(stats));
     let tactile = planner.knowledge() == Knowledge::Tactile;
     let split = |value: u64| planner.splits_moves().then_some(value);
     let record = RunRecord {
@@ -255,9 +259,15 @@ pub fn run_planner(
         surface_face: stats.surface_face,
         surface_start: stats.surface_start,
         surface_faces: stats.surface_faces,
+        obstacles: stats.obstacles,
+        perimeters: stats.perimeters,
+        line_perimeters: stats.line_perimeters,
         bound,
         excess: excess(odometer.moves, bound),
         within_bound: within_bound(tactile, status, odometer.moves, bound),
+        own_bound,
+        within_own_bound: own_bound
+            .and_then(|own| within_bound(tactile, status, odometer.moves, own)),
         wall_ns,
         worker: String::new(),
         host: String::new(),

@@ -1,4 +1,5 @@
-//! Scene statistics: reachability, shortest path, and boundary-cube counts (`S`).
+//! Scene statistics: reachability, shortest path, boundary-cube counts (`S`), and in 2-D
+//! the obstacles and their perimeters ([`crate::obstacles`]).
 //!
 //! A boundary cube (paper, section 5) is a free cube that shares an edge or a face with a
 //! blocked cube: some blocked cube differs from it by ±1 in one or two coordinates. In
@@ -13,6 +14,7 @@
 //! frame's outer layer, which is blocked. [`reference`](mod@reference) keeps the cube-by-cube count.
 
 use crate::bitset::BitSet;
+use crate::obstacles::obstacles;
 use crate::scene::Scene;
 use crate::search::start_component;
 use tactbench_schemas::record::SceneStats;
@@ -66,6 +68,7 @@ pub fn scene_stats(scene: &Scene) -> SceneStats {
 pub fn scene_stats_and_surface(scene: &Scene) -> (SceneStats, Surface) {
     let component = start_component(scene);
     let surface = boundary_cubes(scene);
+    let obstacles = obstacles(scene);
     let stats = SceneStats {
         manhattan: scene.manhattan(),
         shortest: component.shortest,
@@ -75,6 +78,9 @@ pub fn scene_stats_and_surface(scene: &Scene) -> (SceneStats, Surface) {
         surface_face: surface.face.count_ones(),
         surface_start: surface.edge_or_face.count_and(&component.reached),
         surface_faces: exposed_faces(scene),
+        obstacles: obstacles.map(|o| o.count),
+        perimeters: obstacles.map(|o| o.perimeters),
+        line_perimeters: obstacles.map(|o| o.line_perimeters),
     };
     (stats, surface)
 }
@@ -186,6 +192,7 @@ pub mod reference {
             .ones()
             .filter(|&cube| component.reached(cube))
             .count() as u64;
+        let obstacles = crate::obstacles::obstacles(scene);
         SceneStats {
             manhattan: scene.manhattan(),
             shortest,
@@ -195,6 +202,10 @@ pub mod reference {
             surface_face: surface.face.count_ones(),
             surface_start,
             surface_faces: exposed_faces(scene),
+            // One way of counting them only: nothing here was sped up.
+            obstacles: obstacles.map(|o| o.count),
+            perimeters: obstacles.map(|o| o.perimeters),
+            line_perimeters: obstacles.map(|o| o.line_perimeters),
         }
     }
 

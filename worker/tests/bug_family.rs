@@ -537,3 +537,110 @@ fn a_lap_whose_closest_cubes_tie_still_finds_its_leave_point() {
         assert!(found.is_empty(), "{}: {found:?}", r.record.planner_spec);
     }
 }
+
+/// Bug1 and Bug2 against their own published bounds (`own_bound`: `d + 1.5·Σpᵢ` and
+/// `d + ½·Σnᵢpᵢ`, in `worker/src/obstacles.rs`'s terms) on every case: no run over them.
+/// Printed, not asserted: Makepath's own bound is 2S + d, which reached runs are known to
+/// exceed (docs/findings.md), and `bug1:give_up=repeated` circles again where the
+/// source's test gives up, so its `no_path` runs go over (see the next test).
+#[test]
+fn bug1_and_bug2_stay_within_their_own_bounds() {
+    let specs = [
+        "bug1",
+        "bug2",
+        "bug2:hand=right",
+        "makepath",
+        "bug1:give_up=repeated",
+    ];
+    let held_to_it = &specs[..3];
+    let records = checked_runs(&specs, Limits::default(), common::problems);
+    let mut over_own = Vec::new();
+    for spec in specs {
+        let of_spec: Vec<&RunRecord> = records.iter().filter(|r| r.planner_spec == spec).collect();
+        let held = of_spec
+            .iter()
+            .filter(|r| r.within_own_bound.is_some())
+            .count();
+        assert_eq!(
+            held,
+            of_spec.len(),
+            "{spec}: every 2-D run has an own bound"
+        );
+        for status in [Status::Reached, Status::NoPath] {
+            let runs: Vec<&&RunRecord> = of_spec.iter().filter(|r| r.status == status).collect();
+            let over: Vec<&&&RunRecord> = runs
+                .iter()
+                .filter(|r| r.within_own_bound == Some(false))
+                .collect();
+            let worst = runs
+                .iter()
+                .filter_map(|r| Some(r.moves as f64 / r.own_bound? as f64))
+                .fold(0.0f64, f64::max);
+            eprintln!(
+                "{spec} {}: {} runs, {} over their own bound, the largest moves/own_bound {worst:.3}",
+                status.as_str(),
+                runs.len(),
+                over.len()
+            );
+            if held_to_it.contains(&spec) {
+                over_own.extend(over.iter().map(|r| {
+                    format!(
+                        "{spec} {:?} seed {}: {} moves, own bound {:?}",
+                        r.scene.generator, r.scene.scene_seed, r.moves, r.own_bound
+                    )
+                }));
+            }
+        }
+    }
+    assert!(
+        over_own.is_empty(),
+        "{} runs over their own bound, first: {:#?}",
+        over_own.len(),
+        &over_own[..over_own.len().min(10)]
+    );
+}
+
+/// The scene behind `give_up`: the goal walled in by a ring of 8 cubes (shell of radius
+/// 5, seed 5, 22 × 15). d = 31 and the ring's outer round is 16 moves (its hole, the
+/// goal's cube alone, 0), so Bug1's own bound is 31 + 1.5 · 16 = 55. With the source's
+/// test the robot gives up at the closest cube after one lap; circling again from every
+/// blocked closest cube (`repeated`) takes 127 moves.
+#[test]
+fn bug1_gives_up_after_one_lap_as_its_source_says() {
+    let spec = SceneSpec {
+        dim: 2,
+        sides: vec![22, 15],
+        boundary: Boundary::Open,
+        placement: Placement::Corners,
+        generator: Generator::Shell { radius: 5 },
+        seed: 5,
+    };
+    let scene = tactbench_worker::generate::generate(&spec).unwrap();
+    let stats = tactbench_worker::stats::scene_stats(&scene);
+    assert_eq!(
+        (
+            stats.manhattan,
+            stats.obstacles,
+            stats.perimeters,
+            stats.reachable
+        ),
+        (31, Some(1), Some(16), false)
+    );
+    let ends = |planner: &str| {
+        let run = run_one(&scene, planner, Limits::default());
+        let problems = common::problems(&scene, &run);
+        assert!(problems.is_empty(), "{planner}: {problems:?}");
+        let r = run.record;
+        (r.status, r.moves, r.own_bound, r.within_own_bound)
+    };
+    let (status, moves, own, within) = ends("bug1");
+    assert_eq!(
+        (status, own, within),
+        (Status::NoPath, Some(55), Some(true))
+    );
+    assert!(moves <= 55, "{moves}");
+    assert_eq!(
+        ends("bug1:give_up=repeated"),
+        (Status::NoPath, 127, Some(55), Some(false))
+    );
+}

@@ -230,6 +230,26 @@ const ATTRIBUTES: &[Attribute] = &[
         value: None,
     },
     Attribute {
+        name: "within_own_bound",
+        kind: "BOOLEAN",
+        value: None,
+    },
+    Attribute {
+        name: "own_bound",
+        kind: "INTEGER",
+        value: None,
+    },
+    Attribute {
+        name: "obstacles",
+        kind: "INTEGER",
+        value: None,
+    },
+    Attribute {
+        name: "perimeters",
+        kind: "INTEGER",
+        value: None,
+    },
+    Attribute {
         name: "surface",
         kind: "INTEGER",
         value: None,

@@ -453,6 +453,36 @@ fn forged_or_inconsistent_rows_are_refused_naming_the_first_problem() {
             Box::new(move |o| o[job].runs[0].bound += 1),
         ),
         (
+            "own_bound is not the planner's published bound on this scene",
+            Box::new(move |o| o[job].runs[1].own_bound = o[job].runs[1].own_bound.map(|b| b + 1)),
+        ),
+        (
+            "own_bound is not the planner's published bound on this scene",
+            Box::new(move |o| o[job].runs[0].own_bound = Some(o[job].runs[0].bound)),
+        ),
+        (
+            "within_own_bound does not say moves <= own_bound",
+            Box::new(move |o| {
+                let run = &mut o[job].runs[1];
+                run.within_own_bound = run.within_own_bound.map(|w| !w);
+            }),
+        ),
+        (
+            "perimeters is not the scene's",
+            Box::new(move |o| o[job].runs[1].perimeters = o[job].runs[1].perimeters.map(|p| p + 1)),
+        ),
+        (
+            "line_perimeters is odd",
+            Box::new(move |o| {
+                let scene = o[job].scene.as_mut().unwrap();
+                scene.line_perimeters = scene.line_perimeters.map(|l| l + 1);
+            }),
+        ),
+        (
+            "obstacles, perimeters and line_perimeters are not set exactly in 2-D",
+            Box::new(move |o| o[job].scene.as_mut().unwrap().obstacles = None),
+        ),
+        (
             "moves is not line + search + backtrack moves",
             Box::new(move |o| o[job].runs[1].moves += 1),
         ),
@@ -939,10 +969,14 @@ fn what_the_job_fixes_cannot_be_made_up_however_consistent_the_rows() {
                 scene.manhattan = 0;
                 scene.shortest = Some(0);
                 for run in &mut o[0].runs {
+                    // Every published bound is d plus a term of the obstacles.
+                    run.own_bound = run.own_bound.map(|own| own - run.manhattan);
                     (run.manhattan, run.shortest) = (0, Some(0));
                     run.bound = 2 * run.surface;
                     run.excess = run.moves as i64 - run.bound as i64;
                     run.within_bound = run.within_bound.map(|_| run.moves <= run.bound);
+                    run.within_own_bound = (run.within_own_bound)
+                        .map(|_| run.own_bound.is_some_and(|own| run.moves <= own));
                 }
             }),
         ),
@@ -963,6 +997,7 @@ fn what_the_job_fixes_cannot_be_made_up_however_consistent_the_rows() {
             Box::new(|o| {
                 let run = &mut o[0].runs[1];
                 (run.status, run.correct, run.within_bound) = (Status::StepLimit, None, None);
+                run.within_own_bound = None;
             }),
         ),
         (
@@ -970,6 +1005,7 @@ fn what_the_job_fixes_cannot_be_made_up_however_consistent_the_rows() {
             Box::new(|o| {
                 let run = &mut o[0].runs[1];
                 (run.status, run.correct, run.within_bound) = (Status::NotApplicable, None, None);
+                run.within_own_bound = None;
             }),
         ),
         (

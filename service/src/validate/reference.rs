@@ -262,6 +262,15 @@ fn check_scene_row(row: &Row) -> Result<(), String> {
         get("surface_start") <= get("surface"),
         get("surface_face") <= get("surface_faces"),
         (get("surface_faces") == 0) == (get("surface_face") == 0),
+        ["obstacles", "perimeters", "line_perimeters"]
+            .iter()
+            .all(|name| int(row, name).is_some() == (sides.len() == 2)),
+        int(row, "obstacles").is_none_or(|o| {
+            o <= get("blocked_cubes") + i128::from(text(row, "boundary") == "walled")
+        }),
+        int(row, "obstacles") != Some(0)
+            || (int(row, "perimeters") == Some(0) && int(row, "line_perimeters") == Some(0)),
+        int(row, "line_perimeters").is_none_or(|l| l % 2 == 0),
     ];
     match rules.iter().position(|ok| !ok) {
         Some(rule) => Err(format!("scene rule {rule} fails")),
@@ -303,6 +312,15 @@ fn check_run_row(
     // Stopped without a verdict: at a limit or in a loop.
     let at_limit = status == "step_limit" || status == "time_limit" || status == "loop";
     let within = flag(row, "within_bound");
+    // The published bounds, by name: Bug1 d + 1.5·Σp (whole moves), Bug2 d + ½·Σnp.
+    let d = scene_int("manhattan").unwrap_or(0);
+    let own = match text(row, "planner") {
+        "makepath" => Some(bound),
+        "bug1" => scene_int("perimeters").map(|p| d + (3 * p) / 2),
+        "bug2" => scene_int("line_perimeters").map(|l| d + l / 2),
+        _ => None,
+    };
+    let within_own = flag(row, "within_own_bound");
     let correct = match status {
         "reached" => Some(reachable),
         "no_path" => Some(!reachable),
@@ -342,6 +360,18 @@ fn check_run_row(
         within.is_none() || finished || at_limit,
         within.is_none() || within == Some(moves <= bound),
         !at_limit || moves <= bound || within.is_some() || search.is_none(),
+        int(row, "own_bound") == own,
+        within_own.is_none() || finished || at_limit,
+        match own {
+            None => within_own.is_none(),
+            Some(own) => {
+                within_own.is_none_or(|w| w == (moves <= own))
+                    && (!at_limit || moves <= own || within_own.is_some() || search.is_none())
+            }
+        },
+        ["obstacles", "perimeters", "line_perimeters"]
+            .iter()
+            .all(|name| int(row, name) == scene_int(name)),
         [
             "manhattan",
             "shortest",

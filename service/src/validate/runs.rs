@@ -3,7 +3,8 @@
 //! its scene and the sweep's planner, in the sweep's order.
 
 use super::*;
-use tactbench_schemas::record::UnknownStatus;
+use tactbench_schemas::record::{SceneStats, UnknownStatus};
+use tactbench_worker::planners::published_bound;
 
 /// Whether `legs` backtrack legs, the longest of `longest` moves, can make up `moves`
 /// backtrack moves: none without moves, else each leg at least one move and at most the
@@ -53,6 +54,11 @@ pub(super) struct RunColumnsOf<'b> {
     pub(super) bound: &'b UInt64Array,
     pub(super) excess: &'b Int64Array,
     pub(super) within: &'b BooleanArray,
+    pub(super) obstacles: &'b UInt64Array,
+    pub(super) perimeters: &'b UInt64Array,
+    pub(super) line_perimeters: &'b UInt64Array,
+    pub(super) own_bound: &'b UInt64Array,
+    pub(super) within_own: &'b BooleanArray,
     pub(super) worker: &'b StringArray,
     pub(super) host: &'b StringArray,
 }
@@ -81,6 +87,11 @@ impl<'b> RunColumnsOf<'b> {
             bound: column(t, batch, "bound")?,
             excess: column(t, batch, "excess")?,
             within: column(t, batch, "within_bound")?,
+            obstacles: column(t, batch, "obstacles")?,
+            perimeters: column(t, batch, "perimeters")?,
+            line_perimeters: column(t, batch, "line_perimeters")?,
+            own_bound: column(t, batch, "own_bound")?,
+            within_own: column(t, batch, "within_own_bound")?,
             worker: column(t, batch, "worker")?,
             host: column(t, batch, "host")?,
         })
@@ -186,6 +197,16 @@ fn check_run<'b>(
     };
     let bound = run.bound.value(row);
     let within = opt_bool(run.within, row);
+    let own_bound = opt_u64(run.own_bound, row);
+    let within_own = opt_bool(run.within_own, row);
+    let terms = SceneStats {
+        manhattan: scene.manhattan,
+        surface: scene.surface,
+        perimeters: scene.perimeters,
+        line_perimeters: scene.line_perimeters,
+        ..SceneStats::default()
+    };
+    let published = published_bound(run.planner.value(row)).and_then(|b| b.moves(&terms));
     let facts = [
         (
             "line, search and backtrack moves are split only partly",
@@ -239,6 +260,41 @@ fn check_run<'b>(
         (
             "within_bound is missing on a limit run over the bound",
             !limit || moves <= bound || within.is_some() || split[1].is_none(),
+        ),
+        (
+            "own_bound is not the planner's published bound on this scene",
+            own_bound == published,
+        ),
+        (
+            "within_own_bound is set without own_bound",
+            own_bound.is_some() || within_own.is_none(),
+        ),
+        (
+            "within_own_bound is set on a run that neither finished nor stopped at a limit",
+            finished || limit || within_own.is_none(),
+        ),
+        (
+            "within_own_bound does not say moves <= own_bound",
+            within_own.is_none_or(|w| own_bound.is_some_and(|own| w == (moves <= own))),
+        ),
+        (
+            "within_own_bound is missing on a limit run over its own bound",
+            !limit
+                || own_bound.is_none_or(|own| moves <= own)
+                || within_own.is_some()
+                || split[1].is_none(),
+        ),
+        (
+            "obstacles is not the scene's",
+            opt_u64(run.obstacles, row) == scene.obstacles,
+        ),
+        (
+            "perimeters is not the scene's",
+            opt_u64(run.perimeters, row) == scene.perimeters,
+        ),
+        (
+            "line_perimeters is not the scene's",
+            opt_u64(run.line_perimeters, row) == scene.line_perimeters,
         ),
         (
             "manhattan is not the scene's",

@@ -13,16 +13,36 @@
 //!
 //! Lap moves into new cubes count as search moves, the way back as backtrack moves.
 
-use super::bug2::{heading_between, is_blocked, turn_left, turn_right, wall_step, Heading};
-use super::{Bound, Description, Dims, Finish, Knowledge, Planner, RunContext};
+use super::bug2::{
+    heading_between, is_blocked, reverse, turn_left, turn_right, wall_step, Heading,
+};
+use super::registry::canonical;
+use super::{Bound, BoundTerms, Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::line::line_cubes;
 use crate::robot::{Halt, Phase, Robot};
 use std::collections::HashSet;
+use tactbench_schemas::PlannerSpec;
+
+choices! {
+    /// When the robot concludes that the goal cannot be reached.
+    pub enum GiveUp {
+        /// Lumelsky & Stepanov's test: at the lap's closest cube the way to the goal is
+        /// blocked by the boundary just circled (a cube the hand touched from there).
+        Circled => "circled",
+        /// Only when a hit (cube and heading) recurs: a blocked way at the closest cube is
+        /// a new hit, circled again.
+        Repeated => "repeated",
+    }
+}
 
 pub const DESCRIPTION: Description = Description {
     name: "bug1",
     summary: "Lumelsky & Stepanov 1986: circle the whole obstacle, return to its point closest to the goal, leave",
-    params: &[],
+    params: &[Param {
+        key: "give_up",
+        values: GiveUp::NAMES,
+        meaning: "when the goal is taken to be unreachable: at the closest cube, when the way on is blocked by the boundary just circled (the source's test; the bound d + 1.5·Σpᵢ rests on it), or only when a hit recurs (every blocked way a new lap)",
+    }],
     knowledge: Knowledge::Tactile,
     dims: Dims::Only(2, "it circles obstacles; no clockwise in higher dimensions"),
     splits_moves: true,
@@ -30,10 +50,21 @@ pub const DESCRIPTION: Description = Description {
     bound: Some(Bound {
         formula: "d + 1.5·Σpᵢ",
         source: "Lumelsky & Stepanov 1987 (Algorithmica 2), as McGuire et al. 2019 quote it",
+        terms: BoundTerms::DPlusOneAndAHalfPerimeters,
     }),
 };
 
-pub struct Bug1;
+pub struct Bug1 {
+    give_up: GiveUp,
+}
+
+impl Bug1 {
+    pub fn from_spec(spec: &PlannerSpec) -> Self {
+        Bug1 {
+            give_up: GiveUp::of(&DESCRIPTION, spec, "give_up"),
+        }
+    }
+}
 
 impl Planner for Bug1 {
     fn describe(&self) -> &'static Description {
@@ -41,12 +72,12 @@ impl Planner for Bug1 {
     }
 
     fn spec(&self) -> String {
-        "bug1".into()
+        canonical(&DESCRIPTION, &[("give_up", self.give_up.name())])
     }
 
     fn plan(&self, run: &mut RunContext<'_, '_>) -> Result<Finish, Halt> {
         let mut hits = 0;
-        let result = walk(run.robot, &mut hits);
+        let result = walk(run.robot, self.give_up, &mut hits);
         run.report.surface_searches = Some(hits);
         run.report.memory_cubes = 0;
         result
@@ -60,7 +91,7 @@ fn distance_to_goal(robot: &Robot<'_>, cube: usize) -> i64 {
 }
 
 /// Line, lap, return, leave; until the goal, or a hit (cube and heading) seen before.
-fn walk(robot: &mut Robot<'_>, hits: &mut u64) -> Result<Finish, Halt> {
+fn walk(robot: &mut Robot<'_>, give_up: GiveUp, hits: &mut u64) -> Result<Finish, Halt> {
     let mut seen: HashSet<(usize, Heading)> = HashSet::new();
     loop {
         let (line, _) = line_cubes(robot.frame(), robot.position(), robot.goal());
@@ -88,17 +119,25 @@ fn walk(robot: &mut Robot<'_>, hits: &mut u64) -> Result<Finish, Halt> {
             go_to_closest(robot, &lap.cubes, &lap.ways_on)?;
             match leave(robot)? {
                 None => break,
+                Some(blocked)
+                    if give_up == GiveUp::Circled
+                        && lap.touched.contains(&(robot.position(), blocked)) =>
+                {
+                    return Ok(Finish::NoPath)
+                }
                 Some(blocked) => towards = blocked,
             }
         }
     }
 }
 
-/// The cubes of a lap, and whether each has a free face neighbour closer to the goal.
+/// The cubes of a lap, whether each has a free face neighbour closer to the goal, and
+/// the blocked cubes the hand touched (as the cube it stood on and the heading to them).
 #[derive(Default)]
 struct Lap {
     cubes: Vec<usize>,
     ways_on: Vec<bool>,
+    touched: HashSet<(usize, Heading)>,
 }
 
 /// One lap round the obstacle ahead in `towards`, left hand on it. Returns the lap's
@@ -113,6 +152,16 @@ fn circle(robot: &mut Robot<'_>, towards: Heading) -> Result<Option<Lap>, Halt> 
         let Some((next, dir)) = wall_step(robot, here, heading, (turn_left, turn_right)) else {
             return Ok(None);
         };
+        // The hand rule tried the headings before `dir` and found them blocked.
+        let tried = [
+            turn_left(heading),
+            heading,
+            turn_right(heading),
+            reverse(heading),
+        ];
+        for &blocked in tried.iter().take_while(|&&h| h != dir) {
+            lap.touched.insert((here, blocked));
+        }
         robot.step_to(next, Phase::Surface)?;
         heading = dir;
         if next == robot.goal() {

@@ -19,7 +19,7 @@
 //! Cubes beyond the frame (the box grown by one) are never entered; no path needs them.
 
 use super::registry::canonical;
-use super::{Bound, Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
+use super::{Bound, BoundTerms, Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::frame::Frame;
 use crate::line::line_cubes;
 use crate::robot::{Halt, Phase, Robot};
@@ -49,6 +49,7 @@ pub const DESCRIPTION: Description = Description {
     bound: Some(Bound {
         formula: "d + ½·Σnᵢpᵢ (nᵢ: crossings of the line with obstacle i)",
         source: "Lumelsky & Stepanov 1987 (Algorithmica 2), as McGuire et al. 2019 quote it",
+        terms: BoundTerms::DPlusHalfLinePerimeters,
     }),
 };
 

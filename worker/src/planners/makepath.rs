@@ -36,7 +36,7 @@
 
 use super::memory::{IndexMap, Known, Record};
 use super::registry::canonical;
-use super::{Bound, Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
+use super::{Bound, BoundTerms, Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::cubeset::CubeSet;
 use crate::frame::{Frame, Offset};
 use crate::line::line_cubes;
@@ -148,6 +148,7 @@ pub const DESCRIPTION: Description = Description {
     bound: Some(Bound {
         formula: "2S + d (the `bound` column)",
         source: "Hicks & Pettey 1998, section 2: \"less than 2S + d\"; reached runs over it: docs/findings.md",
+        terms: BoundTerms::TwiceSurfacePlusD,
     }),
 };
 

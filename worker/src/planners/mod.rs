@@ -78,10 +78,12 @@ pub mod wall_follower;
 use crate::rng::Rng;
 use crate::robot::{Halt, Robot};
 use crate::scene::Scene;
+use tactbench_schemas::record::SceneStats;
 use tactbench_schemas::PlannerSpec;
 
 pub use registry::{
-    built_in_from_spec, check_built_in_spec, check_spec, is_built_in, planner_from_spec, CATALOGUE,
+    built_in_from_spec, check_built_in_spec, check_spec, is_built_in, planner_from_spec,
+    published_bound, CATALOGUE,
 };
 
 /// What a planner may know of the world.
@@ -191,6 +193,36 @@ pub struct Description {
 pub struct Bound {
     pub formula: &'static str,
     pub source: &'static str,
+    /// How the formula reads the scene's statistics (the `own_bound` column).
+    pub terms: BoundTerms,
+}
+
+/// The published bounds, in the scene statistics' terms: d is `manhattan` (a face move
+/// changes it by one, as a step of the continuous d), S `surface`, Σpᵢ `perimeters` and
+/// Σnᵢpᵢ `line_perimeters` ([`crate::obstacles`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BoundTerms {
+    /// `2S + d` (Makepath; the `bound` column).
+    TwiceSurfacePlusD,
+    /// `d + 1.5·Σpᵢ`, rounded down (moves are whole).
+    DPlusOneAndAHalfPerimeters,
+    /// `d + ½·Σnᵢpᵢ` (each nᵢ is even, so whole).
+    DPlusHalfLinePerimeters,
+}
+
+impl Bound {
+    /// The bound in moves on a scene with these statistics; `None` where the scene lacks
+    /// a term (perimeters outside 2-D) or the sum does not fit.
+    pub fn moves(&self, stats: &SceneStats) -> Option<u64> {
+        let d = stats.manhattan;
+        match self.terms {
+            BoundTerms::TwiceSurfacePlusD => stats.surface.checked_mul(2)?.checked_add(d),
+            BoundTerms::DPlusOneAndAHalfPerimeters => {
+                d.checked_add(stats.perimeters?.checked_mul(3)? / 2)
+            }
+            BoundTerms::DPlusHalfLinePerimeters => d.checked_add(stats.line_perimeters? / 2),
+        }
+    }
 }
 
 impl Description {

@@ -16,7 +16,7 @@ use super::random_walk::{self, RandomWalk};
 use super::rev1;
 use super::rev2;
 use super::wall_follower::{self, WallFollower};
-use super::{Description, Planner};
+use super::{Bound, Description, Planner};
 use tactbench_schemas::{PlannerSpec, PlannerSpecError};
 
 /// A planner's entry in the catalogue: its description and how to build it.
@@ -41,7 +41,7 @@ pub const CATALOGUE: &[Entry] = &[
     },
     Entry {
         description: &bug1::DESCRIPTION,
-        build: |_| Box::new(Bug1),
+        build: |spec| Box::new(Bug1::from_spec(spec)),
     },
     Entry {
         description: &dfs::DESCRIPTION,
@@ -143,6 +143,12 @@ pub fn planner_from_spec(text: &str) -> Result<Box<dyn Planner>, PlannerSpecErro
         (None, Some(external)) => Box::new(External::new(external, &spec)),
         (None, None) => unreachable!("a description was found"),
     })
+}
+
+/// The worst case the source of the built-in planner `name` publishes (`None` for
+/// external programs and for planners whose source states none).
+pub fn published_bound(name: &str) -> Option<Bound> {
+    (CATALOGUE.iter().find(|e| e.description.name == name)).and_then(|e| e.description.bound)
 }
 
 /// Whether `name` is a planner built into tactbench (not an external program).
