@@ -11,6 +11,10 @@ counted over every run, so an unreachable scene counts against every planner as 
 in the comparison's success rate; the share of reachable scenes is printed beside it.
 A family is the generator (a map's file name for `map`). Planners that do not apply to a
 dimension (`not_applicable`) are left out of it.
+
+Where the planner's source publishes a bound (`own_bound`: Bug1, Bug2, Makepath), the share
+of the runs held to it (`within_own_bound` set) that kept it, with its Wilson interval, and
+the largest moves / own_bound.
 """
 
 import json
@@ -74,6 +78,10 @@ def family_table(frame):
         lo, hi = wilson(len(reached), n)
         ratio = (reached["moves"] / reached["shortest"]).to_numpy()
         mean, mlo, mhi = bootstrap_mean(ratio, seed=2026)
+        held = group[group["within_own_bound"].notna()]
+        kept = int(held["within_own_bound"].astype(bool).sum())
+        own_lo, own_hi = wilson(kept, len(held))
+        worst = (held["moves"] / held["own_bound"]).max() if len(held) else math.nan
         rows.append(
             {
                 "dim": int(dim),
@@ -88,6 +96,11 @@ def family_table(frame):
                 "length": mean,
                 "length_lo": mlo,
                 "length_hi": mhi,
+                "own_bound_runs": len(held),
+                "within_own": kept / len(held) if len(held) else math.nan,
+                "within_own_lo": own_lo,
+                "within_own_hi": own_hi,
+                "worst_over_own": float(worst),
             }
         )
     return rows
@@ -95,14 +108,18 @@ def family_table(frame):
 
 def markdown(rows):
     lines = [
-        "| dim | family | planner | runs | reachable | success (95 % CI) | loops | moves / shortest (95 % CI) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| dim | family | planner | runs | reachable | success (95 % CI) | loops | moves / shortest (95 % CI) | within own bound (95 % CI) | most moves / own bound |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         length = "—" if math.isnan(r["length"]) else f"{r['length']:.2f} ({r['length_lo']:.2f}–{r['length_hi']:.2f})"
+        own = "—" if not r["own_bound_runs"] else (
+            f"{r['within_own']:.1%} ({r['within_own_lo']:.1%}–{r['within_own_hi']:.1%})"
+        )
+        worst = "—" if math.isnan(r["worst_over_own"]) else f"{r['worst_over_own']:.3f}"
         lines.append(
             f"| {r['dim']} | {r['family']} | {r['planner']} | {r['runs']} | {r['reachable']:.1%} | "
-            f"{r['success']:.1%} ({r['success_lo']:.1%}–{r['success_hi']:.1%}) | {r['loops']} | {length} |"
+            f"{r['success']:.1%} ({r['success_lo']:.1%}–{r['success_hi']:.1%}) | {r['loops']} | {length} | {own} | {worst} |"
         )
     return "\n".join(lines)
 

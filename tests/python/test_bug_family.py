@@ -54,6 +54,14 @@ def test_the_table_of_a_small_bug_family_sweep(tmp_path):
             assert math.isclose(r["length"], mean)
             assert r["length_lo"] <= r["length"] <= r["length_hi"]
         assert r["loops"] == sum(x["status"] == "loop" for x in mine)
+        held = [x for x in mine if x["within_own_bound"] is not None]
+        assert r["own_bound_runs"] == len(held)
+        # bug2 and bfs: only bug2's source publishes a bound, and only in 2-D.
+        assert (len(held) == len(mine)) == (r["planner"] == "bug2")
+        if held:
+            assert r["within_own"] == sum(x["within_own_bound"] for x in held) / len(held)
+            assert r["within_own_lo"] <= r["within_own"] <= r["within_own_hi"]
+            assert r["worst_over_own"] == max(x["moves"] / x["own_bound"] for x in held)
     assert rows == bug_family.family_table(bug_family.runs_of(tmp_path, "bug-family-small"))
 
     out = subprocess.run(

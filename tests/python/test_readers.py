@@ -79,7 +79,7 @@ def test_files_keep_partition_columns_out_and_carry_footer_metadata(results):
         names = set(meta.schema.names)
         assert "sweep" not in names and "dim" not in names
         kv = {k.decode(): v.decode() for k, v in meta.metadata.items()}
-        assert kv["tactbench.schema_version"] == "4"
+        assert kv["tactbench.schema_version"] == "5"
         assert kv["tactbench.sweep"] in SWEEPS
         assert "tactbench.version" in kv
 

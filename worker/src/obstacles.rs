@@ -231,6 +231,66 @@ mod tests {
         assert_eq!((room.count, room.perimeters), (1, 6));
     }
 
+    /// `scene` mirrored left to right (`mirror`) or turned a quarter (else), as text rows.
+    fn transformed(rows: &[String], mirror: bool) -> Vec<String> {
+        let (w, h) = (rows[0].len(), rows.len());
+        let at = |x: usize, y: usize| rows[y].as_bytes()[x] as char;
+        if mirror {
+            rows.iter().map(|r| r.chars().rev().collect()).collect()
+        } else {
+            (0..w)
+                .map(|x| (0..h).rev().map(|y| at(x, y)).collect())
+                .collect()
+        }
+    }
+
+    /// On random scenes, both boundaries: the round closes (no debug assertion), and a
+    /// mirrored scene (where the left hand walks as the right hand does here) or one
+    /// turned a quarter has the same obstacles and perimeters.
+    #[test]
+    fn perimeters_do_not_depend_on_the_hand_or_the_turn_of_the_scene() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for case in 0..400 {
+            let (w, h) = (3 + (next() % 12) as usize, 3 + (next() % 12) as usize);
+            let density = [10, 30, 50][case % 3];
+            let rows: Vec<String> = (0..h)
+                .map(|_| {
+                    (0..w)
+                        .map(|_| if next() % 100 < density { '#' } else { '.' })
+                        .collect()
+                })
+                .collect();
+            let boundary = if case % 2 == 0 {
+                Boundary::Open
+            } else {
+                Boundary::Walled
+            };
+            let of = |rows: &[String]| {
+                let text: Vec<&str> = rows.iter().map(String::as_str).collect();
+                let (w, h) = (rows[0].len() as u32, rows.len() as u32);
+                let o = obstacles(&scene(&text, boundary, [0, 0], [w - 1, h - 1])).unwrap();
+                (o.count, o.perimeters)
+            };
+            let here = of(&rows);
+            assert_eq!(
+                here,
+                of(&transformed(&rows, true)),
+                "mirrored, case {case}: {rows:?}"
+            );
+            assert_eq!(
+                here,
+                of(&transformed(&rows, false)),
+                "turned, case {case}: {rows:?}"
+            );
+        }
+    }
+
     #[test]
     fn not_in_other_dimensions() {
         let cube = Scene::empty(&[3, 3, 3], Boundary::Open, &[0, 0, 0], &[2, 2, 2]).unwrap();

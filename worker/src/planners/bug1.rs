@@ -6,10 +6,18 @@
 //! after the first move) recurs, remembering the lap's cube closest to the goal (Manhattan,
 //! the first one in lap order on ties). Go back to that cube the shorter way round the lap
 //! and leave: walk the line from there to the goal, or, when its first cube is blocked,
-//! step to any free face neighbour closer to the goal. With neither, the blocked line cube
-//! is a new hit: another obstacle, circled the same way, or this one again. A hit (cube
-//! and heading) seen before means that no way leads on: the goal is unreachable
-//! (`no_path`). There are finitely many hits, so the run ends.
+//! step to any free face neighbour closer to the goal. With neither, `give_up` decides:
+//! - `circled` (default), the source's test ("the way to the target leads into the
+//!   obstacle just circled: unreachable"), read on the grid as: the blocked face is one
+//!   the hand touched from this cube during the lap. Then `no_path`. Otherwise the blocked
+//!   line cube is a new hit: another boundary, circled the same way. Reading it as any
+//!   blocked way is unsound on the grid (it gave up on 44 reachable scenes of
+//!   `tests/bug_family.rs`); see docs/findings.md.
+//! - `repeated`: every blocked way is a new hit, and only a hit (cube and heading) seen
+//!   before ends the run (`no_path`). It may circle one boundary several times, so it is
+//!   not held to d + 1.5·Σpᵢ.
+//!
+//! There are finitely many hits, so the run ends.
 //!
 //! Lap moves into new cubes count as search moves, the way back as backtrack moves.
 

@@ -1,4 +1,4 @@
-//! Benchmarks, run with `cargo bench -p tactbench-worker` (a group alone: add its name,
+//! Benchmarks, run with `cargo bench -p tactbench-worker-bench` (a group alone: add its name,
 //! e.g. `-- stats_and_bfs`):
 //! - `planners`: bfs, makepath (two variants), bug1, bug2, dfs and dstar-lite on fixed
 //!   ~20,000-cube scenes for n = 2..8 (each where its description says it applies);
