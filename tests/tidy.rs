@@ -554,7 +554,7 @@ fn the_rust_sdk_depends_on_no_tactbench_crate() {
 }
 
 /// Dependencies the client declares only for their features (client/Cargo.toml says why).
-const FEATURE_UNIFIERS: &[&str] = &["getrandom", "regex-syntax"];
+const FEATURE_UNIFIERS: &[&str] = &["getrandom", "regex-automata", "regex-syntax"];
 
 /// `cargo tree` lines `name version features` of a build, without the `(*)` marks.
 fn resolved_features(args: &[&str]) -> std::collections::BTreeSet<String> {
@@ -585,14 +585,11 @@ fn resolved_features(args: &[&str]) -> std::collections::BTreeSet<String> {
 #[test]
 fn the_first_run_and_the_tests_build_shared_crates_with_the_same_features() {
     let run = resolved_features(&["-p", "tactbench", "-e", "normal,build"]);
-    // The benchmarks' package is left out: only `cargo bench` builds its dependencies.
-    let test = resolved_features(&[
-        "--workspace",
-        "--exclude",
-        "tactbench-worker-bench",
-        "-e",
-        "normal,build,dev",
-    ]);
+    // The benchmarks' package too: `cargo test --workspace` builds none of its targets,
+    // but its dev-dependencies' features are unified into the build all the same (a fresh
+    // clone's tests compiled zenoh again when the client stopped asking for criterion's
+    // regex-automata features).
+    let test = resolved_features(&["--workspace", "-e", "normal,build,dev"]);
     let differing: Vec<&String> = run.difference(&test).collect();
     assert!(
         differing.is_empty(),

@@ -7,8 +7,11 @@
 //! their own status by kind (no coordinator, no such sweep, denied...: [`exit::TABLE`]).
 
 mod commands;
+mod compare;
 mod exit;
 mod export;
+mod intervals;
+mod paired;
 mod render;
 mod scene_args;
 mod summary;
@@ -65,6 +68,12 @@ enum Command {
     Workers(sweeps::WorkersArgs),
     /// Summarise a results folder: per planner and dim, from the runs table.
     Results(ResultsArgs),
+    /// Compare two planners of one sweep on the same scenes (paired): per dim, how often
+    /// A needs fewer, as many or more moves than B where both reached the goal, the
+    /// median of the paired ratio A/B with its bootstrap interval, Wilcoxon's signed-rank
+    /// p-value on the move differences (normal approximation with ties; a small p: the
+    /// two differ), and the jobs only one of them reached with McNemar's exact p-value.
+    Compare(CompareArgs),
     /// Export a sweep's results for other tools (`export ompl`: Planner Arena).
     #[command(subcommand)]
     Export(ExportCommand),
@@ -129,6 +138,58 @@ struct ResultsArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = summary::Format::Table)]
     format: summary::Format,
+    /// Confidence level of the intervals, in (0, 1): Wilson's for every rate, a
+    /// percentile bootstrap's for every median and mean (in csv and json as the columns
+    /// NAME_lo and NAME_hi).
+    #[arg(long, value_name = "LEVEL", default_value_t = 0.95, value_parser = level)]
+    ci: f64,
+    /// Print no intervals.
+    #[arg(long, conflicts_with = "ci")]
+    no_ci: bool,
+    /// Resamples of each bootstrap.
+    #[arg(long, default_value_t = 2_000, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    resamples: u32,
+    /// Seed of the bootstrap (the same files and seed give the same intervals).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// Results folder.
+    dir: std::path::PathBuf,
+    /// Planner A, a spec as the sweep names it (e.g. makepath:backtrack=tree).
+    a: String,
+    /// Planner B.
+    b: String,
+    /// The sweep both planners ran in.
+    #[arg(long)]
+    sweep: String,
+    /// Group by these columns of the runs table, comma-separated (as `results --by`).
+    #[arg(long, value_delimiter = ',', default_value = "dim")]
+    by: Vec<String>,
+    /// Output format (csv and json: every figure a column, the p-values among them).
+    #[arg(long, value_enum, default_value_t = summary::Format::Table)]
+    format: summary::Format,
+    /// Confidence level of the ratio's interval, in (0, 1).
+    #[arg(long, value_name = "LEVEL", default_value_t = 0.95, value_parser = level)]
+    ci: f64,
+    /// Resamples of the bootstrap.
+    #[arg(long, default_value_t = 2_000, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    resamples: u32,
+    /// Seed of the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+/// A confidence level: a number strictly between 0 and 1.
+fn level(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(level) if level > 0.0 && level < 1.0 => Ok(level),
+        _ => Err(format!(
+            "{text:?} is not a level between 0 and 1 (e.g. 0.95)"
+        )),
+    }
 }
 
 #[derive(Subcommand)]
@@ -165,6 +226,26 @@ fn main() -> ExitCode {
             &summary::Options {
                 by: args.by.clone(),
                 format: args.format,
+                ci: (!args.no_ci).then_some(intervals::Uncertainty {
+                    level: args.ci,
+                    resamples: args.resamples as usize,
+                    seed: args.seed,
+                }),
+            },
+        ),
+        Command::Compare(args) => compare::print(
+            &args.dir,
+            &compare::Options {
+                sweep: &args.sweep,
+                a: &args.a,
+                b: &args.b,
+                by: args.by.clone(),
+                format: args.format,
+                ci: intervals::Uncertainty {
+                    level: args.ci,
+                    resamples: args.resamples as usize,
+                    seed: args.seed,
+                },
             },
         ),
         Command::Export(ExportCommand::Ompl(args)) => export_ompl(&args),

@@ -1,8 +1,11 @@
 //! `tactbench results DIR`: a summary read back from the runs table's Parquet files.
 //! Per group (planner spec and dimension unless `--by` says otherwise): runs, reached %,
-//! correct %, median moves, median moves/shortest (reached runs), within-bound %
-//! (sensor-based runs); as a table, Markdown, CSV or JSON (`--format`).
+//! correct %, median moves, median and mean moves/shortest (reached runs), within-bound %
+//! and within-own-bound % (sensor-based runs), each rate with its Wilson interval and each
+//! median and mean with a seeded bootstrap interval ([`crate::intervals`]); as a table,
+//! Markdown, CSV or JSON (`--format`; intervals as `_lo` and `_hi` columns).
 
+use crate::intervals::{bootstrap, wilson, z_for, Statistic, Uncertainty};
 use anyhow::{bail, Context, Result};
 use arrow_array::{Array, BooleanArray, RecordBatch, StringArray, UInt64Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -42,7 +45,7 @@ impl Group {
 }
 
 /// Every part file of the runs table (temporary files skipped), with its dim.
-fn run_files(results: &Path, sweep: Option<&str>) -> Result<Vec<PartFile>> {
+pub(crate) fn run_files(results: &Path, sweep: Option<&str>) -> Result<Vec<PartFile>> {
     if !layout::table_folder(results, "runs").is_dir() {
         bail!(
             "{} has no runs table (expected {}/runs/sweep=*/dim=*/part-*.parquet)",
@@ -58,30 +61,6 @@ fn column<'a, T: 'static>(batch: &'a RecordBatch, name: &str) -> Result<&'a T> {
         .column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<T>())
         .with_context(|| format!("column {name} is missing or has another type"))
-}
-
-fn median_u64(values: &mut [u64]) -> Option<f64> {
-    values.sort_unstable();
-    let n = values.len();
-    (n > 0).then(|| {
-        if n % 2 == 1 {
-            values[n / 2] as f64
-        } else {
-            (values[n / 2 - 1] + values[n / 2]) as f64 / 2.0
-        }
-    })
-}
-
-fn median_f64(values: &mut [f64]) -> Option<f64> {
-    values.sort_by(|a, b| a.total_cmp(b));
-    let n = values.len();
-    (n > 0).then(|| {
-        if n % 2 == 1 {
-            values[n / 2]
-        } else {
-            (values[n / 2 - 1] + values[n / 2]) / 2.0
-        }
-    })
 }
 
 /// The columns the summary reads besides those it groups by.
@@ -116,6 +95,8 @@ pub struct Options {
     /// come from the folder names.
     pub by: Vec<String>,
     pub format: Format,
+    /// How intervals are computed; `None`: none printed (`--no-ci`).
+    pub ci: Option<Uncertainty>,
 }
 
 impl Default for Options {
@@ -123,12 +104,13 @@ impl Default for Options {
         Options {
             by: vec!["planner".into(), "dim".into()],
             format: Format::Table,
+            ci: Some(Uncertainty::default()),
         }
     }
 }
 
 /// The column a `--by` name reads (`planner` is the full spec).
-fn by_column(name: &str) -> &str {
+pub(crate) fn by_column(name: &str) -> &str {
     match name {
         "planner" => "planner_spec",
         other => other,
@@ -136,7 +118,7 @@ fn by_column(name: &str) -> &str {
 }
 
 /// A cell of a grouping column as text (`-` when null).
-fn cell(column: &dyn Array, row: usize) -> Result<String> {
+pub(crate) fn cell(column: &dyn Array, row: usize) -> Result<String> {
     use arrow_array::{Float64Array, UInt32Array};
     if column.is_null(row) {
         return Ok("-".into());
@@ -160,9 +142,14 @@ fn cell(column: &dyn Array, row: usize) -> Result<String> {
     bail!("cannot group by a column of type {}", column.data_type())
 }
 
-/// Reads the runs table below `results` and prints the summary per planner and dim.
+/// Reads the runs table below `results` and prints the summary per planner and dim,
+/// without intervals (what `tactbench run` prints when its sweep is done).
 pub fn print(results: &Path, sweep: Option<&str>) -> Result<()> {
-    print_with(results, sweep, &Options::default())
+    let options = Options {
+        ci: None,
+        ..Options::default()
+    };
+    print_with(results, sweep, &options)
 }
 
 /// Reads the runs table below `results` and prints the summary grouped and formatted as
@@ -173,9 +160,9 @@ pub fn print_with(results: &Path, sweep: Option<&str>, options: &Options) -> Res
     if groups.is_empty() {
         bail!("no runs found below {}", results.display());
     }
-    let rows: Vec<(Vec<String>, Vec<Option<f64>>)> = groups
+    let rows: Vec<(Vec<String>, Vec<Estimate>)> = groups
         .into_iter()
-        .map(|(key, mut g)| (key, metrics(&mut g)))
+        .map(|(key, mut g)| (key, metrics(&mut g, options.ci.as_ref())))
         .collect();
     let text = render(options, &rows);
     print!("{text}");
@@ -295,47 +282,127 @@ fn add_batch(
     Ok(())
 }
 
-/// The metric columns: their names in machine formats, in tables, and decimals.
-const METRICS: [(&str, &str, usize); 7] = [
-    ("runs", "runs", 0),
-    ("reached_pct", "reached%", 1),
-    ("correct_pct", "correct%", 1),
-    ("median_moves", "median moves", 1),
-    ("median_moves_per_shortest", "moves/shortest", 3),
-    ("within_bound_pct", "within bound%", 1),
-    ("within_own_bound_pct", "within own bound%", 1),
+/// What a metric is, and so which interval it gets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Count,
+    /// A percentage: Wilson's interval.
+    Rate,
+    /// Bootstrap intervals.
+    Median,
+    Mean,
+}
+
+/// The metric columns: their names in machine formats, in tables, decimals and kind.
+const METRICS: [(&str, &str, usize, Kind); 8] = [
+    ("runs", "runs", 0, Kind::Count),
+    ("reached_pct", "reached%", 1, Kind::Rate),
+    ("correct_pct", "correct%", 1, Kind::Rate),
+    ("median_moves", "median moves", 1, Kind::Median),
+    (
+        "median_moves_per_shortest",
+        "moves/shortest",
+        3,
+        Kind::Median,
+    ),
+    (
+        "mean_moves_per_shortest",
+        "mean moves/shortest",
+        3,
+        Kind::Mean,
+    ),
+    ("within_bound_pct", "within bound%", 1, Kind::Rate),
+    ("within_own_bound_pct", "within own bound%", 1, Kind::Rate),
 ];
 
-fn metrics(g: &mut Group) -> Vec<Option<f64>> {
-    let pct = |a: u64, b: u64| (b > 0).then(|| 100.0 * a as f64 / b as f64);
+/// A metric of a group: its value and, where asked for and defined, its interval.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Estimate {
+    value: Option<f64>,
+    interval: Option<(f64, f64)>,
+}
+
+fn metrics(g: &mut Group, ci: Option<&Uncertainty>) -> Vec<Estimate> {
+    let z = ci.map(|how| z_for(how.level));
+    let rate = |a: u64, b: u64| Estimate {
+        value: (b > 0).then(|| 100.0 * a as f64 / b as f64),
+        interval: z
+            .and_then(|z| wilson(a, b, z))
+            .map(|(lo, hi)| (100.0 * lo, 100.0 * hi)),
+    };
+    let estimate = |values: &[f64], statistic: Statistic| Estimate {
+        value: statistic.of(&mut values.to_vec()),
+        interval: ci.and_then(|how| bootstrap(values, statistic, how)),
+    };
+    let moves: Vec<f64> = g.moves.iter().map(|&m| m as f64).collect();
     vec![
-        Some(g.runs as f64),
-        pct(g.reached, g.runs),
-        pct(g.correct, g.runs),
-        median_u64(&mut g.moves),
-        median_f64(&mut g.ratios),
-        pct(g.within, g.bound_known),
-        pct(g.within_own, g.own_known),
+        Estimate {
+            value: Some(g.runs as f64),
+            interval: None,
+        },
+        rate(g.reached, g.runs),
+        rate(g.correct, g.runs),
+        estimate(&moves, Statistic::Median),
+        estimate(&g.ratios, Statistic::Median),
+        estimate(&g.ratios, Statistic::Mean),
+        rate(g.within, g.bound_known),
+        rate(g.within_own, g.own_known),
     ]
 }
 
-fn render(options: &Options, rows: &[(Vec<String>, Vec<Option<f64>>)]) -> String {
-    let number =
-        |v: &Option<f64>, digits: usize| v.map_or("-".to_string(), |x| format!("{x:.digits$}"));
+/// The machine-format columns of the metrics: each name, and its `_lo` and `_hi` where
+/// intervals are printed.
+fn metric_names(ci: bool) -> Vec<String> {
+    METRICS
+        .iter()
+        .flat_map(|&(name, _, _, kind)| {
+            let mut names = vec![name.to_string()];
+            if ci && kind != Kind::Count {
+                names.extend([format!("{name}_lo"), format!("{name}_hi")]);
+            }
+            names
+        })
+        .collect()
+}
+
+/// The machine-format values of a row's metrics, in [`metric_names`]' order.
+fn metric_values(values: &[Estimate], ci: bool) -> Vec<Option<f64>> {
+    values
+        .iter()
+        .zip(METRICS)
+        .flat_map(|(e, (_, _, _, kind))| {
+            let mut out = vec![e.value];
+            if ci && kind != Kind::Count {
+                out.extend([e.interval.map(|i| i.0), e.interval.map(|i| i.1)]);
+            }
+            out
+        })
+        .collect()
+}
+
+fn render(options: &Options, rows: &[(Vec<String>, Vec<Estimate>)]) -> String {
+    let ci = options.ci.is_some();
+    let number = |e: &Estimate, digits: usize| {
+        let value = e.value.map_or("-".to_string(), |x| format!("{x:.digits$}"));
+        match e.interval {
+            Some((lo, hi)) => format!("{value} ({lo:.digits$}–{hi:.digits$})"),
+            None => value,
+        }
+    };
     let header: Vec<String> = options
         .by
         .iter()
         .cloned()
-        .chain(METRICS.iter().map(|(_, title, _)| title.to_string()))
+        .chain(METRICS.iter().map(|(_, title, _, _)| title.to_string()))
         .collect();
-    let cells = |(key, values): &(Vec<String>, Vec<Option<f64>>)| -> Vec<String> {
+    let cells = |(key, values): &(Vec<String>, Vec<Estimate>)| -> Vec<String> {
         key.iter()
             .cloned()
             .chain(
                 values
                     .iter()
                     .zip(METRICS)
-                    .map(|(v, (_, _, d))| number(v, d)),
+                    .map(|(v, (_, _, d, _))| number(v, d)),
             )
             .collect()
     };
@@ -345,10 +412,11 @@ fn render(options: &Options, rows: &[(Vec<String>, Vec<Option<f64>>)]) -> String
                 .chain(rows.iter().map(cells))
                 .collect();
             let widths: Vec<usize> = (0..all[0].len())
-                .map(|c| all.iter().map(|r| r[c].len()).max().unwrap_or(0))
+                .map(|c| all.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
                 .collect();
             let keys = options.by.len();
-            all.iter()
+            let mut out: String = all
+                .iter()
                 .map(|r| {
                     let line: Vec<String> = r
                         .iter()
@@ -364,7 +432,16 @@ fn render(options: &Options, rows: &[(Vec<String>, Vec<Option<f64>>)]) -> String
                         .collect();
                     line.join("  ").trim_end().to_string() + "\n"
                 })
-                .collect()
+                .collect();
+            if let Some(how) = &options.ci {
+                out += &format!(
+                    "(in brackets: {:.0}% intervals, Wilson for rates, bootstrap of {} resamples with seed {} for medians and means)\n",
+                    100.0 * how.level,
+                    how.resamples,
+                    how.seed
+                );
+            }
+            out
         }
         Format::Markdown => {
             let line = |r: &[String]| format!("| {} |\n", r.join(" | "));
@@ -392,19 +469,14 @@ fn render(options: &Options, rows: &[(Vec<String>, Vec<Option<f64>>)]) -> String
                     t.clone()
                 }
             };
-            let names: Vec<String> = options
-                .by
-                .iter()
-                .cloned()
-                .chain(METRICS.iter().map(|(name, _, _)| name.to_string()))
-                .collect();
+            let names: Vec<String> = options.by.iter().cloned().chain(metric_names(ci)).collect();
             let mut out = names.iter().map(quote).collect::<Vec<_>>().join(",") + "\n";
             for (key, values) in rows {
                 let fields: Vec<String> = key
                     .iter()
                     .map(quote)
                     .chain(
-                        values
+                        metric_values(values, ci)
                             .iter()
                             .map(|v| v.map_or(String::new(), |x| x.to_string())),
                     )
@@ -421,13 +493,14 @@ fn render(options: &Options, rows: &[(Vec<String>, Vec<Option<f64>>)]) -> String
                     for (name, value) in options.by.iter().zip(key) {
                         object.insert(name.clone(), value.clone().into());
                     }
-                    for ((name, _, digits), value) in METRICS.iter().zip(values) {
+                    for (name, value) in metric_names(ci).into_iter().zip(metric_values(values, ci))
+                    {
                         let value = match value {
                             None => serde_json::Value::Null,
-                            Some(count) if *digits == 0 => (*count as u64).into(),
-                            Some(x) => (*x).into(),
+                            Some(count) if name == "runs" => (count as u64).into(),
+                            Some(x) => x.into(),
                         };
-                        object.insert(name.to_string(), value);
+                        object.insert(name, value);
                     }
                     serde_json::Value::Object(object)
                 })
