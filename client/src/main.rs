@@ -12,6 +12,7 @@ mod exit;
 mod export;
 mod intervals;
 mod paired;
+mod regression;
 mod render;
 mod scene_args;
 mod summary;
@@ -68,11 +69,14 @@ enum Command {
     Workers(sweeps::WorkersArgs),
     /// Summarise a results folder: per planner and dim, from the runs table.
     Results(ResultsArgs),
-    /// Compare two planners of one sweep on the same scenes (paired): per dim, how often
-    /// A needs fewer, as many or more moves than B where both reached the goal, the
-    /// median of the paired ratio A/B with its bootstrap interval, Wilcoxon's signed-rank
-    /// p-value on the move differences (normal approximation with ties; a small p: the
-    /// two differ), and the jobs only one of them reached with McNemar's exact p-value.
+    /// `compare DIR A B --sweep S`: two planners of one sweep on the same scenes (paired):
+    /// per dim, how often A needs fewer, as many or more moves than B where both reached
+    /// the goal, the median of the paired ratio A/B with its bootstrap interval,
+    /// Wilcoxon's signed-rank p-value on the move differences (normal approximation with
+    /// ties; a small p: the two differ), and the jobs only one of them reached with
+    /// McNemar's exact p-value. `compare OLD NEW --sweep S`: the sweep in two results
+    /// folders, row by row, per planner (exit 0 when every column but timing and host
+    /// agrees, 1 otherwise).
     Compare(CompareArgs),
     /// Export a sweep's results for other tools (`export ompl`: Planner Arena).
     #[command(subcommand)]
@@ -156,15 +160,19 @@ struct ResultsArgs {
 
 #[derive(clap::Args)]
 struct CompareArgs {
-    /// Results folder.
+    /// Results folder (OLD, when comparing two folders).
     dir: std::path::PathBuf,
-    /// Planner A, a spec as the sweep names it (e.g. makepath:backtrack=tree).
+    /// Planner A, a spec as the sweep names it (e.g. makepath:backtrack=tree); or, with
+    /// no B, the NEW results folder.
     a: String,
     /// Planner B.
-    b: String,
-    /// The sweep both planners ran in.
+    b: Option<String>,
+    /// The sweep both planners ran in (or the sweep in OLD).
     #[arg(long)]
     sweep: String,
+    /// The sweep's name in NEW, when it differs (two sweeps of one sweep text).
+    #[arg(long)]
+    new_sweep: Option<String>,
     /// Group by these columns of the runs table, comma-separated (as `results --by`).
     #[arg(long, value_delimiter = ',', default_value = "dim")]
     by: Vec<String>,
@@ -180,6 +188,46 @@ struct CompareArgs {
     /// Seed of the bootstrap.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+}
+
+/// `compare`: two planners of one folder, or one sweep in two folders.
+fn compare_command(args: &CompareArgs) -> anyhow::Result<()> {
+    let ci = intervals::Uncertainty {
+        level: args.ci,
+        resamples: args.resamples as usize,
+        seed: args.seed,
+    };
+    let Some(b) = &args.b else {
+        let new = std::path::Path::new(&args.a);
+        if !new.is_dir() {
+            anyhow::bail!(
+                "compare {} {}: give two planners (compare DIR A B) or two results folders (compare OLD NEW); {} is not a folder",
+                args.dir.display(),
+                args.a,
+                args.a
+            );
+        }
+        let new_sweep = args.new_sweep.as_deref().unwrap_or(&args.sweep);
+        let agree = regression::print((&args.dir, &args.sweep), (new, new_sweep), &ci)?;
+        return if agree {
+            Ok(())
+        } else {
+            Err(anyhow::anyhow!(
+                "the two runs of the sweep differ (listed above)"
+            ))
+        };
+    };
+    compare::print(
+        &args.dir,
+        &compare::Options {
+            sweep: &args.sweep,
+            a: &args.a,
+            b,
+            by: args.by.clone(),
+            format: args.format,
+            ci,
+        },
+    )
 }
 
 /// A confidence level: a number strictly between 0 and 1.
@@ -233,21 +281,7 @@ fn main() -> ExitCode {
                 }),
             },
         ),
-        Command::Compare(args) => compare::print(
-            &args.dir,
-            &compare::Options {
-                sweep: &args.sweep,
-                a: &args.a,
-                b: &args.b,
-                by: args.by.clone(),
-                format: args.format,
-                ci: intervals::Uncertainty {
-                    level: args.ci,
-                    resamples: args.resamples as usize,
-                    seed: args.seed,
-                },
-            },
-        ),
+        Command::Compare(args) => compare_command(&args),
         Command::Export(ExportCommand::Ompl(args)) => export_ompl(&args),
     };
     match result {

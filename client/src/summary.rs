@@ -139,7 +139,20 @@ pub(crate) fn cell(column: &dyn Array, row: usize) -> Result<String> {
     if let Some(a) = any.downcast_ref::<BooleanArray>() {
         return Ok(a.value(row).to_string());
     }
-    bail!("cannot group by a column of type {}", column.data_type())
+    if let Some(a) = any.downcast_ref::<arrow_array::Int64Array>() {
+        return Ok(a.value(row).to_string());
+    }
+    if let Some(a) = any.downcast_ref::<arrow_array::ListArray>() {
+        let items = a.value(row);
+        let parts = (0..items.len())
+            .map(|i| cell(items.as_ref(), i))
+            .collect::<Result<Vec<String>>>()?;
+        return Ok(format!("[{}]", parts.join(",")));
+    }
+    bail!(
+        "a column of type {} cannot be read as text here",
+        column.data_type()
+    )
 }
 
 /// Reads the runs table below `results` and prints the summary per planner and dim,

@@ -2,7 +2,8 @@
 tactile planner needs no more moves on any job and the test says so (p < 0.001); a planner
 against itself shows no difference (p = 1); and every figure is recomputed from the raw
 Parquet, the Wilcoxon p-value with SciPy (normal approximation, as documented) and
-McNemar's with SciPy's exact binomial test."""
+McNemar's with SciPy's exact binomial test. And `compare OLD NEW`: the sweep run twice
+agrees (exit 0); one stored row changed is named with its column (exit 1)."""
 
 import json
 import os
@@ -10,7 +11,9 @@ import pathlib
 import subprocess
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.dataset as ds
+import pyarrow.parquet as pq
 from scipy.stats import binomtest, wilcoxon
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -73,3 +76,35 @@ def test_paired_comparisons_agree_with_scipy(tmp_path):
         [BINARY, "compare", str(tmp_path), "bfs", "bug3", "--sweep", SWEEP], capture_output=True, text=True
     )
     assert refused.returncode != 0 and "no job of sweep" in refused.stderr
+
+
+def test_a_sweep_run_twice_agrees_and_one_changed_row_is_named(tmp_path):
+    sweep = ROOT / "tests" / "data" / f"{SWEEP}.toml"
+    old, new = tmp_path / "old", tmp_path / "new"
+    for folder in (old, new):
+        subprocess.run([BINARY, "run", str(sweep), "--results", str(folder)], check=True, capture_output=True)
+
+    def regression():
+        return subprocess.run(
+            [BINARY, "compare", str(old), str(new), "--sweep", SWEEP], capture_output=True, text=True
+        )
+
+    same = regression()
+    assert same.returncode == 0, same.stdout + same.stderr
+    assert "every deterministic column agrees" in same.stdout
+    assert "bug2: 60 identical, 0 differ, 0 only in old, 0 only in new" in same.stdout  # 24 not_applicable in 3-D
+
+    # One stored row of NEW gets one more move.
+    part = sorted((new / "runs" / f"sweep={SWEEP}" / "dim=2").glob("*.parquet"))[0]
+    table = pq.read_table(part)
+    metadata = table.schema.metadata
+    moves = table.column("moves").to_pylist()
+    moves[0] += 1
+    changed = table.set_column(table.schema.get_field_index("moves"), "moves", pa.array(moves, pa.uint64()))
+    pq.write_table(changed.replace_schema_metadata(metadata), part)
+    job, spec = table.column("job_id")[0].as_py(), table.column("planner_spec")[0].as_py()
+
+    differs = regression()
+    assert differs.returncode == 1, differs.stdout + differs.stderr
+    assert f"{spec}: " in differs.stdout and "1 differ" in differs.stdout
+    assert f"  {job}: moves" in differs.stdout, differs.stdout
