@@ -188,6 +188,9 @@ pub struct RunRecord {
     pub own_bound: Option<u64>,
     /// `moves ≤ own_bound`, set as `within_bound` is (finished runs; limit runs once over).
     pub within_own_bound: Option<bool>,
+    /// The shortest-path distance from the cube the run ended on to the goal: 0 when
+    /// reached, null where the goal is unreachable or the planner did not run.
+    pub final_distance: Option<u64>,
     /// Search moves into cubes that are not boundary cubes (counted by the harness from
     /// the scene; `None` where moves are not split).
     pub probe_moves: Option<u64>,
@@ -242,6 +245,7 @@ pub const RUN_COLUMNS: &[&str] = &[
     "within_bound",
     "own_bound",
     "within_own_bound",
+    "final_distance",
     "probe_moves",
     "wall_ns",
     "worker",
@@ -326,6 +330,7 @@ mod tests {
             within_bound: None,
             own_bound: None,
             within_own_bound: None,
+            final_distance: None,
             wall_ns: 1,
             worker: String::new(),
             host: String::new(),

@@ -171,6 +171,10 @@ pub fn run_batch(rows: &[&RunRecord]) -> Result<RecordBatch, TableError> {
                 rows.iter().map(|r| r.within_own_bound),
             )) as ArrayRef,
         ),
+        (
+            "final_distance",
+            opt_u64s(rows.iter().map(|r| r.final_distance)),
+        ),
         ("probe_moves", opt_u64s(rows.iter().map(|r| r.probe_moves))),
         ("wall_ns", u64s(rows.iter().map(|r| r.wall_ns))),
         ("worker", strings(rows.iter().map(|r| r.worker.as_str()))),
@@ -234,6 +238,7 @@ const NULLABLE: &[&str] = &[
     "line_perimeters",
     "own_bound",
     "within_own_bound",
+    "final_distance",
 ];
 
 fn batch(columns: Vec<(&'static str, ArrayRef)>) -> Result<RecordBatch, TableError> {
@@ -299,6 +304,7 @@ pub(crate) fn sample_run(job_id: &str) -> RunRecord {
         within_bound: None,
         own_bound: None,
         within_own_bound: None,
+        final_distance: None,
         wall_ns: 0,
         worker: String::new(),
         host: String::new(),

@@ -93,6 +93,7 @@ pub fn fabricate(output: &mut JobOutput) {
             }
             run.within_bound = run.within_bound.map(|_| true);
             run.within_own_bound = run.own_bound.map(|_| true);
+            run.final_distance = Some(0);
         }
         run.excess = run.moves as i64 - run.bound as i64;
     }

@@ -138,6 +138,7 @@ pub fn forge_hand_ins(
                 run.within_bound = run.within_bound.map(|_| run.moves <= run.bound);
                 run.within_own_bound = (run.within_own_bound)
                     .map(|_| run.own_bound.is_some_and(|own| run.moves <= own));
+                run.final_distance = Some(0);
             }
             hand_in(lease, outputs).await;
         }

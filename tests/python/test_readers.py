@@ -25,7 +25,7 @@ RUN_COLUMNS = [
     "status", "correct", "error", "moves", "line_moves", "search_moves", "backtrack_moves",
     "backtracks", "longest_backtrack", "surface_searches", "sensed_cubes", "memory_cubes", "expanded", "manhattan", "shortest",
     "surface", "surface_face", "surface_start", "surface_faces", "obstacles", "perimeters",
-    "line_perimeters", "bound", "excess", "within_bound", "own_bound", "within_own_bound",
+    "line_perimeters", "bound", "excess", "within_bound", "own_bound", "within_own_bound", "final_distance",
     "probe_moves", "wall_ns", "worker", "host", "tactbench_version",
 ]
 SCENE_COLUMNS = RUN_COLUMNS[:12] + [

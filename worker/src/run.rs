@@ -30,6 +30,8 @@ pub struct RunOutput {
     pub line_steps: Option<Vec<bool>>,
     /// The planner's draws from the run's seeded RNG ([`crate::planners::Report`]).
     pub seeded_choices: u64,
+    /// The frame cube the robot ended on.
+    pub end: usize,
 }
 
 /// A scene with its row and the rows of its planner runs.
@@ -146,7 +148,7 @@ pub fn run_scene(
         ..limits
     };
     let dim = scene.dim() as u32;
-    let runs = planners
+    let mut runs: Vec<RunOutput> = planners
         .iter()
         .map(|planner| {
             let mut output = run_planner(
@@ -162,6 +164,7 @@ pub fn run_scene(
             output
         })
         .collect();
+    set_final_distances(scene, stats.reachable, &mut runs);
     let record = SceneRecord {
         sweep: key.sweep.clone(),
         dim,
@@ -184,6 +187,34 @@ pub fn run_scene(
     SceneRun {
         scene: record,
         runs,
+    }
+}
+
+/// Fills `final_distance`: 0 on reached runs; on the others, where the goal is reachable
+/// and the planner ran, the BFS distance from the cube the run ended on to the goal (one
+/// search per such run, stopped at the goal). Null elsewhere.
+fn set_final_distances(scene: &Scene, reachable: bool, runs: &mut [RunOutput]) {
+    for run in runs {
+        let record = &mut run.record;
+        record.final_distance = match record.status {
+            Status::Reached => Some(0),
+            Status::NotApplicable => None,
+            _ if !reachable => None,
+            _ => {
+                let mut from_end = scene.clone();
+                from_end.set_endpoints(run.end, scene.goal());
+                let reach = crate::search::reach::<std::convert::Infallible>(
+                    &from_end,
+                    crate::search::Until::Goal,
+                    false,
+                    || Ok(()),
+                );
+                match reach {
+                    Ok(reach) => reach.shortest,
+                    Err(never) => match never {},
+                }
+            }
+        };
     }
 }
 
@@ -268,6 +299,8 @@ pub fn run_planner(
         own_bound,
         within_own_bound: own_bound
             .and_then(|own| within_bound(tactile, status, odometer.moves, own)),
+        // Filled by the scene's run ([`set_final_distances`]), which knows reachability.
+        final_distance: None,
         wall_ns,
         worker: String::new(),
         host: String::new(),
@@ -283,6 +316,7 @@ pub fn run_planner(
         path,
         line_steps,
         seeded_choices: report.seeded_choices,
+        end: robot.position(),
     }
 }
 

@@ -644,3 +644,67 @@ fn bug1_gives_up_after_one_lap_as_its_source_says() {
         (Status::NoPath, 127, Some(55), Some(false))
     );
 }
+
+/// The BFS distance between two frame cubes over free face neighbours, written here
+/// apart from the library's searches.
+fn distance_between(scene: &Scene, from: usize, to: usize) -> Option<u64> {
+    let frame = scene.frame();
+    let mut seen = vec![false; frame.len()];
+    let mut queue = std::collections::VecDeque::from([(from, 0u64)]);
+    seen[from] = true;
+    while let Some((at, d)) = queue.pop_front() {
+        if at == to {
+            return Some(d);
+        }
+        for axis in 0..frame.dim() {
+            for forward in [false, true] {
+                if let Some(next) = frame.step(at, axis, forward) {
+                    if !seen[next] && !scene.is_blocked(next) {
+                        seen[next] = true;
+                        queue.push_back((next, d + 1));
+                    }
+                }
+            }
+        }
+    }
+    None
+}
+
+/// `final_distance` against a BFS of the test's own from the last cube of each run's
+/// path: 0 on reached runs, the distance on loops and limits, null on unreachable goals.
+#[test]
+fn final_distance_is_how_far_from_the_goal_a_run_ended() {
+    let specs = ["com", "wall-follower", "bug2", "random-walk"];
+    let planners: Vec<_> = specs
+        .iter()
+        .map(|s| planner_from_spec(s).unwrap())
+        .collect();
+    let limits = Limits {
+        max_moves: 2_000,
+        ..Limits::default()
+    };
+    let (mut checked, mut away) = (0, 0);
+    for spec in cases().iter().step_by(8) {
+        let Ok(run) = run_spec(spec, &planners, limits, true, &JobKey::default()) else {
+            continue;
+        };
+        let scene = tactbench_worker::generate::generate(spec).unwrap();
+        for output in &run.runs {
+            let last = output.path.as_ref().unwrap().last().unwrap();
+            let end = scene.frame().index(last).unwrap();
+            let want = distance_between(&scene, end, scene.goal());
+            assert_eq!(
+                output.record.final_distance, want,
+                "{spec:?} {}",
+                output.record.planner_spec
+            );
+            checked += 1;
+            away += usize::from(want.is_some_and(|d| d > 0));
+        }
+    }
+    eprintln!("{checked} runs checked, {away} ended away from a reachable goal");
+    assert!(
+        checked > 1_000 && away > 100,
+        "{checked} runs, {away} away from the goal"
+    );
+}

@@ -240,6 +240,11 @@ const ATTRIBUTES: &[Attribute] = &[
         value: None,
     },
     Attribute {
+        name: "final_distance",
+        kind: "INTEGER",
+        value: None,
+    },
+    Attribute {
         name: "obstacles",
         kind: "INTEGER",
         value: None,

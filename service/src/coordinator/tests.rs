@@ -998,6 +998,8 @@ fn what_the_job_fixes_cannot_be_made_up_however_consistent_the_rows() {
                 let run = &mut o[0].runs[1];
                 (run.status, run.correct, run.within_bound) = (Status::StepLimit, None, None);
                 run.within_own_bound = None;
+                // Stopped next to the goal, as far as its moves allow.
+                run.final_distance = run.shortest.map(|s| s.abs_diff(run.moves).max(1));
             }),
         ),
         (
@@ -1005,7 +1007,7 @@ fn what_the_job_fixes_cannot_be_made_up_however_consistent_the_rows() {
             Box::new(|o| {
                 let run = &mut o[0].runs[1];
                 (run.status, run.correct, run.within_bound) = (Status::NotApplicable, None, None);
-                run.within_own_bound = None;
+                (run.within_own_bound, run.final_distance) = (None, None);
             }),
         ),
         (

@@ -321,6 +321,7 @@ fn check_run_row(
         _ => None,
     };
     let within_own = flag(row, "within_own_bound");
+    let end = int(row, "final_distance");
     let correct = match status {
         "reached" => Some(reachable),
         "no_path" => Some(!reachable),
@@ -385,6 +386,13 @@ fn check_run_row(
         flag(row, "correct") == correct,
         status != "reached" || reachable,
         status != "reached" || scene_int("shortest").is_some_and(|s| moves >= s),
+        end.is_some() == (reachable && status != "not_applicable"),
+        (end == Some(0)) == (status == "reached"),
+        match (end, scene_int("shortest")) {
+            (Some(f), Some(s)) => (s - f).abs() <= moves,
+            (None, _) => true,
+            (Some(_), None) => false,
+        },
         text(row, "worker") == worker,
         text(row, "host") == host,
     ];

@@ -59,6 +59,7 @@ pub(super) struct RunColumnsOf<'b> {
     pub(super) line_perimeters: &'b UInt64Array,
     pub(super) own_bound: &'b UInt64Array,
     pub(super) within_own: &'b BooleanArray,
+    pub(super) final_distance: &'b UInt64Array,
     pub(super) worker: &'b StringArray,
     pub(super) host: &'b StringArray,
 }
@@ -92,6 +93,7 @@ impl<'b> RunColumnsOf<'b> {
             line_perimeters: column(t, batch, "line_perimeters")?,
             own_bound: column(t, batch, "own_bound")?,
             within_own: column(t, batch, "within_own_bound")?,
+            final_distance: column(t, batch, "final_distance")?,
             worker: column(t, batch, "worker")?,
             host: column(t, batch, "host")?,
         })
@@ -207,6 +209,7 @@ fn check_run<'b>(
         ..SceneStats::default()
     };
     let published = published_bound(run.planner.value(row)).and_then(|b| b.moves(&terms));
+    let final_distance = opt_u64(run.final_distance, row);
     let facts = [
         (
             "line, search and backtrack moves are split only partly",
@@ -331,6 +334,25 @@ fn check_run<'b>(
         (
             "reached in fewer moves than the shortest path",
             status != Status::Reached || scene.shortest.is_some_and(|s| moves >= s),
+        ),
+        (
+            "final_distance is not set exactly where the goal is reachable and the planner ran",
+            final_distance.is_some() == (scene.reachable && status != Status::NotApplicable),
+        ),
+        (
+            "final_distance is not 0 exactly on reached runs",
+            (final_distance == Some(0)) == (status == Status::Reached),
+        ),
+        // The run's path joins start and end, so by the triangle inequality the end's
+        // distance differs from the start's by at most the moves.
+        (
+            "final_distance and moves do not fit the shortest path",
+            final_distance.is_none_or(|f| {
+                scene.shortest.is_some_and(|s| {
+                    u128::from(s) <= u128::from(f) + u128::from(moves)
+                        && u128::from(f) <= u128::from(s) + u128::from(moves)
+                })
+            }),
         ),
         (
             "worker is not the hand-in's",

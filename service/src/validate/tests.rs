@@ -289,6 +289,17 @@ fn a_loop_is_taken_only_from_a_planner_whose_description_says_it_may_loop() {
         Arc::new(BooleanArray::from_iter((0..batch.num_rows()).map(|r| {
             (r != row && correct.is_valid(r)).then(|| correct.value(r))
         })));
+    // A loop ends away from the goal: one cube away, say.
+    let distance = batch.column(column("final_distance"));
+    let distance = distance.as_any().downcast_ref::<UInt64Array>().unwrap();
+    columns[column("final_distance")] =
+        Arc::new(UInt64Array::from_iter((0..batch.num_rows()).map(|r| {
+            if r == row {
+                Some(1)
+            } else {
+                distance.is_valid(r).then(|| distance.value(r))
+            }
+        })));
     let mut all = batches.clone();
     all[0] = RecordBatch::try_new(batch.schema(), columns).unwrap();
     let lying = with_stream(&hand_in, "runs", &all);
