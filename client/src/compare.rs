@@ -10,13 +10,10 @@
 
 use crate::intervals::{bootstrap, Statistic, Uncertainty};
 use crate::paired::{mcnemar, wilcoxon};
-use crate::summary::{by_column, cell, run_files, Format};
+use crate::summary::{by_column, cell, projected, run_files, Format};
 use anyhow::{bail, Context, Result};
 use arrow_array::{Array, StringArray, UInt64Array};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::arrow::ProjectionMask;
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::path::Path;
 
 /// What to compare and how to print it.
@@ -62,18 +59,7 @@ fn read_pairs(results: &Path, options: &Options, specs: &[String; 2]) -> Result<
     read.extend((options.by.iter().map(|b| by_column(b))).filter(|c| *c != "dim" && *c != "sweep"));
     let mut pairs = Pairs::new();
     for part in &files {
-        let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(&part.path)?)
-            .with_context(|| format!("{} is not a readable Parquet file", part.path.display()))?;
-        for name in &read {
-            if builder.schema().column_with_name(name).is_none() {
-                bail!(
-                    "--by {name}: the runs table has no such column ({})",
-                    part.path.display()
-                );
-            }
-        }
-        let only = ProjectionMask::columns(builder.parquet_schema(), read.iter().copied());
-        for batch in builder.with_projection(only).build()? {
+        for batch in projected(&part.path, &read)? {
             let batch = batch?;
             let column = |name: &str| batch.column_by_name(name).context("projected");
             let strings = |name: &str| -> Result<StringArray> {

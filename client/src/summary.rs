@@ -8,7 +8,7 @@
 use crate::intervals::{bootstrap, wilson, z_for, Statistic, Uncertainty};
 use anyhow::{bail, Context, Result};
 use arrow_array::{Array, BooleanArray, RecordBatch, StringArray, UInt64Array};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 use parquet::arrow::ProjectionMask;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -228,23 +228,28 @@ fn read_files(
         dim, path, sweep, ..
     } in files
     {
-        let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
-            .with_context(|| format!("{} is not a readable Parquet file", path.display()))?;
-        for name in read {
-            if builder.schema().column_with_name(name).is_none() {
-                bail!(
-                    "--by {name}: the runs table has no such column ({})",
-                    path.display()
-                );
-            }
-        }
-        let only = ProjectionMask::columns(builder.parquet_schema(), read.iter().copied());
-        let reader = builder.with_projection(only).build()?;
-        for batch in reader {
+        for batch in projected(path, read)? {
             add_batch(&mut groups, &batch?, by, *dim, sweep)?;
         }
     }
     Ok(groups)
+}
+
+/// The batches of one part file with only the columns `read` (a missing one is named as
+/// the `--by` column it came from).
+pub(crate) fn projected(path: &Path, read: &[&str]) -> Result<ParquetRecordBatchReader> {
+    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)
+        .with_context(|| format!("{} is not a readable Parquet file", path.display()))?;
+    for name in read {
+        if builder.schema().column_with_name(name).is_none() {
+            bail!(
+                "--by {name}: the runs table has no such column ({})",
+                path.display()
+            );
+        }
+    }
+    let only = ProjectionMask::columns(builder.parquet_schema(), read.iter().copied());
+    Ok(builder.with_projection(only).build()?)
 }
 
 fn add_batch(

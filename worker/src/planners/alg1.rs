@@ -15,22 +15,15 @@
 //! Choices the sources leave open: the hand (`hand`). Its own bound: the paper's is not
 //! readable here, so none is claimed.
 
-use super::leave_rules::{
-    Hands, Leave, Memory, RulePlanner, Rules, HAND_TURNING_ROUND, IN_THE_PLANE,
-};
-use super::{Description, Knowledge};
+use super::leave_rules::{member, Hands, Leave, Memory, RulePlanner, Rules, HAND_TURNING_ROUND};
+use super::Description;
 use tactbench_schemas::PlannerSpec;
 
-pub const DESCRIPTION: Description = Description {
-    name: "alg1",
-    summary: "Sankaranarayanan & Vidyasagar 1990: bug2 that stores hit and leave points and turns round at one",
-    params: &[HAND_TURNING_ROUND],
-    knowledge: Knowledge::Tactile,
-    dims: IN_THE_PLANE,
-    splits_moves: true,
-    may_loop: false,
-    bound: None,
-};
+pub const DESCRIPTION: Description = member(
+    "alg1",
+    "Sankaranarayanan & Vidyasagar 1990: bug2 that stores hit and leave points and turns round at one",
+    &[HAND_TURNING_ROUND],
+);
 
 /// The planner `spec` names.
 pub fn planner(spec: &PlannerSpec) -> RulePlanner {

@@ -19,24 +19,19 @@
 //! here, so none is claimed.
 
 use super::bug2::Hand;
-use super::leave_rules::{Hands, Leave, Memory, RulePlanner, Rules, IN_THE_PLANE};
-use super::{Description, Knowledge, Param};
+use super::leave_rules::{member, Hands, Leave, Memory, RulePlanner, Rules};
+use super::{Description, Param};
 use tactbench_schemas::PlannerSpec;
 
-pub const DESCRIPTION: Description = Description {
-    name: "distbug",
-    summary: "Kamon & Rivlin 1997 with a one-cube range: leave when as close as ever and the goal's way is free",
-    params: &[Param {
+pub const DESCRIPTION: Description = member(
+    "distbug",
+    "Kamon & Rivlin 1997 with a one-cube range: leave when as close as ever and the goal's way is free",
+    &[Param {
         key: "hand",
         values: Hand::NAMES,
         meaning: "the hand kept on the obstacle while following it",
     }],
-    knowledge: Knowledge::Tactile,
-    dims: IN_THE_PLANE,
-    splits_moves: true,
-    may_loop: false,
-    bound: None,
-};
+);
 
 /// The planner `spec` names.
 pub fn planner(spec: &PlannerSpec) -> RulePlanner {

@@ -17,7 +17,7 @@
 use super::bug2::{heading_between, is_blocked, wall_step, Hand, Heading};
 use super::registry::canonical;
 use super::wall_follower::{sides, towards_goal};
-use super::{Description, Dims, Finish, Param, Planner, RunContext};
+use super::{Description, Dims, Finish, Knowledge, Param, Planner, RunContext};
 use crate::line::line_cubes;
 use crate::robot::{Halt, Phase, Robot};
 use std::collections::HashSet;
@@ -79,9 +79,25 @@ pub(super) const HAND_ALTERNATING: Param = Param {
     meaning: "the hand at the first hit point; the other at the second, and so on",
 };
 
-/// Where these planners run: following needs a plane's turn order.
-pub(super) const IN_THE_PLANE: Dims =
-    Dims::Only(2, "following needs a plane's turn order, as bug2's");
+/// The description of a member: what all of them share (tactile, 2-D only because
+/// following needs a plane's turn order, moves split, complete, no bound readable here)
+/// and its own name, summary and `hand` parameter.
+pub(super) const fn member(
+    name: &'static str,
+    summary: &'static str,
+    params: &'static [Param],
+) -> Description {
+    Description {
+        name,
+        summary,
+        params,
+        knowledge: Knowledge::Tactile,
+        dims: Dims::Only(2, "following needs a plane's turn order, as bug2's"),
+        splits_moves: true,
+        may_loop: false,
+        bound: None,
+    }
+}
 
 /// A planner of this engine: its description, the hand its spec chose, and its rules
 /// for that hand (each planner's file gives the description and the rules).

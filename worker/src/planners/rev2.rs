@@ -7,22 +7,15 @@
 //! readable from this machine). Choices left open: the first hand (`hand`). Its own
 //! bound: none claimed (none readable here).
 
-use super::leave_rules::{
-    Hands, Leave, Memory, RulePlanner, Rules, HAND_ALTERNATING, IN_THE_PLANE,
-};
-use super::{Description, Knowledge};
+use super::leave_rules::{member, Hands, Leave, Memory, RulePlanner, Rules, HAND_ALTERNATING};
+use super::Description;
 use tactbench_schemas::PlannerSpec;
 
-pub const DESCRIPTION: Description = Description {
-    name: "rev2",
-    summary: "Horiuchi & Noborio 2001: alg2 whose following hand alternates at every hit point",
-    params: &[HAND_ALTERNATING],
-    knowledge: Knowledge::Tactile,
-    dims: IN_THE_PLANE,
-    splits_moves: true,
-    may_loop: false,
-    bound: None,
-};
+pub const DESCRIPTION: Description = member(
+    "rev2",
+    "Horiuchi & Noborio 2001: alg2 whose following hand alternates at every hit point",
+    &[HAND_ALTERNATING],
+);
 
 /// The planner `spec` names.
 pub fn planner(spec: &PlannerSpec) -> RulePlanner {
