@@ -7,7 +7,7 @@
 //! `reached` run reaches a reachable goal along a valid path, a `loop` run ends within its
 //! stated number of moves, and no run ends otherwise.
 
-mod common;
+use crate::common;
 
 use common::{generator_for, path_problems, walls_scene};
 use rayon::prelude::*;

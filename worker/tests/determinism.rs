@@ -1,7 +1,7 @@
 //! Determinism: pinned fingerprints for a few (generator, parameters, seed), and identical
 //! scenes and run records (timing aside) with 1 and with 2 rayon threads.
 
-mod common;
+use crate::common;
 
 use common::all_planners;
 use rayon::prelude::*;

@@ -2,7 +2,7 @@
 //! wall and on two walls one cube apart, traps (paper, figure 1) and shells in every
 //! dimension 2..6.
 
-mod common;
+use crate::common;
 
 use common::{all_planners, problems, run_all, walls_scene};
 use tactbench_schemas::{Boundary, Generator, Placement, SceneSpec, Status};

@@ -9,7 +9,7 @@
 //! Run with `--nocapture` to see the share of makepath runs within `moves <= 2S + d`, per
 //! variant and dimension (a finding, not an assertion).
 
-mod common;
+use crate::common;
 
 use common::{accounting_problems, generator_for, problems, run_all};
 use rayon::prelude::*;

@@ -3,7 +3,7 @@
 //! `pathfinding` crate over a grid parsed here from the file text), and every planner
 //! checked against BFS, cube by cube.
 
-mod common;
+use crate::common;
 
 use common::problems;
 use pathfinding::directed::bfs::bfs;

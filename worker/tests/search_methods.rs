@@ -4,7 +4,7 @@
 //! shortest length, expanded count and canonical path; and the boundary-cube counts by
 //! dilation equal the cube-by-cube reference.
 
-mod common;
+use crate::common;
 
 use common::generator_for;
 use rayon::prelude::*;
