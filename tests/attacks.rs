@@ -871,7 +871,10 @@ fn sweeps_naming_the_same_maps_hold_them_once_and_ended_sweeps_none() {
             assert!(deployment.client(&["cancel", &name]).status.success());
         }
     }
-    wait_for(Duration::from_secs(10), "no map held", || held() == 0);
+    // Bounded, not timed: a cancelled sweep's map is let go when the worker hands in the
+    // lease it still runs (a BFS over 4 M cells), which took over 10 s once with the other
+    // end-to-end tests beside it.
+    wait_for(Duration::from_secs(60), "no map held", || held() == 0);
 }
 
 /// Attack 11. A map job was estimated by its text's length (`voxel 490 490 490` is 18
