@@ -635,3 +635,35 @@ fn the_planning_library_does_not_depend_on_the_bus() {
         assert!(!named, "worker/Cargo.toml depends on {crate_name}");
     }
 }
+
+/// The end-to-end and planning suites are modules of one test binary each (`tests/e2e.rs`,
+/// `worker/tests/planning.rs`), so cargo finds no suite by itself: a file of either folder
+/// that its binary does not declare would never be compiled, and its tests never run.
+#[test]
+fn every_suite_file_is_a_module_of_its_test_binary() {
+    let mut missing = Vec::new();
+    for (folder, binary) in [("tests", "e2e.rs"), ("worker/tests", "planning.rs")] {
+        let declared = read(&format!("{folder}/{binary}"));
+        for entry in std::fs::read_dir(root().join(folder)).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            let module = if path.is_dir() && path.join("mod.rs").is_file() {
+                name.clone()
+            } else if let Some(stem) = name.strip_suffix(".rs") {
+                stem.to_string()
+            } else {
+                continue;
+            };
+            if format!("{module}.rs") != binary && !declared.contains(&format!("mod {module};")) {
+                missing.push(format!(
+                    "{folder}/{name} (no `mod {module};` in {folder}/{binary})"
+                ));
+            }
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "suites no test binary builds:\n{}",
+        missing.join("\n")
+    );
+}
