@@ -1,8 +1,6 @@
 //! Checks shared by the worker's integration tests: every run against the BFS oracle and
 //! every path cube by cube.
 
-#![allow(dead_code)]
-
 use tactbench_schemas::{Boundary, Generator, SceneSpec, Status};
 use tactbench_worker::planners::{makepath, planner_from_spec, Planner};
 use tactbench_worker::robot::Limits;
