@@ -9,8 +9,12 @@ use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 use tactbench_testkit::*;
 
-const SWEEP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/hosts.toml");
-const JOBS: u64 = 1_040;
+/// The Slurm and router tests' sweep (1,000 jobs, about 17 s on one core): it outlasts a
+/// 10 s link cut and a coordinator restart even on an idle machine, where the worker
+/// left connected needs about 15 s alone for what remains. `tactbench run` of it is made
+/// once for all three.
+const SWEEP: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/batch.toml");
+const JOBS: u64 = 1_000;
 
 #[test]
 fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
@@ -53,7 +57,7 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
             .unwrap()
     };
     let done = || -> Option<(u64, String)> {
-        let out = client(&["status", "--json", "hosts"]);
+        let out = client(&["status", "--json", "batch"]);
         let line = String::from_utf8_lossy(&out.stdout)
             .lines()
             .next()?
@@ -131,5 +135,5 @@ fn a_sweep_across_namespaces_survives_a_cut_link_and_a_killed_coordinator() {
     });
     drop(coordinator);
 
-    assert_equals_tactbench_run(&results, SWEEP, "hosts", &dir.join("local"));
+    assert_equals_tactbench_run(&results, SWEEP, "batch", &dir.join("local"));
 }

@@ -6,8 +6,10 @@ use arrow_array::{
     UInt32Array, UInt64Array,
 };
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use std::collections::BTreeSet;
-use std::path::Path;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::Output;
+use std::sync::{Arc, Mutex, OnceLock};
 use tactbench_tables::layout;
 
 /// The record batches of a table's files for a sweep, each with its `dim` (from the
@@ -29,11 +31,7 @@ pub fn table_batches(results: &Path, table: &str, sweep: &str) -> Vec<(String, R
 }
 
 /// All rows of a table for a sweep, as maps from column name to a printed value.
-pub fn read_table(
-    results: &Path,
-    table: &str,
-    sweep: &str,
-) -> Vec<std::collections::BTreeMap<String, String>> {
+pub fn read_table(results: &Path, table: &str, sweep: &str) -> Vec<BTreeMap<String, String>> {
     let mut rows = Vec::new();
     for (dim, batch) in table_batches(results, table, sweep) {
         for i in 0..batch.num_rows() {
@@ -45,7 +43,7 @@ pub fn read_table(
     rows
 }
 
-fn row_of(batch: &RecordBatch, i: usize) -> std::collections::BTreeMap<String, String> {
+fn row_of(batch: &RecordBatch, i: usize) -> BTreeMap<String, String> {
     let schema = batch.schema();
     schema
         .fields()
@@ -85,7 +83,7 @@ fn cell(column: &dyn Array, i: usize) -> String {
 }
 
 /// Rows without the columns that may differ between runs (timing, worker, host).
-pub fn comparable(mut rows: Vec<std::collections::BTreeMap<String, String>>) -> Vec<String> {
+pub fn comparable(mut rows: Vec<BTreeMap<String, String>>) -> Vec<String> {
     let mut out: Vec<String> = rows
         .iter_mut()
         .map(|row| {
@@ -160,32 +158,65 @@ pub fn assert_exact_of(results: &Path, sweep: &str, jobs_wanted: usize, planners
 
 /// Runs `tactbench run SWEEP_FILE` into `local` and checks that both tables of sweep
 /// `name` under `results` hold exactly its rows (timing, worker and host aside); returns
-/// the run's output.
+/// the run's output. The run is made once per sweep file (its path and contents) and
+/// test binary, and its comparable rows kept: a sweep's rows are the same on every run
+/// (the determinism DESIGN fixes, which `cli.rs` checks), and several suites compare
+/// their sweeps with the same file. A later call finds `local` empty.
 pub fn assert_equals_tactbench_run(
     results: &Path,
     sweep_file: &str,
     name: &str,
     local: &Path,
-) -> std::process::Output {
-    let run = crate::process::tactbench(&[
-        "run",
-        sweep_file,
-        "--results",
-        local.to_str().expect("a UTF-8 path"),
-    ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    for table in ["runs", "scenes"] {
+) -> Output {
+    let reference = local_run(sweep_file, name, local);
+    for (table, local_rows) in [("runs", &reference.runs), ("scenes", &reference.scenes)] {
         let stored = comparable(read_table(results, table, name));
-        let local_rows = comparable(read_table(local, table, name));
         assert_eq!(stored.len(), local_rows.len(), "{table}");
         assert!(
-            stored == local_rows,
+            &stored == local_rows,
             "{table}: the stored rows are not those of tactbench run"
         );
     }
-    run
+    reference.output.clone()
+}
+
+/// The comparable rows of one `tactbench run`, and what it printed.
+struct LocalRun {
+    output: Output,
+    runs: Vec<String>,
+    scenes: Vec<String>,
+}
+
+/// `tactbench run SWEEP_FILE --results LOCAL` and its rows of sweep `name`, made once per
+/// sweep file, contents and name; a test that asks while another makes it waits for it.
+fn local_run(sweep_file: &str, name: &str, local: &Path) -> Arc<LocalRun> {
+    type Made = Mutex<BTreeMap<(PathBuf, String, String), Arc<OnceLock<Arc<LocalRun>>>>>;
+    static MADE: Made = Mutex::new(BTreeMap::new());
+    let path = std::fs::canonicalize(sweep_file).expect("the sweep file exists");
+    let contents = std::fs::read_to_string(&path).expect("the sweep file reads");
+    let cell = MADE
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .entry((path, contents, name.to_string()))
+        .or_default()
+        .clone();
+    cell.get_or_init(|| {
+        let output = crate::process::tactbench(&[
+            "run",
+            sweep_file,
+            "--results",
+            local.to_str().expect("a UTF-8 path"),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        Arc::new(LocalRun {
+            runs: comparable(read_table(local, "runs", name)),
+            scenes: comparable(read_table(local, "scenes", name)),
+            output,
+        })
+    })
+    .clone()
 }
