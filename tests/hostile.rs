@@ -413,8 +413,9 @@ fn jobs_of_490_cubed_run_one_at_a_time_within_the_memory_budget_and_the_time_lim
     while started.elapsed() < Duration::from_secs(240)
         && deployment.state("huge-jobs") != "completed"
     {
+        // VmHWM is the high-water mark, so looking once a second misses no peak.
         peak = peak.max(peak_or_zero(pid));
-        std::thread::sleep(Duration::from_millis(200));
+        std::thread::sleep(Duration::from_secs(1));
     }
     peak = peak.max(peak_or_zero(pid));
     let took = started.elapsed();

@@ -186,19 +186,23 @@ fn two_sweeps_submitted_together_both_progress_and_complete() {
         .collect();
     let mut both_moving = false;
     let started = Instant::now();
-    while !(deployment.state("e2e-long") == "completed"
-        && deployment.state("second") == "completed")
-    {
+    loop {
+        // Both sweeps from one `tactbench status` a look.
+        let sweeps = deployment.status(None).unwrap_or_default();
+        let of = |name: &str| sweeps.iter().find(|s| s["sweep"] == name).cloned();
+        if let (Some(a), Some(b)) = (of("e2e-long"), of("second")) {
+            if a["state"] == "completed" && b["state"] == "completed" {
+                break;
+            }
+            let done = |s: &serde_json::Value| s["done_jobs"].as_u64().unwrap_or(0);
+            let (a, b) = (done(&a), done(&b));
+            both_moving |= a > 0 && b > 0 && a < JOBS as u64 && b < JOBS as u64;
+        }
         assert!(
             started.elapsed() < Duration::from_secs(240),
             "the sweeps did not complete"
         );
-        let (a, b) = (
-            deployment.done_jobs("e2e-long"),
-            deployment.done_jobs("second"),
-        );
-        both_moving |= a > 0 && b > 0 && a < JOBS as u64 && b < JOBS as u64;
-        std::thread::sleep(Duration::from_millis(100));
+        std::thread::sleep(POLL);
     }
     assert!(both_moving, "the two sweeps did not progress together");
     assert_exact(&deployment.results, "e2e-long");

@@ -253,7 +253,13 @@ pub fn jobs_ran_and_acked(log: &str) -> (u64, u64) {
     parsed.unwrap_or_else(|| panic!("no \"stopped after N jobs (M acknowledged)\" in:\n{log}"))
 }
 
-/// Polls `condition` every 100 ms; panics with `what` after `limit`.
+/// How often [`wait_for`] looks. Most conditions ask the service through a `tactbench
+/// status` process, about 16 ms of CPU with the service's share: at 100 ms the
+/// end-to-end suite started 3,300 of them, about 55 of its 440 CPU-seconds. No test
+/// times anything by when a wait returns.
+pub const POLL: Duration = Duration::from_millis(250);
+
+/// Polls `condition` every [`POLL`]; panics with `what` after `limit`.
 pub fn wait_for(limit: Duration, what: &str, mut condition: impl FnMut() -> bool) {
     let started = Instant::now();
     while !condition() {
@@ -261,7 +267,7 @@ pub fn wait_for(limit: Duration, what: &str, mut condition: impl FnMut() -> bool
             started.elapsed() < limit,
             "timed out after {limit:?} waiting until {what}"
         );
-        std::thread::sleep(Duration::from_millis(100));
+        std::thread::sleep(POLL);
     }
 }
 
