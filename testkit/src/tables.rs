@@ -160,8 +160,8 @@ pub fn assert_exact_of(results: &Path, sweep: &str, jobs_wanted: usize, planners
 /// `name` under `results` hold exactly its rows (timing, worker and host aside); returns
 /// the run's output. The run is made once per sweep file (its path and contents) and
 /// test binary, and its comparable rows kept: a sweep's rows are the same on every run
-/// (the determinism DESIGN fixes, which `cli.rs` checks), and several suites compare
-/// their sweeps with the same file. A later call finds `local` empty.
+/// (the determinism DESIGN fixes; `worker/tests/determinism.rs` checks it), and several
+/// suites compare their sweeps with the same file. A later call finds `local` empty.
 pub fn assert_equals_tactbench_run(
     results: &Path,
     sweep_file: &str,
